@@ -1,0 +1,20 @@
+//! wavepath: a wavefront, data-oriented CPU path tracer.
+//!
+//! Pipeline order (see README "Code structure"): `scene` loads and analyses the scene, `bvh` builds
+//! the acceleration structure, `render` drives waves through the `wavefront` stages (generate,
+//! intersect, shade, shadow, roulette + compaction), `film` accumulates, `output` writes images.
+
+pub mod bvh;
+pub mod film;
+pub mod geometry;
+pub mod materials;
+pub mod math;
+pub mod output;
+pub mod render;
+pub mod sampling;
+pub mod scene;
+pub mod stats;
+pub mod wavefront;
+
+pub use render::{render, RenderOptions, RenderOutput};
+pub use scene::{file::load_scene, file::parse_scene, file::Overrides, Scene};

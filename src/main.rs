@@ -1,0 +1,174 @@
+//! The `wavepath` command line: a thin layer over the library.
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use wavepath::output::{write_image, ToneMap};
+use wavepath::{load_scene, render, Overrides, RenderOptions};
+
+#[derive(Parser)]
+#[command(
+    name = "wavepath",
+    version,
+    about = "A wavefront, data-oriented CPU path tracer"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene file to an image.
+    Render(RenderArgs),
+}
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// Scene file (TOML, see scenes/README.md).
+    scene: PathBuf,
+    /// Output image: .exr (linear float) or .png (tone-mapped sRGB).
+    #[arg(short, long, default_value = "render.exr")]
+    output: PathBuf,
+    /// Samples per pixel.
+    #[arg(long)]
+    spp: Option<u32>,
+    /// Scattering events per path (pbrt convention; Mitsuba's max_depth minus 1); -1 = unlimited.
+    #[arg(long, allow_hyphen_values = true)]
+    max_depth: Option<i64>,
+    #[arg(long)]
+    width: Option<u32>,
+    #[arg(long)]
+    height: Option<u32>,
+    /// WIDTHxHEIGHT, e.g. 1024x576.
+    #[arg(long, value_parser = parse_resolution, conflicts_with_all = ["width", "height"])]
+    resolution: Option<(u32, u32)>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Depth from which Russian roulette may end paths.
+    #[arg(long)]
+    rr_start_depth: Option<u32>,
+    /// Paths per wave.
+    #[arg(long)]
+    wave_size: Option<usize>,
+    /// PNG exposure in stops (the EXR is always written unscaled).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    exposure: f32,
+    /// PNG tone mapping.
+    #[arg(long, value_enum, default_value_t = ToneMap::Clamp)]
+    tonemap: ToneMap,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("'{s}' is not WIDTHxHEIGHT"))?;
+    let w = w
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad width in '{s}'"))?;
+    let h = h
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad height in '{s}'"))?;
+    Ok((w, h))
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Render(args) => run_render(args),
+    }
+}
+
+fn run_render(a: RenderArgs) -> ExitCode {
+    let (width, height) = match a.resolution {
+        Some((w, h)) => (Some(w), Some(h)),
+        None => (a.width, a.height),
+    };
+    let overrides = Overrides {
+        spp: a.spp,
+        max_depth: a.max_depth,
+        width,
+        height,
+        seed: a.seed,
+        rr_start_depth: a.rr_start_depth,
+        wave_size: a.wave_size,
+        threads: a.threads,
+    };
+    let load_start = std::time::Instant::now();
+    let scene = match load_scene(&a.scene, &overrides) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    for w in &scene.warnings {
+        eprintln!("warning: {w}");
+    }
+    let s = &scene.settings;
+    eprintln!(
+        "{}: {} primitives, {} emitters, BVH {:.1} ms, loaded in {:.1} ms; {}x{} at {} spp, max_depth {}, wave {}",
+        a.scene.display(),
+        scene.primitive_count(),
+        scene.lights.emitters.len(),
+        scene.accel.build_time.as_secs_f64() * 1e3,
+        load_start.elapsed().as_secs_f64() * 1e3,
+        s.width,
+        s.height,
+        s.spp,
+        s.max_depth.map_or("unlimited".to_string(), |d| d.to_string()),
+        s.wave_size
+    );
+    let interrupt = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupt.clone();
+        let _ = ctrlc::set_handler(move || {
+            if flag.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+            eprintln!("\ninterrupted: finishing the waves in flight and writing what is done (Ctrl-C again to abort)");
+        });
+    }
+    let out = render(
+        &scene,
+        &RenderOptions {
+            progress: !a.quiet,
+            interrupt: Some(interrupt),
+        },
+    );
+    println!("{}", out.summary());
+    let mut code = ExitCode::SUCCESS;
+    if out.interrupted || out.error.is_some() || !out.complete(&scene) {
+        let total =
+            scene.settings.width as u64 * scene.settings.height as u64 * scene.settings.spp as u64;
+        let (lo, hi) = out.film.sample_range();
+        let why = out.error.clone().unwrap_or_else(|| "interrupted".into());
+        eprintln!(
+            "{why}: writing the {} of {total} samples that finished ({lo}..{hi} per pixel)",
+            out.film.samples()
+        );
+        code = ExitCode::FAILURE;
+    }
+    if let Err(e) = write_image(&a.output, &out.film, a.exposure, a.tonemap) {
+        eprintln!("error: {e}");
+        return ExitCode::FAILURE;
+    }
+    eprintln!("wrote {}", a.output.display());
+    code
+}

@@ -1,0 +1,147 @@
+//! Render orchestration: splits the film into waves (contiguous pixel ranges of `wave_size`),
+//! runs passes of sample indices over all waves in parallel on a rayon pool, and keeps going until
+//! every sample is done, Ctrl-C is pressed, or a worker fails — in the last two cases the film keeps
+//! every sample finished so far. Reads the scene; writes a `Film` and `RenderStats`.
+
+use crate::film::Film;
+use crate::scene::Scene;
+use crate::stats::RenderStats;
+use crate::wavefront::{render_wave, RenderPlan, Workspace};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+#[derive(Clone, Default)]
+pub struct RenderOptions {
+    pub progress: bool,
+    /// Set (by a Ctrl-C handler, say) to stop after the waves in flight.
+    pub interrupt: Option<Arc<AtomicBool>>,
+}
+
+pub struct RenderOutput {
+    pub film: Film,
+    pub stats: RenderStats,
+    pub wall: Duration,
+    pub threads: usize,
+    pub interrupted: bool,
+    /// A worker failed; the film holds what finished before.
+    pub error: Option<String>,
+    /// Queue bytes of one worker's workspace.
+    pub queue_bytes_per_worker: usize,
+    pub workers: usize,
+}
+
+impl RenderOutput {
+    pub fn complete(&self, scene: &Scene) -> bool {
+        self.film.sample_range().0 == scene.settings.spp
+    }
+
+    /// One line: wall time, samples/s, rays/s, stage split.
+    pub fn summary(&self) -> String {
+        let secs = self.wall.as_secs_f64().max(1e-9);
+        let s = &self.stats;
+        let samples = self.film.samples();
+        let (lo, hi) = self.film.sample_range();
+        format!(
+            "{:.3}s wall, {} threads | {} samples ({} spp{}) {:.3} M samples/s | rays/s: camera+extension {:.2} M, shadow {:.2} M | non-finite samples: {} | stages (thread time): {}",
+            secs,
+            self.threads,
+            samples,
+            lo,
+            if hi != lo { format!("..{hi}") } else { String::new() },
+            samples as f64 / secs * 1e-6,
+            (s.camera_rays + s.extension_rays) as f64 / secs * 1e-6,
+            s.shadow_rays as f64 / secs * 1e-6,
+            self.film.nonfinite(),
+            s.stage_summary(),
+        )
+    }
+}
+
+pub fn render(scene: &Scene, opts: &RenderOptions) -> RenderOutput {
+    let settings = &scene.settings;
+    let plan = RenderPlan::new(scene);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(settings.threads)
+        .build()
+        .expect("cannot start worker threads");
+    let threads = pool.current_num_threads();
+    let mut film = Film::new(settings.width, settings.height);
+    let wave = settings.wave_size.min(film.pixels.len()).max(1);
+    let total = film.pixels.len() as u64 * settings.spp as u64;
+    let bar = if opts.progress {
+        ProgressBar::new(total)
+    } else {
+        ProgressBar::hidden()
+    };
+    if opts.progress {
+        bar.set_draw_target(ProgressDrawTarget::stderr_with_hz(4));
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{bar:40} {percent:>3}% {pos}/{len} samples, {elapsed} elapsed, ~{eta} left",
+            )
+            .unwrap(),
+        );
+    }
+    let workspaces: Mutex<Vec<Workspace>> = Mutex::new(Vec::new());
+    let merged = Mutex::new(RenderStats::default());
+    let never = AtomicBool::new(false);
+    let stop: &AtomicBool = opts.interrupt.as_deref().unwrap_or(&never);
+    let start = Instant::now();
+    let mut error = None;
+    let (mut next, mut pass_len) = (0u32, 1u32);
+    while next < settings.spp && !stop.load(Ordering::Relaxed) {
+        let end = settings.spp.min(next + pass_len);
+        let pass = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            pool.install(|| {
+                film.pixels
+                    .par_chunks_mut(wave)
+                    .enumerate()
+                    .for_each(|(ci, chunk)| {
+                        let mut ws = workspaces
+                            .lock()
+                            .unwrap()
+                            .pop()
+                            .unwrap_or_else(|| Workspace::new(wave));
+                        for sample in next..end {
+                            if stop.load(Ordering::Relaxed) {
+                                break;
+                            }
+                            render_wave(scene, &plan, &mut ws, sample, (ci * wave) as u32, chunk);
+                            bar.inc(chunk.len() as u64);
+                        }
+                        merged.lock().unwrap().merge(&ws.stats);
+                        ws.stats = RenderStats::default();
+                        workspaces.lock().unwrap().push(ws);
+                    })
+            })
+        }));
+        if let Err(panic) = pass {
+            let msg = panic
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_else(|| "unknown panic".into());
+            error = Some(format!("a render worker failed: {msg}"));
+            break;
+        }
+        next = end;
+        pass_len = (pass_len * 2).min(64);
+    }
+    bar.finish_and_clear();
+    let wall = start.elapsed();
+    let ws = workspaces.into_inner().unwrap();
+    let queue_bytes_per_worker = ws.first().map_or(0, Workspace::queue_bytes);
+    RenderOutput {
+        interrupted: stop.load(Ordering::Relaxed) && opts.interrupt.is_some(),
+        film,
+        stats: merged.into_inner().unwrap(),
+        wall,
+        threads,
+        error,
+        queue_bytes_per_worker,
+        workers: ws.len(),
+    }
+}

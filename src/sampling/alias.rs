@@ -1,0 +1,256 @@
+//! Walker / Vose alias tables: O(n) construction, O(1) sampling of a discrete distribution.
+//! Used to pick emitters by power (and environment texels in the environment-light issue).
+//! Construction reads a weight slice; sampling reads the table only.
+
+#[derive(Debug, Clone)]
+pub struct AliasTable {
+    /// Probability of keeping bin i rather than jumping to `alias[i]`.
+    threshold: Vec<f32>,
+    alias: Vec<u32>,
+    /// Normalised probability of each bin (what `sample` returns alongside the index).
+    pmf: Vec<f32>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum AliasError {
+    Empty,
+    InvalidWeight { index: usize, value: f64 },
+    ZeroTotal,
+}
+
+impl std::fmt::Display for AliasError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            AliasError::Empty => write!(f, "no weights"),
+            AliasError::InvalidWeight { index, value } => {
+                write!(
+                    f,
+                    "weight {index} is {value}; weights must be finite and >= 0"
+                )
+            }
+            AliasError::ZeroTotal => write!(f, "all weights are zero"),
+        }
+    }
+}
+
+impl std::error::Error for AliasError {}
+
+impl AliasTable {
+    /// Builds the table in O(n). Weights must be finite and non-negative with a positive sum.
+    pub fn new(weights: &[f64]) -> Result<Self, AliasError> {
+        let n = weights.len();
+        if n == 0 {
+            return Err(AliasError::Empty);
+        }
+        if n > u32::MAX as usize {
+            return Err(AliasError::InvalidWeight {
+                index: n,
+                value: f64::NAN,
+            });
+        }
+        let mut total = 0.0f64;
+        for (index, &w) in weights.iter().enumerate() {
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(AliasError::InvalidWeight { index, value: w });
+            }
+            total += w;
+        }
+        if !(total > 0.0) || !total.is_finite() {
+            // A sum that overflows f64 cannot come from finite f64 weights of sane count, but guard.
+            return Err(AliasError::ZeroTotal);
+        }
+        let pmf: Vec<f32> = weights.iter().map(|w| (w / total) as f32).collect();
+        // Scaled probabilities p_i * n, split into those below and above 1.
+        let mut scaled: Vec<f64> = weights.iter().map(|w| w / total * n as f64).collect();
+        let mut small = Vec::with_capacity(n);
+        let mut large = Vec::with_capacity(n);
+        for (i, &s) in scaled.iter().enumerate() {
+            if s < 1.0 {
+                small.push(i as u32);
+            } else {
+                large.push(i as u32);
+            }
+        }
+        let mut threshold = vec![1.0f32; n];
+        let mut alias: Vec<u32> = (0..n as u32).collect();
+        while let (Some(&s), Some(&l)) = (small.last(), large.last()) {
+            small.pop();
+            threshold[s as usize] = scaled[s as usize] as f32;
+            alias[s as usize] = l;
+            scaled[l as usize] -= 1.0 - scaled[s as usize];
+            if scaled[l as usize] < 1.0 {
+                large.pop();
+                small.push(l);
+            }
+        }
+        // Leftovers are 1 up to rounding: they keep themselves.
+        for i in small.into_iter().chain(large) {
+            threshold[i as usize] = 1.0;
+            alias[i as usize] = i;
+        }
+        Ok(AliasTable {
+            threshold,
+            alias,
+            pmf,
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.pmf.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pmf.is_empty()
+    }
+
+    /// Probability of bin `i`.
+    #[inline(always)]
+    pub fn pmf(&self, i: usize) -> f32 {
+        self.pmf[i]
+    }
+
+    /// Picks a bin: `u_bin` chooses the column, `u_keep` decides between it and its alias. Two
+    /// numbers rather than one remapped number, so tables of 2^24 bins and more stay exact with
+    /// 24-bit uniforms. Returns the bin and its probability.
+    #[inline(always)]
+    pub fn sample(&self, u_bin: f32, u_keep: f32) -> (usize, f32) {
+        let n = self.threshold.len();
+        let i = ((u_bin as f64 * n as f64) as usize).min(n - 1);
+        let chosen = if u_keep < self.threshold[i] {
+            i
+        } else {
+            self.alias[i] as usize
+        };
+        (chosen, self.pmf[chosen])
+    }
+
+    /// Bytes the table occupies.
+    pub fn bytes(&self) -> usize {
+        self.len() * (4 + 4 + 4)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampling::chi2::{chi2_from_counts, sidak_alpha};
+    use crate::sampling::rng::{path_key, sample_1d};
+
+    fn draw(table: &AliasTable, n: u64, seed: u64) -> Vec<u64> {
+        let mut counts = vec![0u64; table.len()];
+        for i in 0..n {
+            let k = path_key(seed, i as u32, (i >> 32) as u32);
+            let (b, p) = table.sample(sample_1d(k, 0, 0), sample_1d(k, 0, 1));
+            assert_eq!(p, table.pmf(b));
+            assert!(p > 0.0, "sampled a zero-probability bin {b}");
+            counts[b] += 1;
+        }
+        counts
+    }
+
+    #[test]
+    fn varying_weights_frequencies_and_pmfs_within_one_percent() {
+        // Bins have p >= 1/36, so with 4e6 samples each expects >= 1.1e5 hits; 1% of that is
+        // >= 3.4 sigma per bin... so use 1.6e7 samples: 1% >= 6.6 sigma (false failure < 1e-9).
+        let weights: Vec<f64> = (1..=8).map(|i| i as f64).collect();
+        let t = AliasTable::new(&weights).unwrap();
+        let n = 16_000_000;
+        let counts = draw(&t, n, 1);
+        for (i, w) in weights.iter().enumerate() {
+            let truth = w / 36.0;
+            assert!((t.pmf(i) as f64 - truth).abs() < 1e-6 * truth);
+            let freq = counts[i] as f64 / n as f64;
+            assert!(
+                (freq - truth).abs() < 0.01 * truth,
+                "bin {i}: {freq} vs {truth}"
+            );
+        }
+    }
+
+    #[test]
+    fn random_weights_pass_chi2() {
+        let weights: Vec<f64> = (0..1000)
+            .map(|i| sample_1d(path_key(3, i, 0), 0, 0) as f64 * 10.0)
+            .collect();
+        let t = AliasTable::new(&weights).unwrap();
+        let n = 1_000_000;
+        let counts = draw(&t, n, 2);
+        let total: f64 = weights.iter().sum();
+        let expected: Vec<f64> = weights.iter().map(|w| w / total * n as f64).collect();
+        let r = chi2_from_counts(&counts, &expected, 0);
+        assert!(r.p_value > sidak_alpha(0.01, 1), "{r:?}");
+    }
+
+    #[test]
+    fn edge_cases() {
+        // One non-zero weight.
+        let mut w = vec![0.0; 100];
+        w[37] = 2.5;
+        let t = AliasTable::new(&w).unwrap();
+        assert!(draw(&t, 10_000, 4)
+            .iter()
+            .enumerate()
+            .all(|(i, &c)| (i == 37) == (c == 10_000)));
+        // All equal.
+        let t = AliasTable::new(&[3.0; 64]).unwrap();
+        assert!((0..64).all(|i| t.pmf(i) == 1.0 / 64.0));
+        let counts = draw(&t, 640_000, 5);
+        // Each bin expects 10^4 (sigma 99); 6 sigma bound.
+        assert!(
+            counts.iter().all(|&c| (c as f64 - 10_000.0).abs() < 600.0),
+            "{counts:?}"
+        );
+        // n = 1.
+        let t = AliasTable::new(&[1e-20]).unwrap();
+        assert_eq!(t.sample(0.999_999_9, 0.999_999_9), (0, 1.0));
+        // Weights spanning 1e-30..1e30: the large ones keep their exact share, tiny ones are never
+        // sampled beyond their (underflowing) probability.
+        let w: Vec<f64> = (0..61).map(|i| 10f64.powi(i - 30)).collect();
+        let t = AliasTable::new(&w).unwrap();
+        let total: f64 = w.iter().sum();
+        let counts = draw(&t, 1_000_000, 6);
+        let top = w[60] / total;
+        assert!((t.pmf(60) as f64 - top).abs() < 1e-6);
+        assert!((counts[60] as f64 / 1e6 - top).abs() < 0.01 * top);
+        assert!((counts[59] as f64 / 1e6 - w[59] / total).abs() < 0.01);
+        assert!(counts[..50].iter().all(|&c| c == 0));
+        // Bad inputs.
+        assert_eq!(AliasTable::new(&[]).unwrap_err(), AliasError::Empty);
+        assert_eq!(
+            AliasTable::new(&[0.0, 0.0]).unwrap_err(),
+            AliasError::ZeroTotal
+        );
+        assert!(matches!(
+            AliasTable::new(&[1.0, f64::NAN]),
+            Err(AliasError::InvalidWeight { index: 1, .. })
+        ));
+        assert!(matches!(
+            AliasTable::new(&[-1.0]),
+            Err(AliasError::InvalidWeight { index: 0, .. })
+        ));
+    }
+
+    #[test]
+    fn two_to_the_24_bins_sample_exactly() {
+        // Half the bins weigh 3, half weigh 1: the heavy half must get 3/4 of the samples.
+        let n = 1usize << 24;
+        let w: Vec<f64> = (0..n).map(|i| if i % 2 == 0 { 3.0 } else { 1.0 }).collect();
+        let t = AliasTable::new(&w).unwrap();
+        let draws = 1_000_000u64;
+        let mut heavy = 0u64;
+        for i in 0..draws {
+            let k = path_key(9, i as u32, 0);
+            let (b, p) = t.sample(sample_1d(k, 0, 0), sample_1d(k, 0, 1));
+            let weight = if b % 2 == 0 { 3.0 } else { 1.0 };
+            assert!(
+                (p as f64 * 2.0 * n as f64 - weight).abs() < 1e-4 * weight,
+                "bin {b}: pmf {p}"
+            );
+            heavy += (b % 2 == 0) as u64;
+        }
+        let f = heavy as f64 / draws as f64;
+        // sigma = sqrt(0.75 * 0.25 / 1e6) = 4.3e-4; 1% of 0.75 is 17 sigma.
+        assert!((f - 0.75).abs() < 0.0075, "heavy fraction {f}");
+        assert!((t.pmf(0) as f64 * 2.0 * n as f64 / 3.0 - 1.0).abs() < 1e-5);
+    }
+}

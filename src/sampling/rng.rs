@@ -1,0 +1,91 @@
+//! Deterministic random numbers: a pure function of (seed, pixel, sample index, bounce, dimension).
+//! Nothing here depends on queue slots, threads or wave size, so images are bit-identical on any
+//! thread count and for any wave size. Reads and writes nothing but its arguments.
+
+/// Dimensions used within one stream. Stream 0 belongs to the camera; bounce `b` uses stream `b + 1`.
+pub struct Dim;
+
+impl Dim {
+    pub const FILM_X: u32 = 0;
+    pub const FILM_Y: u32 = 1;
+    pub const LENS_U: u32 = 2;
+    pub const LENS_V: u32 = 3;
+
+    pub const LIGHT_PICK: u32 = 0;
+    pub const LIGHT_PICK_ALIAS: u32 = 1;
+    pub const LIGHT_U: u32 = 2;
+    pub const LIGHT_V: u32 = 3;
+    pub const BSDF_LOBE: u32 = 4;
+    pub const BSDF_U: u32 = 5;
+    pub const BSDF_V: u32 = 6;
+    pub const ROULETTE: u32 = 7;
+
+    /// Dimensions reserved per stream.
+    pub const PER_STREAM: u64 = 16;
+}
+
+/// The stream index of bounce `depth` (the camera owns stream 0).
+#[inline(always)]
+pub fn bounce_stream(depth: u32) -> u32 {
+    depth + 1
+}
+
+/// A 64-bit finaliser with full avalanche (the murmur3 / splitmix64 family).
+#[inline(always)]
+pub fn mix64(mut x: u64) -> u64 {
+    x ^= x >> 30;
+    x = x.wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    x ^= x >> 27;
+    x = x.wrapping_mul(0x94d0_49bb_1331_11eb);
+    x ^= x >> 31;
+    x
+}
+
+/// The key of one path: hashes the seed, the pixel index and the sample index.
+#[inline(always)]
+pub fn path_key(seed: u64, pixel: u32, sample: u32) -> u64 {
+    let a = mix64(seed ^ 0x6a09_e667_f3bc_c909);
+    mix64(a ^ (((pixel as u64) << 32) | sample as u64))
+}
+
+/// A uniform number in [0, 1 - 2^-24] for one (path key, stream, dimension).
+#[inline(always)]
+pub fn sample_1d(key: u64, stream: u32, dim: u32) -> f32 {
+    let index = stream as u64 * Dim::PER_STREAM + dim as u64;
+    let h = mix64(key ^ index.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+    (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn samples_are_in_range_and_reproducible() {
+        let k = path_key(7, 123, 4);
+        for d in 0..16 {
+            let u = sample_1d(k, 3, d);
+            assert!((0.0..1.0).contains(&u));
+            assert_eq!(u.to_bits(), sample_1d(path_key(7, 123, 4), 3, d).to_bits());
+        }
+        assert_ne!(sample_1d(k, 3, 0), sample_1d(path_key(8, 123, 4), 3, 0));
+    }
+
+    #[test]
+    fn mean_and_pair_correlation_are_those_of_uniform_numbers() {
+        // 10^6 numbers: the mean's standard error is 0.29/1000, we allow 5 sigma (false-failure rate < 1e-6).
+        let n = 1_000_000u32;
+        let (mut sum, mut sum_xy) = (0.0f64, 0.0f64);
+        for i in 0..n {
+            let k = path_key(1, i, i / 7);
+            let a = sample_1d(k, 1, 0) as f64;
+            let b = sample_1d(k, 1, 1) as f64;
+            sum += a;
+            sum_xy += (a - 0.5) * (b - 0.5);
+        }
+        let mean = sum / n as f64;
+        let cov = sum_xy / n as f64;
+        assert!((mean - 0.5).abs() < 5.0 * 0.2887 / 1000.0, "mean {mean}");
+        assert!(cov.abs() < 5.0 * (1.0 / 12.0) / 1000.0, "cov {cov}");
+    }
+}

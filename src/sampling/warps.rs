@@ -1,0 +1,163 @@
+//! Warps from [0,1)^2 to shapes and directions, each with its density and, where it is cheap,
+//! its inverse (`sample_x`, `x_pdf`, `invert_x`). Directions are in a local frame with +z as the
+//! normal. Every warp returns finite values for every input in [0, 1]^2, corners included.
+
+use glam::{Vec2, Vec3A};
+use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, PI};
+
+/// Concentric map of the square onto the unit disk (Shirley & Chiu).
+#[inline(always)]
+pub fn sample_concentric_disk(u: Vec2) -> Vec2 {
+    let o = u * 2.0 - Vec2::ONE;
+    if o.x == 0.0 && o.y == 0.0 {
+        return Vec2::ZERO;
+    }
+    let (r, theta) = if o.x.abs() > o.y.abs() {
+        (o.x, FRAC_PI_4 * (o.y / o.x))
+    } else {
+        (o.y, FRAC_PI_2 - FRAC_PI_4 * (o.x / o.y))
+    };
+    let (s, c) = theta.sin_cos();
+    Vec2::new(r * c, r * s)
+}
+
+/// Cosine-weighted direction on the +z hemisphere; z >= 0.
+#[inline(always)]
+pub fn sample_cosine_hemisphere(u: Vec2) -> Vec3A {
+    let d = sample_concentric_disk(u);
+    let z = (1.0 - d.x * d.x - d.y * d.y).max(0.0).sqrt();
+    Vec3A::new(d.x, d.y, z)
+}
+
+/// Solid-angle density of [`sample_cosine_hemisphere`]: cos(theta) / pi above, 0 below.
+#[inline(always)]
+pub fn cosine_hemisphere_pdf(w: Vec3A) -> f32 {
+    w.z.max(0.0) * FRAC_1_PI
+}
+
+/// Uniform direction on the unit sphere.
+#[inline(always)]
+pub fn sample_uniform_sphere(u: Vec2) -> Vec3A {
+    let z = 1.0 - 2.0 * u.x;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = 2.0 * PI * u.y;
+    let (s, c) = phi.sin_cos();
+    Vec3A::new(r * c, r * s, z)
+}
+
+pub const UNIFORM_SPHERE_PDF: f32 = 1.0 / (4.0 * PI);
+
+/// Inverse of [`sample_uniform_sphere`].
+pub fn invert_uniform_sphere(w: Vec3A) -> Vec2 {
+    let mut phi = w.y.atan2(w.x);
+    if phi < 0.0 {
+        phi += 2.0 * PI;
+    }
+    Vec2::new((1.0 - w.z) * 0.5, phi / (2.0 * PI))
+}
+
+/// Uniform point on a triangle as barycentrics (b0, b1, b2), by the square-root parametrisation.
+#[inline(always)]
+pub fn sample_uniform_triangle(u: Vec2) -> [f32; 3] {
+    let su = u.x.sqrt();
+    let b0 = 1.0 - su;
+    let b1 = u.y * su;
+    [b0, b1, (1.0 - b0 - b1).max(0.0)]
+}
+
+/// Inverse of [`sample_uniform_triangle`] from (b0, b1).
+pub fn invert_uniform_triangle(b0: f32, b1: f32) -> Vec2 {
+    let su = 1.0 - b0;
+    let ux = su * su;
+    let uy = if su > 0.0 {
+        (b1 / su).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    Vec2::new(ux, uy)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampling::chi2::{chi2_test_sphere, chi2_test_square, sidak_alpha};
+
+    const TESTS: u32 = 3;
+
+    #[test]
+    fn cosine_hemisphere_passes_chi2() {
+        let r = chi2_test_sphere(
+            |u| Some(sample_cosine_hemisphere(u)),
+            cosine_hemisphere_pdf,
+            1_000_000,
+            101,
+            7,
+        );
+        assert!(r.p_value > sidak_alpha(0.01, TESTS), "{r:?}");
+    }
+
+    #[test]
+    fn uniform_sphere_passes_chi2() {
+        let r = chi2_test_sphere(
+            |u| Some(sample_uniform_sphere(u)),
+            |_| UNIFORM_SPHERE_PDF,
+            1_000_000,
+            101,
+            8,
+        );
+        assert!(r.p_value > sidak_alpha(0.01, TESTS), "{r:?}");
+    }
+
+    #[test]
+    fn uniform_triangle_passes_chi2() {
+        // Barycentrics (b0, b1) are uniform over the lower-left half of the unit square: density 2.
+        let r = chi2_test_square(
+            |u| {
+                let b = sample_uniform_triangle(u);
+                Some(Vec2::new(b[0], b[1]))
+            },
+            |p| if p.x + p.y <= 1.0 { 2.0 } else { 0.0 },
+            1_000_000,
+            101,
+            9,
+        );
+        assert!(r.p_value > sidak_alpha(0.01, TESTS), "{r:?}");
+    }
+
+    #[test]
+    fn inverses_round_trip() {
+        for i in 0..100 {
+            let u = Vec2::new(
+                (i as f32 * 0.618_034).fract(),
+                (i as f32 * 0.414_214).fract(),
+            );
+            let w = sample_uniform_sphere(u);
+            let back = invert_uniform_sphere(w);
+            assert!((back - u).abs().max_element() < 1e-4, "{u} -> {back}");
+            let b = sample_uniform_triangle(u);
+            let back = invert_uniform_triangle(b[0], b[1]);
+            assert!((back - u).abs().max_element() < 1e-3, "{u} -> {back}");
+        }
+    }
+
+    #[test]
+    fn edge_inputs_give_finite_results() {
+        let one = 1.0 - f32::EPSILON / 2.0;
+        for u in [
+            Vec2::ZERO,
+            Vec2::ONE,
+            Vec2::new(one, one),
+            Vec2::new(0.0, one),
+            Vec2::new(one, 0.0),
+            Vec2::splat(0.5),
+        ] {
+            let w = sample_cosine_hemisphere(u);
+            assert!(w.is_finite() && w.z >= 0.0 && (w.length() - 1.0).abs() < 1e-5);
+            assert!(cosine_hemisphere_pdf(w).is_finite());
+            let s = sample_uniform_sphere(u);
+            assert!(s.is_finite() && (s.length() - 1.0).abs() < 1e-5);
+            let b = sample_uniform_triangle(u);
+            assert!(b.iter().all(|x| x.is_finite() && *x >= 0.0 && *x <= 1.0));
+        }
+    }
+}

@@ -1,0 +1,521 @@
+//! The TOML scene format (documented in scenes/README.md): parsing, validation with messages that
+//! name the file, the element and its line, and the command-line overrides. Reads the scene file and
+//! the meshes it names; writes a `Scene`.
+
+use super::mesh::{load_obj, ObjOptions};
+use super::{CameraDesc, Emission, RenderSettings, Scene, SceneBuilder, SceneError};
+use crate::materials::Material;
+use glam::{DMat4, DQuat, DVec3, Vec3A};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneFile {
+    camera: Spanned<CameraSection>,
+    #[serde(default)]
+    render: Option<Spanned<RenderSection>>,
+    #[serde(default)]
+    background: Option<Spanned<BackgroundSection>>,
+    #[serde(default)]
+    materials: BTreeMap<String, Spanned<MaterialSection>>,
+    #[serde(default)]
+    shapes: Vec<Spanned<ShapeSection>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraSection {
+    position: [f64; 3],
+    look_at: [f64; 3],
+    #[serde(default = "default_up")]
+    up: [f64; 3],
+    /// Vertical field of view in degrees.
+    fov: f64,
+    resolution: [u32; 2],
+}
+
+fn default_up() -> [f64; 3] {
+    [0.0, 1.0, 0.0]
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RenderSection {
+    spp: Option<u32>,
+    /// -1 = unlimited.
+    max_depth: Option<i64>,
+    seed: Option<u64>,
+    rr_start_depth: Option<u32>,
+    wave_size: Option<usize>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BackgroundSection {
+    radiance: [f64; 3],
+}
+
+#[derive(Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+enum MaterialSection {
+    Diffuse { albedo: [f64; 3] },
+}
+
+#[derive(Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+enum ShapeSection {
+    Obj {
+        file: String,
+        #[serde(default)]
+        transform: Option<TransformSection>,
+        material: Option<String>,
+        emission: Option<[f64; 3]>,
+        #[serde(default)]
+        two_sided: bool,
+    },
+    Quad {
+        corner: [f64; 3],
+        edge1: [f64; 3],
+        edge2: [f64; 3],
+        material: Option<String>,
+        emission: Option<[f64; 3]>,
+        #[serde(default)]
+        two_sided: bool,
+    },
+    Sphere {
+        center: [f64; 3],
+        radius: f64,
+        material: Option<String>,
+        emission: Option<[f64; 3]>,
+        #[serde(default)]
+        two_sided: bool,
+    },
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum Scale {
+    Uniform(f64),
+    PerAxis([f64; 3]),
+}
+
+/// Applied as scale, then rotation, then translation; or a full row-major `matrix`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TransformSection {
+    scale: Option<Scale>,
+    rotate_axis: Option<[f64; 3]>,
+    rotate_degrees: Option<f64>,
+    translate: Option<[f64; 3]>,
+    matrix: Option<[[f64; 4]; 4]>,
+}
+
+/// Command-line values that replace the scene file's.
+#[derive(Clone, Debug, Default)]
+pub struct Overrides {
+    pub spp: Option<u32>,
+    pub max_depth: Option<i64>,
+    pub width: Option<u32>,
+    pub height: Option<u32>,
+    pub seed: Option<u64>,
+    pub rr_start_depth: Option<u32>,
+    pub wave_size: Option<usize>,
+    pub threads: Option<usize>,
+}
+
+/// Loads a scene file from disk.
+pub fn load_scene(path: &Path, overrides: &Overrides) -> Result<Scene, SceneError> {
+    let src = std::fs::read_to_string(path).map_err(|e| {
+        SceneError(format!(
+            "{}: cannot read the scene file: {e}",
+            path.display()
+        ))
+    })?;
+    let base = path
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."));
+    parse_scene(&src, &path.display().to_string(), &base, overrides)
+}
+
+fn line_of(src: &str, offset: usize) -> usize {
+    src[..offset.min(src.len())]
+        .bytes()
+        .filter(|&b| b == b'\n')
+        .count()
+        + 1
+}
+
+fn depth_from(v: i64, ctx: &str) -> Result<Option<u32>, SceneError> {
+    match v {
+        -1 => Ok(None),
+        d if d >= 0 && d <= super::DEPTH_HARD_LIMIT as i64 => Ok(Some(d as u32)),
+        d => Err(SceneError(format!(
+            "{ctx}: max_depth {d} must be -1 (unlimited) or in 0..={}",
+            super::DEPTH_HARD_LIMIT
+        ))),
+    }
+}
+
+fn finite3(v: [f64; 3], what: &str) -> Result<DVec3, SceneError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(DVec3::from(v))
+    } else {
+        Err(SceneError(format!("{what} must be finite, got {v:?}")))
+    }
+}
+
+fn radiance(v: [f64; 3], what: &str) -> Result<Vec3A, SceneError> {
+    if v.iter().all(|x| x.is_finite() && *x >= 0.0) {
+        Ok(Vec3A::new(v[0] as f32, v[1] as f32, v[2] as f32))
+    } else {
+        Err(SceneError(format!(
+            "{what} must be finite and >= 0, got {v:?}"
+        )))
+    }
+}
+
+fn transform_matrix(t: &TransformSection, ctx: &str) -> Result<DMat4, SceneError> {
+    if let Some(m) = t.matrix {
+        if t.scale.is_some() || t.rotate_axis.is_some() || t.translate.is_some() {
+            return Err(SceneError(format!(
+                "{ctx}: transform.matrix cannot be combined with scale/rotate/translate"
+            )));
+        }
+        let m = DMat4::from_cols_array_2d(&m).transpose();
+        if !m.is_finite() || m.determinant().abs() < 1e-300 {
+            return Err(SceneError(format!(
+                "{ctx}: transform.matrix must be finite and invertible"
+            )));
+        }
+        return Ok(m);
+    }
+    let scale = match t.scale {
+        None => DVec3::ONE,
+        Some(Scale::Uniform(s)) => DVec3::splat(s),
+        Some(Scale::PerAxis(s)) => DVec3::from(s),
+    };
+    if !scale.is_finite() || scale.x * scale.y * scale.z == 0.0 {
+        return Err(SceneError(format!(
+            "{ctx}: transform.scale must be finite and non-zero, got {scale}"
+        )));
+    }
+    let rotation = match (t.rotate_axis, t.rotate_degrees) {
+        (None, None) => DQuat::IDENTITY,
+        (Some(axis), Some(deg)) => {
+            let axis = finite3(axis, &format!("{ctx}: transform.rotate_axis"))?;
+            if axis.length() == 0.0 || !deg.is_finite() {
+                return Err(SceneError(format!(
+                    "{ctx}: transform.rotate_axis must be non-zero and rotate_degrees finite"
+                )));
+            }
+            DQuat::from_axis_angle(axis.normalize(), deg.to_radians())
+        }
+        _ => {
+            return Err(SceneError(format!(
+                "{ctx}: transform needs both rotate_axis and rotate_degrees"
+            )))
+        }
+    };
+    let translate = finite3(
+        t.translate.unwrap_or([0.0; 3]),
+        &format!("{ctx}: transform.translate"),
+    )?;
+    Ok(DMat4::from_scale_rotation_translation(
+        scale, rotation, translate,
+    ))
+}
+
+/// Parses a scene from TOML text. `name` names the file in messages, `base` resolves mesh paths.
+pub fn parse_scene(
+    src: &str,
+    name: &str,
+    base: &Path,
+    overrides: &Overrides,
+) -> Result<Scene, SceneError> {
+    let file: SceneFile = toml::from_str(src).map_err(|e| {
+        let line = e
+            .span()
+            .map(|s| format!(" (line {})", line_of(src, s.start)))
+            .unwrap_or_default();
+        SceneError(format!("{name}{line}: {}", e.message()))
+    })?;
+    let at = |span: std::ops::Range<usize>| format!("line {}", line_of(src, span.start));
+
+    // Settings: file, then command line.
+    let render_ctx = file
+        .render
+        .as_ref()
+        .map(|r| format!("{name}: [render] ({})", at(r.span())))
+        .unwrap_or_default();
+    let r = file.render.map(Spanned::into_inner).unwrap_or_default();
+    let cam_ctx = format!("{name}: [camera] ({})", at(file.camera.span()));
+    let cam = file.camera.into_inner();
+    let mut s = RenderSettings {
+        width: cam.resolution[0],
+        height: cam.resolution[1],
+        ..Default::default()
+    };
+    if let Some(v) = r.spp {
+        s.spp = v;
+    }
+    if let Some(v) = r.max_depth {
+        s.max_depth = depth_from(v, &render_ctx)?;
+    }
+    if let Some(v) = r.seed {
+        s.seed = v;
+    }
+    if let Some(v) = r.rr_start_depth {
+        s.rr_start_depth = v;
+    }
+    if let Some(v) = r.wave_size {
+        s.wave_size = v;
+    }
+    let o = overrides;
+    s.spp = o.spp.unwrap_or(s.spp);
+    if let Some(d) = o.max_depth {
+        s.max_depth = depth_from(d, "--max-depth")?;
+    }
+    s.width = o.width.unwrap_or(s.width);
+    s.height = o.height.unwrap_or(s.height);
+    s.seed = o.seed.unwrap_or(s.seed);
+    s.rr_start_depth = o.rr_start_depth.unwrap_or(s.rr_start_depth);
+    s.wave_size = o.wave_size.unwrap_or(s.wave_size);
+    s.threads = o.threads.unwrap_or(s.threads);
+    s.validate()
+        .map_err(|e| SceneError(format!("{name}: {e}")))?;
+
+    let camera = CameraDesc {
+        position: finite3(cam.position, &format!("{cam_ctx}: position"))?,
+        look_at: finite3(cam.look_at, &format!("{cam_ctx}: look_at"))?,
+        up: finite3(cam.up, &format!("{cam_ctx}: up"))?,
+        fov_y_degrees: cam.fov,
+    };
+
+    let mut b = SceneBuilder::new();
+    if let Some(bg) = file.background {
+        let ctx = format!("{name}: [background] ({})", at(bg.span()));
+        b.set_background(radiance(
+            bg.into_inner().radiance,
+            &format!("{ctx}: radiance"),
+        )?);
+    }
+    let mut material_ids = BTreeMap::new();
+    for (mname, m) in &file.materials {
+        let ctx = format!("{name}: materials.{mname} ({})", at(m.span()));
+        let mat = match m.get_ref() {
+            MaterialSection::Diffuse { albedo } => {
+                let a = radiance(*albedo, &format!("{ctx}: albedo"))?;
+                if a.max_element() > 1.0 {
+                    return Err(SceneError(format!("{ctx}: albedo {albedo:?} must be <= 1 (a surface cannot reflect more than it receives)")));
+                }
+                Material::Diffuse { albedo: a }
+            }
+        };
+        material_ids.insert(mname.clone(), b.add_material(mat));
+    }
+    let lookup = |m: &Option<String>,
+                  emissive: bool,
+                  ctx: &str,
+                  b: &mut SceneBuilder|
+     -> Result<Option<u32>, SceneError> {
+        match m {
+            Some(n) => material_ids.get(n).copied().map(Some).ok_or_else(|| {
+                let known: Vec<&String> = material_ids.keys().collect();
+                SceneError(format!(
+                    "{ctx}: unknown material '{n}' (defined: {known:?})"
+                ))
+            }),
+            None if emissive => Ok(Some(b.add_material(Material::Diffuse {
+                albedo: Vec3A::ZERO,
+            }))),
+            None => Ok(None),
+        }
+    };
+    let emission_of =
+        |e: Option<[f64; 3]>, two_sided: bool, ctx: &str| -> Result<Option<Emission>, SceneError> {
+            e.map(|e| {
+                radiance(e, &format!("{ctx}: emission")).map(|r| Emission {
+                    radiance: r,
+                    two_sided,
+                })
+            })
+            .transpose()
+        };
+    for (i, shape) in file.shapes.iter().enumerate() {
+        let line = at(shape.span());
+        match shape.get_ref() {
+            ShapeSection::Obj {
+                file: mesh_file,
+                transform,
+                material,
+                emission,
+                two_sided,
+            } => {
+                let ctx = format!("{name}: shapes[{i}] (obj, {line})");
+                let world_from_object = match transform {
+                    Some(t) => transform_matrix(t, &ctx)?,
+                    None => DMat4::IDENTITY,
+                };
+                let material = lookup(material, false, &ctx, &mut b)?;
+                let emission = emission_of(*emission, *two_sided, &ctx)?;
+                let opts = ObjOptions {
+                    context: &ctx,
+                    world_from_object,
+                    material,
+                    emission,
+                    two_sided: *two_sided,
+                };
+                load_obj(&mut b, &base.join(mesh_file), &opts)?;
+            }
+            ShapeSection::Quad {
+                corner,
+                edge1,
+                edge2,
+                material,
+                emission,
+                two_sided,
+            } => {
+                let ctx = format!("{name}: shapes[{i}] (quad, {line})");
+                let emission = emission_of(*emission, *two_sided, &ctx)?;
+                let material =
+                    lookup(material, emission.is_some(), &ctx, &mut b)?.ok_or_else(|| {
+                        SceneError(format!("{ctx}: needs a material (or an emission)"))
+                    })?;
+                let (c, e1, e2) = (
+                    finite3(*corner, &ctx)?,
+                    finite3(*edge1, &ctx)?,
+                    finite3(*edge2, &ctx)?,
+                );
+                b.add_quad(&ctx, c, e1, e2, material, emission)?;
+            }
+            ShapeSection::Sphere {
+                center,
+                radius,
+                material,
+                emission,
+                two_sided,
+            } => {
+                let ctx = format!("{name}: shapes[{i}] (sphere, {line})");
+                let emission = emission_of(*emission, *two_sided, &ctx)?;
+                let material =
+                    lookup(material, emission.is_some(), &ctx, &mut b)?.ok_or_else(|| {
+                        SceneError(format!("{ctx}: needs a material (or an emission)"))
+                    })?;
+                b.add_sphere(&ctx, finite3(*center, &ctx)?, *radius, material, emission)?;
+            }
+        }
+    }
+    b.build(camera, s)
+        .map_err(|e| SceneError(format!("{name}: {}", e.0)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+[camera]
+position = [0, 0, -5]
+look_at = [0, 0, 0]
+fov = 40
+resolution = [16, 16]
+
+[materials.white]
+type = "diffuse"
+albedo = [0.5, 0.5, 0.5]
+
+[[shapes]]
+type = "sphere"
+center = [0, 0, 0]
+radius = 1
+material = "white"
+"#;
+
+    fn parse(src: &str) -> Result<Scene, SceneError> {
+        parse_scene(src, "test.toml", Path::new("."), &Overrides::default())
+    }
+
+    #[test]
+    fn minimal_scene_parses_with_defaults() {
+        let s = parse(MINIMAL).unwrap();
+        assert_eq!(s.settings.width, 16);
+        assert_eq!(s.settings.spp, RenderSettings::default().spp);
+        assert_eq!(s.spheres.len(), 1);
+        assert!(!s.features.emitters && !s.features.background);
+    }
+
+    #[test]
+    fn errors_name_file_element_and_line() {
+        let bad_radius = MINIMAL.replace("radius = 1", "radius = -2");
+        let e = parse(&bad_radius).unwrap_err().0;
+        assert!(
+            e.contains("test.toml")
+                && e.contains("shapes[0]")
+                && e.contains("line 14")
+                && e.contains("radius"),
+            "{e}"
+        );
+
+        let unknown = MINIMAL.replace("material = \"white\"", "material = \"chalk\"");
+        let e = parse(&unknown).unwrap_err().0;
+        assert!(e.contains("unknown material 'chalk'"), "{e}");
+
+        let typo = MINIMAL.replace("radius = 1", "radius = 1\nradious = 2");
+        let e = parse(&typo).unwrap_err().0;
+        assert!(
+            e.contains("test.toml (line") && e.contains("radious"),
+            "{e}"
+        );
+
+        let nan = MINIMAL.replace("albedo = [0.5, 0.5, 0.5]", "albedo = [nan, 0.5, 0.5]");
+        let e = parse(&nan).unwrap_err().0;
+        assert!(e.contains("materials.white") && e.contains("albedo"), "{e}");
+
+        let too_bright = MINIMAL.replace("albedo = [0.5, 0.5, 0.5]", "albedo = [1.5, 0.5, 0.5]");
+        assert!(parse(&too_bright).unwrap_err().0.contains("<= 1"));
+
+        let zero_res = MINIMAL.replace("[16, 16]", "[0, 16]");
+        assert!(parse(&zero_res).unwrap_err().0.contains("zero side"));
+
+        let mut spp0 = MINIMAL.to_string();
+        spp0.push_str("\n[render]\nspp = 0\n");
+        assert!(parse(&spp0).unwrap_err().0.contains("spp is 0"));
+
+        let missing_mesh = format!("{MINIMAL}\n[[shapes]]\ntype = \"obj\"\nfile = \"nope.obj\"\n");
+        let e = parse(&missing_mesh).unwrap_err().0;
+        assert!(e.contains("shapes[1]") && e.contains("nope.obj"), "{e}");
+
+        let parallel_up =
+            MINIMAL.replace("look_at = [0, 0, 0]", "look_at = [0, 0, 0]\nup = [0, 0, 1]");
+        assert!(parse(&parallel_up).unwrap_err().0.contains("parallel"));
+    }
+
+    #[test]
+    fn overrides_beat_the_file() {
+        let o = Overrides {
+            spp: Some(3),
+            max_depth: Some(-1),
+            width: Some(8),
+            ..Default::default()
+        };
+        let s = parse_scene(MINIMAL, "t", Path::new("."), &o).unwrap();
+        assert_eq!(
+            (
+                s.settings.spp,
+                s.settings.max_depth,
+                s.settings.width,
+                s.settings.height
+            ),
+            (3, None, 8, 16)
+        );
+        let o = Overrides {
+            max_depth: Some(-7),
+            ..Default::default()
+        };
+        assert!(parse_scene(MINIMAL, "t", Path::new("."), &o).is_err());
+    }
+}

@@ -1,0 +1,145 @@
+//! OBJ/MTL loading through tobj: positions, vertex normals, and MTL materials (Kd -> diffuse albedo,
+//! Ke -> emission). Reads the OBJ and MTL files; writes triangles into a `SceneBuilder`.
+
+use super::{Emission, SceneBuilder, SceneError};
+use crate::materials::Material;
+use glam::{DMat4, DVec3, Vec3A};
+use std::path::Path;
+
+/// What to do with an OBJ shape.
+pub struct ObjOptions<'a> {
+    /// `file: shapes[i] (line n)`, used in messages.
+    pub context: &'a str,
+    pub world_from_object: DMat4,
+    /// Overrides the MTL materials when set.
+    pub material: Option<u32>,
+    /// Overrides the MTL emission when set.
+    pub emission: Option<Emission>,
+    pub two_sided: bool,
+}
+
+/// Loads `path` into `builder`; returns the number of triangles kept.
+pub fn load_obj(
+    builder: &mut SceneBuilder,
+    path: &Path,
+    opts: &ObjOptions,
+) -> Result<usize, SceneError> {
+    let ctx = opts.context;
+    if !path.is_file() {
+        return Err(SceneError(format!(
+            "{ctx}: mesh file '{}' does not exist or is not a file",
+            path.display()
+        )));
+    }
+    let load = tobj::LoadOptions {
+        triangulate: true,
+        single_index: true,
+        ignore_points: true,
+        ignore_lines: true,
+    };
+    let (models, materials) = tobj::load_obj(path, &load)
+        .map_err(|e| SceneError(format!("{ctx}: cannot load mesh '{}': {e}", path.display())))?;
+    let mtl = match materials {
+        Ok(m) => m,
+        Err(e) => {
+            if opts.material.is_none() && models.iter().any(|m| m.mesh.material_id.is_some()) {
+                builder.warnings.push(format!(
+                    "{ctx}: cannot load the MTL of '{}' ({e}); its faces use the default grey diffuse material",
+                    path.display()
+                ));
+            }
+            Vec::new()
+        }
+    };
+    // Map each MTL material to a scene material, validating its numbers.
+    let mut mtl_ids = Vec::with_capacity(mtl.len());
+    let mut mtl_emission = Vec::with_capacity(mtl.len());
+    for m in &mtl {
+        let kd = m.diffuse.unwrap_or([0.8, 0.8, 0.8]);
+        let albedo = checked_rgb(kd, &format!("{ctx}: MTL material '{}' Kd", m.name))?;
+        if albedo.max_element() > 1.0 {
+            builder.warnings.push(format!(
+                "{ctx}: MTL material '{}' has Kd {kd:?} above 1; it reflects more than it receives",
+                m.name
+            ));
+        }
+        mtl_ids.push(builder.add_material(Material::Diffuse { albedo }));
+        let ke = match m.emissive {
+            Some(ke) => checked_rgb(ke, &format!("{ctx}: MTL material '{}' Ke", m.name))?,
+            None => Vec3A::ZERO,
+        };
+        mtl_emission.push((ke.max_element() > 0.0).then_some(Emission {
+            radiance: ke,
+            two_sided: opts.two_sided,
+        }));
+    }
+    let default_material = builder.add_material(Material::Diffuse {
+        albedo: Vec3A::splat(0.8),
+    });
+    let normal_from = opts.world_from_object.inverse().transpose();
+    let mut kept = 0;
+    for model in &models {
+        let mesh = &model.mesh;
+        let positions: Vec<DVec3> = mesh
+            .positions
+            .chunks_exact(3)
+            .map(|p| {
+                opts.world_from_object.transform_point3(DVec3::new(
+                    p[0] as f64,
+                    p[1] as f64,
+                    p[2] as f64,
+                ))
+            })
+            .collect();
+        let normals: Option<Vec<Vec3A>> =
+            (mesh.normals.len() == mesh.positions.len() && !mesh.normals.is_empty()).then(|| {
+                mesh.normals
+                    .chunks_exact(3)
+                    .map(|n| {
+                        let w = normal_from
+                            .transform_vector3(DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64))
+                            .normalize_or_zero();
+                        Vec3A::new(w.x as f32, w.y as f32, w.z as f32)
+                    })
+                    .collect()
+            });
+        let (material, mut emission) = match (opts.material, mesh.material_id) {
+            (Some(m), _) => (m, None),
+            (None, Some(id)) if id < mtl_ids.len() => (mtl_ids[id], mtl_emission[id]),
+            _ => (default_material, None),
+        };
+        if opts.emission.is_some() {
+            emission = opts.emission;
+        } else if opts.material.is_some() {
+            emission = mesh
+                .material_id
+                .and_then(|id| mtl_emission.get(id).copied().flatten());
+        }
+        let source = format!("{ctx}: '{}' object '{}'", path.display(), model.name);
+        kept += builder.add_mesh(
+            &source,
+            &positions,
+            &mesh.indices,
+            normals.as_deref(),
+            material,
+            emission,
+        )?;
+    }
+    if kept == 0 {
+        builder.warnings.push(format!(
+            "{ctx}: mesh '{}' has no usable triangles",
+            path.display()
+        ));
+    }
+    Ok(kept)
+}
+
+fn checked_rgb(c: [f32; 3], what: &str) -> Result<Vec3A, SceneError> {
+    if c.iter().all(|x| x.is_finite() && *x >= 0.0) {
+        Ok(Vec3A::from(c))
+    } else {
+        Err(SceneError(format!(
+            "{what} is {c:?}: values must be finite and >= 0"
+        )))
+    }
+}

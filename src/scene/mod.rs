@@ -1,0 +1,553 @@
+//! The scene as the renderer sees it: primitives (triangles, then spheres), materials, emitters,
+//! background, camera, settings and the BVH, plus the feature set the render plan is built from.
+//! `SceneBuilder` collects geometry in f64 world units and, at `build`, moves it into a normalised
+//! frame (centred, scaled by a power of two to unit size) so that offsets, BVH node epsilons and
+//! error bounds behave the same at any scene scale or position.
+
+pub mod camera;
+pub mod file;
+pub mod lights;
+pub mod mesh;
+
+use crate::bvh::{Accel, BvhPrimitive, Hit};
+use crate::geometry::{sphere_surface, triangle_double_area, triangle_surface, SurfacePoint};
+use crate::materials::{Material, MaterialKind};
+pub use camera::Camera;
+use glam::{DVec3, Vec3A};
+pub use lights::{Emitter, EmitterShape, LightSet};
+use std::fmt;
+
+/// Render settings, after the scene file and command-line overrides are merged.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSettings {
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    /// Scattering events per path (pbrt's convention: 0 = emitters seen directly, 1 = direct light).
+    /// `None` = no limit (Russian roulette alone ends paths).
+    pub max_depth: Option<u32>,
+    /// First depth at which Russian roulette may end a path.
+    pub rr_start_depth: u32,
+    pub seed: u64,
+    /// Paths per wave (per worker task).
+    pub wave_size: usize,
+    /// Worker threads; 0 = all cores.
+    pub threads: usize,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings {
+            width: 512,
+            height: 512,
+            spp: 16,
+            max_depth: Some(7),
+            rr_start_depth: 5,
+            seed: 0,
+            wave_size: 4096,
+            threads: 0,
+        }
+    }
+}
+
+/// Largest accepted image side and sample count; beyond these a render cannot finish or fit memory.
+pub const MAX_RESOLUTION: u32 = 65_536;
+pub const MAX_PIXELS: u64 = 1 << 28;
+/// Depth cap that `None` (unlimited) still respects, so a path in a lossless box ends.
+pub const DEPTH_HARD_LIMIT: u32 = 65_536;
+
+impl RenderSettings {
+    /// Refuses settings no render can honour, naming the field.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.width == 0 || self.height == 0 {
+            return Err(format!(
+                "resolution {}x{} has a zero side",
+                self.width, self.height
+            ));
+        }
+        if self.width > MAX_RESOLUTION
+            || self.height > MAX_RESOLUTION
+            || (self.width as u64 * self.height as u64) > MAX_PIXELS
+        {
+            return Err(format!(
+                "resolution {}x{} is too large (at most {MAX_RESOLUTION} per side and {MAX_PIXELS} pixels)",
+                self.width, self.height
+            ));
+        }
+        if self.spp == 0 {
+            return Err("spp is 0: at least one sample per pixel is needed".into());
+        }
+        if let Some(d) = self.max_depth {
+            if d > DEPTH_HARD_LIMIT {
+                return Err(format!(
+                    "max_depth {d} exceeds the limit {DEPTH_HARD_LIMIT} (use -1 for unlimited)"
+                ));
+            }
+        }
+        if self.wave_size == 0 || self.wave_size > (1 << 24) {
+            return Err(format!(
+                "wave_size {} must be in 1..=16777216",
+                self.wave_size
+            ));
+        }
+        Ok(())
+    }
+
+    pub fn depth_limit(&self) -> u32 {
+        self.max_depth.unwrap_or(DEPTH_HARD_LIMIT)
+    }
+}
+
+/// What the scene contains; the render plan runs only the work these call for.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Features {
+    /// Emissive primitives exist: next-event estimation, shadow rays and MIS on emitter hits.
+    pub emitters: bool,
+    /// A non-black background: escaped rays gather radiance.
+    pub background: bool,
+    pub triangles: bool,
+    pub spheres: bool,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct CameraDesc {
+    pub position: DVec3,
+    pub look_at: DVec3,
+    pub up: DVec3,
+    pub fov_y_degrees: f64,
+}
+
+/// A scene error: what is wrong and where (file, element, line where known).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneError(pub String);
+
+impl fmt::Display for SceneError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Emission {
+    pub radiance: Vec3A,
+    pub two_sided: bool,
+}
+
+/// Collects a scene in world units; `build` validates, normalises and builds the BVH.
+#[derive(Default)]
+pub struct SceneBuilder {
+    tris: Vec<[DVec3; 3]>,
+    tri_normals: Vec<Option<[Vec3A; 3]>>,
+    tri_material: Vec<u32>,
+    tri_emission: Vec<Option<Emission>>,
+    spheres: Vec<(DVec3, f64, u32, Option<Emission>)>,
+    materials: Vec<Material>,
+    background: Vec3A,
+    pub warnings: Vec<String>,
+}
+
+impl SceneBuilder {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    pub fn add_material(&mut self, m: Material) -> u32 {
+        if let Some(i) = self.materials.iter().position(|x| *x == m) {
+            return i as u32;
+        }
+        self.materials.push(m);
+        (self.materials.len() - 1) as u32
+    }
+
+    pub fn set_background(&mut self, radiance: Vec3A) {
+        self.background = radiance;
+    }
+
+    /// Adds an indexed triangle mesh. Triangles with non-finite or repeated vertices, or zero
+    /// area, are skipped and counted in one warning naming `source`. Non-finite or zero vertex
+    /// normals fall back to the face normal. Returns the number of triangles kept.
+    pub fn add_mesh(
+        &mut self,
+        source: &str,
+        positions: &[DVec3],
+        indices: &[u32],
+        normals: Option<&[Vec3A]>,
+        material: u32,
+        emission: Option<Emission>,
+    ) -> Result<usize, SceneError> {
+        if indices.len() % 3 != 0 {
+            return Err(SceneError(format!(
+                "{source}: index count {} is not a multiple of 3",
+                indices.len()
+            )));
+        }
+        let (mut non_finite, mut degenerate, mut kept) = (0usize, 0usize, 0usize);
+        for (ti, tri) in indices.chunks_exact(3).enumerate() {
+            let mut v = [DVec3::ZERO; 3];
+            for k in 0..3 {
+                let i = tri[k] as usize;
+                if i >= positions.len() {
+                    return Err(SceneError(format!(
+                        "{source}: triangle {ti} refers to vertex {i}, but the mesh has {} vertices",
+                        positions.len()
+                    )));
+                }
+                v[k] = positions[i];
+            }
+            if !v.iter().all(|p| p.is_finite()) {
+                non_finite += 1;
+                continue;
+            }
+            let area2 = (v[1] - v[0]).cross(v[2] - v[0]).length();
+            let scale = v
+                .iter()
+                .map(|p| p.abs().max_element())
+                .fold(0.0, f64::max)
+                .max(1e-300);
+            // f32 cannot resolve an area below its precision at this magnitude: skip it.
+            if !(area2 > scale * scale * 1e-12) {
+                degenerate += 1;
+                continue;
+            }
+            let n = normals.and_then(|ns| {
+                let vn = [
+                    ns.get(tri[0] as usize)?,
+                    ns.get(tri[1] as usize)?,
+                    ns.get(tri[2] as usize)?,
+                ];
+                vn.iter()
+                    .all(|n| n.is_finite() && n.length_squared() > 0.0)
+                    .then(|| [vn[0].normalize(), vn[1].normalize(), vn[2].normalize()])
+            });
+            self.tris.push(v);
+            self.tri_normals.push(n);
+            self.tri_material.push(material);
+            self.tri_emission.push(emission);
+            kept += 1;
+        }
+        if non_finite > 0 {
+            self.warnings.push(format!(
+                "{source}: skipped {non_finite} triangle(s) with NaN or infinite coordinates"
+            ));
+        }
+        if degenerate > 0 {
+            self.warnings.push(format!(
+                "{source}: skipped {degenerate} degenerate (zero-area or collinear) triangle(s)"
+            ));
+        }
+        Ok(kept)
+    }
+
+    /// A parallelogram corner, corner + edge1, corner + edge1 + edge2, corner + edge2; its normal is
+    /// edge1 x edge2 (the side a one-sided emitter lights).
+    pub fn add_quad(
+        &mut self,
+        source: &str,
+        corner: DVec3,
+        edge1: DVec3,
+        edge2: DVec3,
+        material: u32,
+        emission: Option<Emission>,
+    ) -> Result<(), SceneError> {
+        let p = [
+            corner,
+            corner + edge1,
+            corner + edge1 + edge2,
+            corner + edge2,
+        ];
+        if !p.iter().all(|x| x.is_finite()) {
+            return Err(SceneError(format!(
+                "{source}: corner and edges must be finite"
+            )));
+        }
+        if edge1.cross(edge2).length() <= 0.0 {
+            return Err(SceneError(format!(
+                "{source}: edge1 and edge2 are parallel or zero: the quad has no area"
+            )));
+        }
+        let kept = self.add_mesh(source, &p, &[0, 1, 2, 0, 2, 3], None, material, emission)?;
+        if kept != 2 {
+            return Err(SceneError(format!(
+                "{source}: the quad is too thin to represent"
+            )));
+        }
+        Ok(())
+    }
+
+    pub fn add_sphere(
+        &mut self,
+        source: &str,
+        center: DVec3,
+        radius: f64,
+        material: u32,
+        emission: Option<Emission>,
+    ) -> Result<(), SceneError> {
+        if !center.is_finite() {
+            return Err(SceneError(format!("{source}: center must be finite")));
+        }
+        if !(radius > 0.0 && radius.is_finite()) {
+            return Err(SceneError(format!(
+                "{source}: radius must be a finite number > 0, got {radius}"
+            )));
+        }
+        self.spheres.push((center, radius, material, emission));
+        Ok(())
+    }
+
+    pub fn build(
+        mut self,
+        camera: CameraDesc,
+        settings: RenderSettings,
+    ) -> Result<Scene, SceneError> {
+        settings.validate().map_err(SceneError)?;
+        validate_camera(&camera)?;
+        // Normalising frame: centre the geometry, scale it by a power of two to unit size.
+        let mut lo = DVec3::splat(f64::INFINITY);
+        let mut hi = DVec3::splat(f64::NEG_INFINITY);
+        for t in &self.tris {
+            for p in t {
+                lo = lo.min(*p);
+                hi = hi.max(*p);
+            }
+        }
+        for (c, r, ..) in &self.spheres {
+            lo = lo.min(*c - *r);
+            hi = hi.max(*c + *r);
+        }
+        let (center, scale) = if lo.x <= hi.x {
+            let extent = (hi - lo).max_element();
+            let scale = if extent > 0.0 {
+                (2.0f64).powi(-(extent.log2().round() as i32))
+            } else {
+                1.0
+            };
+            ((lo + hi) * 0.5, scale)
+        } else {
+            (DVec3::ZERO, 1.0)
+        };
+        let to_local = |p: DVec3| -> Vec3A {
+            let q = (p - center) * scale;
+            Vec3A::new(q.x as f32, q.y as f32, q.z as f32)
+        };
+
+        let n_tris = self.tris.len();
+        let mut tri_verts = Vec::with_capacity(n_tris);
+        let mut tri_normals = Vec::with_capacity(n_tris);
+        let mut prims = Vec::with_capacity(n_tris + self.spheres.len());
+        let mut prim_material = Vec::with_capacity(n_tris + self.spheres.len());
+        let mut prim_emitter = Vec::with_capacity(n_tris + self.spheres.len());
+        let mut emitters = Vec::new();
+        let mut dropped_after_rounding = 0;
+        let mut zero_power = 0;
+        for (i, t) in self.tris.iter().enumerate() {
+            let v = [to_local(t[0]), to_local(t[1]), to_local(t[2])];
+            if triangle_double_area(&v) <= 0.0
+                || (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero() == Vec3A::ZERO
+            {
+                dropped_after_rounding += 1;
+                continue;
+            }
+            let id = tri_verts.len() as u32;
+            let n_face = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
+            tri_verts.push(v);
+            tri_normals.push(self.tri_normals[i].unwrap_or([n_face; 3]));
+            prims.push(BvhPrimitive::Triangle(v));
+            prim_material.push(self.tri_material[i]);
+            prim_emitter.push(push_emitter(
+                &mut emitters,
+                &mut zero_power,
+                EmitterShape::Triangle(v),
+                self.tri_emission[i],
+            ));
+            let _ = id;
+        }
+        if dropped_after_rounding > 0 {
+            self.warnings.push(format!(
+                "skipped {dropped_after_rounding} triangle(s) that became degenerate in f32"
+            ));
+        }
+        let mut spheres = Vec::with_capacity(self.spheres.len());
+        for &(c, r, material, emission) in &self.spheres {
+            let (c, r) = (to_local(c), (r * scale) as f32);
+            if !(r > 0.0 && r.is_finite()) {
+                return Err(SceneError(format!(
+                    "sphere of radius {r} cannot be represented in f32"
+                )));
+            }
+            spheres.push((c, r));
+            prims.push(BvhPrimitive::Sphere {
+                center: c,
+                radius: r,
+            });
+            prim_material.push(material);
+            prim_emitter.push(push_emitter(
+                &mut emitters,
+                &mut zero_power,
+                EmitterShape::Sphere {
+                    center: c,
+                    radius: r,
+                },
+                emission,
+            ));
+        }
+        if zero_power > 0 {
+            self.warnings.push(format!(
+                "{zero_power} emissive primitive(s) have zero power and are not lights"
+            ));
+        }
+        if self.materials.is_empty() {
+            self.materials.push(Material::Diffuse {
+                albedo: Vec3A::ZERO,
+            });
+        }
+        let lights = LightSet::new(emitters);
+        let features = Features {
+            emitters: !lights.is_empty(),
+            background: self.background.max_element() > 0.0,
+            triangles: !tri_verts.is_empty(),
+            spheres: !spheres.is_empty(),
+        };
+        if prims.is_empty() {
+            self.warnings.push("the scene has no geometry".into());
+        }
+        if !features.emitters && !features.background {
+            self.warnings.push("the scene has no light (no emitter and a black background): the image will be black".into());
+        }
+        let accel = Accel::build(&prims);
+        let cam = Camera::look_at(
+            to_local(camera.position),
+            to_local(camera.position) + to_f32(camera.look_at - camera.position).normalize(),
+            to_f32(camera.up),
+            camera.fov_y_degrees as f32,
+            settings.width,
+            settings.height,
+        );
+        Ok(Scene {
+            camera: cam,
+            camera_desc: camera,
+            settings,
+            materials: self.materials,
+            tri_verts,
+            tri_normals,
+            spheres,
+            prim_material,
+            prim_emitter,
+            lights,
+            background: self.background,
+            accel,
+            features,
+            world_center: center,
+            world_scale: scale,
+            warnings: self.warnings,
+        })
+    }
+}
+
+fn to_f32(v: DVec3) -> Vec3A {
+    Vec3A::new(v.x as f32, v.y as f32, v.z as f32)
+}
+
+fn push_emitter(
+    emitters: &mut Vec<Emitter>,
+    zero_power: &mut usize,
+    shape: EmitterShape,
+    emission: Option<Emission>,
+) -> u32 {
+    match emission {
+        Some(e) if e.radiance.max_element() > 0.0 => {
+            let em = Emitter::new(shape, e.radiance, e.two_sided);
+            if !(em.power() > 0.0 && em.power().is_finite()) {
+                *zero_power += 1;
+                return NO_EMITTER;
+            }
+            emitters.push(em);
+            (emitters.len() - 1) as u32
+        }
+        _ => NO_EMITTER,
+    }
+}
+
+fn validate_camera(c: &CameraDesc) -> Result<(), SceneError> {
+    if !(c.position.is_finite() && c.look_at.is_finite() && c.up.is_finite()) {
+        return Err(SceneError(
+            "camera: position, look_at and up must be finite".into(),
+        ));
+    }
+    let forward = c.look_at - c.position;
+    if forward.length() == 0.0 {
+        return Err(SceneError(
+            "camera: look_at equals position, so there is no view direction".into(),
+        ));
+    }
+    if forward.normalize().cross(c.up.normalize_or_zero()).length() < 1e-6 {
+        return Err(SceneError(
+            "camera: up is zero or parallel to the view direction".into(),
+        ));
+    }
+    if !(c.fov_y_degrees > 0.0 && c.fov_y_degrees < 180.0) {
+        return Err(SceneError(format!(
+            "camera: fov must be in (0, 180) degrees, got {}",
+            c.fov_y_degrees
+        )));
+    }
+    Ok(())
+}
+
+pub const NO_EMITTER: u32 = u32::MAX;
+
+pub struct Scene {
+    pub camera: Camera,
+    pub camera_desc: CameraDesc,
+    pub settings: RenderSettings,
+    pub materials: Vec<Material>,
+    /// Triangle vertices and vertex normals in the normalised frame; primitive id = index.
+    pub tri_verts: Vec<[Vec3A; 3]>,
+    pub tri_normals: Vec<[Vec3A; 3]>,
+    /// Spheres (centre, radius); primitive id = tri_verts.len() + index.
+    pub spheres: Vec<(Vec3A, f32)>,
+    pub prim_material: Vec<u32>,
+    pub prim_emitter: Vec<u32>,
+    pub lights: LightSet,
+    pub background: Vec3A,
+    pub accel: Accel,
+    pub features: Features,
+    /// The normalising frame: local = (world - world_center) * world_scale.
+    pub world_center: DVec3,
+    pub world_scale: f64,
+    pub warnings: Vec<String>,
+}
+
+impl Scene {
+    /// The surface point of a closest hit of the ray (origin, unit dir).
+    #[inline(always)]
+    pub fn surface(&self, hit: &Hit, origin: Vec3A, dir: Vec3A) -> SurfacePoint {
+        let prim = hit.prim as usize;
+        if prim < self.tri_verts.len() {
+            triangle_surface(
+                &self.tri_verts[prim],
+                &self.tri_normals[prim],
+                hit.b1,
+                hit.b2,
+            )
+        } else {
+            let (c, r) = self.spheres[prim - self.tri_verts.len()];
+            sphere_surface(c, r, origin + dir * hit.t)
+        }
+    }
+
+    pub fn material_kinds(&self) -> Vec<MaterialKind> {
+        let mut kinds: Vec<MaterialKind> = Vec::new();
+        for m in &self.materials {
+            if !kinds.contains(&m.kind()) {
+                kinds.push(m.kind());
+            }
+        }
+        kinds
+    }
+
+    pub fn primitive_count(&self) -> usize {
+        self.prim_material.len()
+    }
+}

@@ -1,0 +1,37 @@
+//! Stage `generate_camera_rays`: one primary ray per pixel of the wave for one sample index.
+//! Reads the camera, the wave's pixel range and sample index; writes a fresh `PathQueue`.
+
+use super::queues::{PathItem, PathQueue};
+use crate::sampling::{path_key, sample_1d, Dim};
+use crate::scene::Camera;
+use glam::Vec2;
+
+#[inline(never)]
+pub fn generate_camera_rays(
+    camera: &Camera,
+    seed: u64,
+    sample: u32,
+    first_pixel: u32,
+    count: u32,
+    paths: &mut PathQueue,
+) {
+    paths.clear();
+    let width = camera.width;
+    let o = camera.origin;
+    for slot in 0..count {
+        let pixel = first_pixel + slot;
+        let key = path_key(seed, pixel, sample);
+        let (x, y) = (pixel % width, pixel / width);
+        let film = Vec2::new(
+            x as f32 + sample_1d(key, 0, Dim::FILM_X),
+            y as f32 + sample_1d(key, 0, Dim::FILM_Y),
+        );
+        let d = camera.direction(film);
+        paths.push(PathItem {
+            slot,
+            key,
+            origin: [o.x, o.y, o.z],
+            dir: [d.x, d.y, d.z],
+        });
+    }
+}

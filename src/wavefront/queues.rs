@@ -1,0 +1,317 @@
+//! Structure-of-arrays queues: one column per field, allocated once per worker and reused for every
+//! wave. `PathQueue` holds live paths (their next ray and throughput), `HitQueue` the closest hits
+//! index-aligned with it, `ShadowQueue` the light samples awaiting a visibility test.
+
+/// Marks a miss in `HitQueue::prim`.
+pub const NO_HIT: u32 = u32::MAX;
+
+/// Live paths of one wave, densely packed in a stable order (ascending pixel).
+#[derive(Default, Clone)]
+pub struct PathQueue {
+    /// Wave-local pixel slot (index into the wave's radiance buffer).
+    pub slot: Vec<u32>,
+    /// Random-number key of (seed, pixel, sample).
+    pub key: Vec<u64>,
+    pub origin_x: Vec<f32>,
+    pub origin_y: Vec<f32>,
+    pub origin_z: Vec<f32>,
+    pub dir_x: Vec<f32>,
+    pub dir_y: Vec<f32>,
+    pub dir_z: Vec<f32>,
+    pub beta_r: Vec<f32>,
+    pub beta_g: Vec<f32>,
+    pub beta_b: Vec<f32>,
+    /// Solid-angle pdf of the BSDF sample that produced the ray; infinity for camera rays (and,
+    /// later, delta lobes), which makes the MIS weight of an emitter hit 1.
+    pub prev_pdf: Vec<f32>,
+    /// Written by shade: does the path continue?
+    pub alive: Vec<bool>,
+}
+
+/// One path, as pushed by the generate stage.
+#[derive(Clone, Copy, Debug)]
+pub struct PathItem {
+    pub slot: u32,
+    pub key: u64,
+    pub origin: [f32; 3],
+    pub dir: [f32; 3],
+}
+
+impl PathQueue {
+    pub fn with_capacity(n: usize) -> Self {
+        let f = || Vec::<f32>::with_capacity(n);
+        PathQueue {
+            slot: Vec::with_capacity(n),
+            key: Vec::with_capacity(n),
+            origin_x: f(),
+            origin_y: f(),
+            origin_z: f(),
+            dir_x: f(),
+            dir_y: f(),
+            dir_z: f(),
+            beta_r: f(),
+            beta_g: f(),
+            beta_b: f(),
+            prev_pdf: f(),
+            alive: Vec::with_capacity(n),
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.slot.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.slot.is_empty()
+    }
+
+    pub fn clear(&mut self) {
+        self.slot.clear();
+        self.key.clear();
+        for c in self.f32_columns_mut() {
+            c.clear();
+        }
+        self.alive.clear();
+    }
+
+    fn f32_columns_mut(&mut self) -> [&mut Vec<f32>; 10] {
+        [
+            &mut self.origin_x,
+            &mut self.origin_y,
+            &mut self.origin_z,
+            &mut self.dir_x,
+            &mut self.dir_y,
+            &mut self.dir_z,
+            &mut self.beta_r,
+            &mut self.beta_g,
+            &mut self.beta_b,
+            &mut self.prev_pdf,
+        ]
+    }
+
+    /// Appends a fresh camera path: beta = 1, prev_pdf = infinity, alive.
+    #[inline(always)]
+    pub fn push(&mut self, p: PathItem) {
+        self.slot.push(p.slot);
+        self.key.push(p.key);
+        self.origin_x.push(p.origin[0]);
+        self.origin_y.push(p.origin[1]);
+        self.origin_z.push(p.origin[2]);
+        self.dir_x.push(p.dir[0]);
+        self.dir_y.push(p.dir[1]);
+        self.dir_z.push(p.dir[2]);
+        self.beta_r.push(1.0);
+        self.beta_g.push(1.0);
+        self.beta_b.push(1.0);
+        self.prev_pdf.push(f32::INFINITY);
+        self.alive.push(true);
+    }
+
+    /// Drops every path whose `alive` flag is false, keeping the survivors' order; returns the
+    /// number kept. In place: the write index never passes the read index.
+    pub fn compact(&mut self) -> usize {
+        let n = self.len();
+        let mut w = 0;
+        for r in 0..n {
+            if self.alive[r] {
+                if w != r {
+                    self.slot[w] = self.slot[r];
+                    self.key[w] = self.key[r];
+                    self.origin_x[w] = self.origin_x[r];
+                    self.origin_y[w] = self.origin_y[r];
+                    self.origin_z[w] = self.origin_z[r];
+                    self.dir_x[w] = self.dir_x[r];
+                    self.dir_y[w] = self.dir_y[r];
+                    self.dir_z[w] = self.dir_z[r];
+                    self.beta_r[w] = self.beta_r[r];
+                    self.beta_g[w] = self.beta_g[r];
+                    self.beta_b[w] = self.beta_b[r];
+                    self.prev_pdf[w] = self.prev_pdf[r];
+                    self.alive[w] = true;
+                }
+                w += 1;
+            }
+        }
+        self.slot.truncate(w);
+        self.key.truncate(w);
+        for c in self.f32_columns_mut() {
+            c.truncate(w);
+        }
+        self.alive.truncate(w);
+        w
+    }
+
+    /// Bytes held by the columns (capacity, not length).
+    pub fn bytes(&self) -> usize {
+        self.slot.capacity() * 4
+            + self.key.capacity() * 8
+            + self.origin_x.capacity() * 4 * 10
+            + self.alive.capacity()
+    }
+}
+
+/// Closest hits, index-aligned with a `PathQueue`.
+#[derive(Default, Clone)]
+pub struct HitQueue {
+    pub t: Vec<f32>,
+    /// Primitive id, or `NO_HIT`.
+    pub prim: Vec<u32>,
+    pub b1: Vec<f32>,
+    pub b2: Vec<f32>,
+}
+
+impl HitQueue {
+    pub fn with_capacity(n: usize) -> Self {
+        HitQueue {
+            t: Vec::with_capacity(n),
+            prim: Vec::with_capacity(n),
+            b1: Vec::with_capacity(n),
+            b2: Vec::with_capacity(n),
+        }
+    }
+
+    /// Sets the length to `n` (contents are overwritten by the intersect stage).
+    pub fn resize(&mut self, n: usize) {
+        self.t.resize(n, 0.0);
+        self.prim.resize(n, NO_HIT);
+        self.b1.resize(n, 0.0);
+        self.b2.resize(n, 0.0);
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.t.capacity() * 16
+    }
+}
+
+/// A shadow ray: origin + t dir for t in (0, SHADOW_TMAX) must be free for `contribution` to reach
+/// the wave-local pixel `slot`.
+#[derive(Clone, Copy, Debug)]
+pub struct ShadowItem {
+    pub origin: [f32; 3],
+    pub dir: [f32; 3],
+    pub contribution: [f32; 3],
+    pub slot: u32,
+}
+
+/// Shadow rays of one bounce, in the order of the paths that spawned them.
+#[derive(Default, Clone)]
+pub struct ShadowQueue {
+    pub origin_x: Vec<f32>,
+    pub origin_y: Vec<f32>,
+    pub origin_z: Vec<f32>,
+    pub dir_x: Vec<f32>,
+    pub dir_y: Vec<f32>,
+    pub dir_z: Vec<f32>,
+    pub contrib_r: Vec<f32>,
+    pub contrib_g: Vec<f32>,
+    pub contrib_b: Vec<f32>,
+    pub slot: Vec<u32>,
+}
+
+/// Shadow rays stop this far short of the (offset) light point, as a fraction of their length.
+pub const SHADOW_TMAX: f32 = 1.0 - 1e-4;
+
+impl ShadowQueue {
+    pub fn with_capacity(n: usize) -> Self {
+        let f = || Vec::<f32>::with_capacity(n);
+        ShadowQueue {
+            origin_x: f(),
+            origin_y: f(),
+            origin_z: f(),
+            dir_x: f(),
+            dir_y: f(),
+            dir_z: f(),
+            contrib_r: f(),
+            contrib_g: f(),
+            contrib_b: f(),
+            slot: Vec::with_capacity(n),
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.slot.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.slot.is_empty()
+    }
+
+    pub fn clear(&mut self) {
+        for c in [
+            &mut self.origin_x,
+            &mut self.origin_y,
+            &mut self.origin_z,
+            &mut self.dir_x,
+            &mut self.dir_y,
+            &mut self.dir_z,
+            &mut self.contrib_r,
+            &mut self.contrib_g,
+            &mut self.contrib_b,
+        ] {
+            c.clear();
+        }
+        self.slot.clear();
+    }
+
+    #[inline(always)]
+    pub fn push(&mut self, s: ShadowItem) {
+        self.origin_x.push(s.origin[0]);
+        self.origin_y.push(s.origin[1]);
+        self.origin_z.push(s.origin[2]);
+        self.dir_x.push(s.dir[0]);
+        self.dir_y.push(s.dir[1]);
+        self.dir_z.push(s.dir[2]);
+        self.contrib_r.push(s.contribution[0]);
+        self.contrib_g.push(s.contribution[1]);
+        self.contrib_b.push(s.contribution[2]);
+        self.slot.push(s.slot);
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.slot.capacity() * 40
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn item(slot: u32) -> PathItem {
+        PathItem {
+            slot,
+            key: slot as u64 * 7,
+            origin: [slot as f32, 0.0, 0.0],
+            dir: [0.0, 0.0, 1.0],
+        }
+    }
+
+    #[test]
+    fn compaction_keeps_order_and_drops_exactly_the_dead() {
+        let mut q = PathQueue::with_capacity(100);
+        for i in 0..100 {
+            q.push(item(i));
+            q.beta_g[i as usize] = i as f32;
+        }
+        for i in 0..100 {
+            q.alive[i] = i % 3 == 1 || i == 99;
+        }
+        let expect: Vec<u32> = (0..100).filter(|i| i % 3 == 1 || *i == 99).collect();
+        assert_eq!(q.compact(), expect.len());
+        assert_eq!(q.slot, expect);
+        for (i, &s) in expect.iter().enumerate() {
+            assert_eq!(q.key[i], s as u64 * 7);
+            assert_eq!(q.origin_x[i], s as f32);
+            assert_eq!(q.beta_g[i], s as f32);
+            assert!(q.alive[i]);
+        }
+        // All dead, none dead.
+        q.alive.iter_mut().for_each(|a| *a = false);
+        assert_eq!(q.compact(), 0);
+        assert!(q.is_empty() && q.origin_z.is_empty() && q.prev_pdf.is_empty());
+        for i in 0..5 {
+            q.push(item(i));
+        }
+        assert_eq!(q.compact(), 5);
+        assert_eq!(q.slot, vec![0, 1, 2, 3, 4]);
+    }
+}
