@@ -13,6 +13,9 @@ use obvhs::{
 };
 use std::time::Duration;
 
+/// Relative padding of primitive bounds (about 32 ulps).
+const BOX_PADDING: f32 = 4.0e-6;
+
 /// A primitive as the BVH sees it.
 #[derive(Clone, Copy, Debug)]
 pub enum BvhPrimitive {
@@ -52,13 +55,21 @@ impl Accel {
         debug_assert!(prims[first_sphere as usize..]
             .iter()
             .all(|p| matches!(p, BvhPrimitive::Sphere { .. })));
+        // obvhs's slab tests are not conservative: a ray aimed exactly at a vertex or edge can
+        // graze the boxes of all the triangles sharing it and miss them. Padding every primitive
+        // box by a few ulps of its magnitude keeps such rays inside (see tests/ray_robustness.rs).
         let aabbs: Vec<Aabb> = prims
             .iter()
-            .map(|p| match *p {
-                BvhPrimitive::Triangle(v) => Aabb::from_points(&v),
-                BvhPrimitive::Sphere { center, radius } => {
-                    Aabb::new(center - Vec3A::splat(radius), center + Vec3A::splat(radius))
-                }
+            .map(|p| {
+                let b = match *p {
+                    BvhPrimitive::Triangle(v) => Aabb::from_points(&v),
+                    BvhPrimitive::Sphere { center, radius } => {
+                        Aabb::new(center - Vec3A::splat(radius), center + Vec3A::splat(radius))
+                    }
+                };
+                let magnitude = b.min.abs().max(b.max.abs()).max_element();
+                let pad = Vec3A::splat(magnitude * BOX_PADDING + f32::MIN_POSITIVE);
+                Aabb::new(b.min - pad, b.max + pad)
             })
             .collect();
         let mut core = Duration::ZERO;

@@ -455,7 +455,7 @@ material = "white"
         assert!(
             e.contains("test.toml")
                 && e.contains("shapes[0]")
-                && e.contains("line 14")
+                && e.contains("line 12")
                 && e.contains("radius"),
             "{e}"
         );

@@ -519,6 +519,17 @@ pub struct Scene {
     pub warnings: Vec<String>,
 }
 
+impl fmt::Debug for Scene {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Scene")
+            .field("primitives", &self.primitive_count())
+            .field("emitters", &self.lights.emitters.len())
+            .field("features", &self.features)
+            .field("settings", &self.settings)
+            .finish()
+    }
+}
+
 impl Scene {
     /// The surface point of a closest hit of the ray (origin, unit dir).
     #[inline(always)]

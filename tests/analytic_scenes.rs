@@ -1,0 +1,106 @@
+//! Scenes with a known answer: the closed emitting sphere (Le (1 - a^(D+1)) / (1 - a)) and the white
+//! furnace (a diffuse convex object under a uniform background shows albedo x background).
+
+use std::path::Path;
+use wavepath::{parse_scene, render, Overrides, RenderOptions};
+
+fn closed_sphere(max_depth: i64) -> String {
+    format!(
+        r#"
+[camera]
+position = [0, 0, 0]
+look_at = [0, 0, 1]
+fov = 60
+resolution = [32, 32]
+
+[render]
+spp = 64
+max_depth = {max_depth}
+rr_start_depth = 3
+seed = 11
+
+[materials.grey]
+type = "diffuse"
+albedo = [0.5, 0.5, 0.5]
+
+[[shapes]]
+type = "sphere"
+center = [0, 0, 0]
+radius = 1
+material = "grey"
+emission = [1, 1, 1]
+two_sided = true
+"#
+    )
+}
+
+fn mean_of(src: &str) -> ([f64; 3], f64) {
+    let scene = parse_scene(src, "analytic.toml", Path::new("."), &Overrides::default()).unwrap();
+    let out = render(&scene, &RenderOptions::default());
+    assert_eq!(out.film.nonfinite(), 0);
+    let mean = out.film.image_mean();
+    // Standard error of the image mean from the per-pixel sample variances.
+    let n_px = out.film.pixels.len() as f64;
+    let var: f64 = out
+        .film
+        .pixels
+        .iter()
+        .map(|p| p.variance_of_mean()[1])
+        .sum::<f64>()
+        / (n_px * n_px);
+    (mean, var.sqrt())
+}
+
+#[test]
+fn closed_emitting_sphere_matches_the_truncated_series() {
+    // 65536 samples per case; the measured standard error is printed and must itself be well
+    // below the 1% tolerance, so the tolerance is >= 5 sigma (false-failure rate < 1e-6 per case).
+    for (d, expect) in [(0, 1.0), (1, 1.5), (2, 1.75), (5, 1.968_75), (-1, 2.0)] {
+        let (mean, se) = mean_of(&closed_sphere(d));
+        println!("max_depth {d}: mean {mean:?}, standard error {se:.2e}, expected {expect}");
+        assert!(se < 0.002 * expect, "too noisy to test: se {se}");
+        for c in mean {
+            assert!(
+                (c - expect).abs() < 0.01 * expect,
+                "max_depth {d}: {c} vs {expect}"
+            );
+        }
+    }
+}
+
+#[test]
+fn white_furnace_sphere_shows_its_albedo() {
+    let src = r#"
+[camera]
+position = [0, 0, -4]
+look_at = [0, 0, 0]
+fov = 10
+resolution = [24, 24]
+
+[render]
+spp = 16
+max_depth = -1
+
+[background]
+radiance = [1, 1, 1]
+
+[materials.white]
+type = "diffuse"
+albedo = [0.8, 0.8, 0.8]
+
+[[shapes]]
+type = "sphere"
+center = [0, 0, 0]
+radius = 1
+material = "white"
+"#;
+    let scene = parse_scene(src, "furnace.toml", Path::new("."), &Overrides::default()).unwrap();
+    let out = render(&scene, &RenderOptions::default());
+    // A 10-degree view of a unit sphere at distance 4 is filled by the sphere: every sample sees
+    // it, and every Lambertian bounce off a convex object escapes, so each sample is exactly a.
+    for p in &out.film.pixels {
+        for c in p.mean() {
+            assert!((c - 0.8).abs() < 0.008, "pixel {c}");
+        }
+    }
+}

@@ -1,0 +1,36 @@
+//! The same scene and seed give the same image, bit for bit, on any thread count and wave size.
+
+use std::path::Path;
+use wavepath::{load_scene, render, Overrides, RenderOptions};
+
+fn film_bits(threads: usize, wave_size: usize, seed: u64) -> Vec<u64> {
+    let o = Overrides {
+        spp: Some(4),
+        width: Some(48),
+        height: Some(48),
+        threads: Some(threads),
+        wave_size: Some(wave_size),
+        seed: Some(seed),
+        ..Default::default()
+    };
+    let scene = load_scene(Path::new("scenes/cornell-box.toml"), &o).unwrap();
+    let out = render(&scene, &RenderOptions::default());
+    out.film
+        .pixels
+        .iter()
+        .flat_map(|p| p.sum.iter().chain(&p.sum_sq).map(|x| x.to_bits()))
+        .collect()
+}
+
+#[test]
+fn identical_for_threads_and_wave_sizes() {
+    let reference = film_bits(1, 4096, 5);
+    assert_eq!(reference, film_bits(2, 4096, 5), "1 vs 2 threads");
+    assert_eq!(reference, film_bits(2, 333, 5), "wave 4096 vs 333");
+    assert_eq!(reference, film_bits(1, 64, 5), "wave 4096 vs 64");
+    assert_ne!(
+        reference,
+        film_bits(1, 4096, 6),
+        "a different seed must change the image"
+    );
+}

@@ -1,0 +1,164 @@
+//! Self-intersection and watertightness of the ray/triangle machinery the renderer uses:
+//! offset spawned origins never re-hit their own triangle, and no ray escapes a closed mesh through
+//! its vertices or edges.
+
+use glam::{Vec2, Vec3A};
+use wavepath::bvh::{Accel, BvhPrimitive};
+use wavepath::geometry::{intersect_triangle, triangle_surface, ShearedRay};
+use wavepath::math::offset_ray_origin;
+use wavepath::sampling::rng::mix64;
+use wavepath::sampling::warps::{sample_uniform_sphere, sample_uniform_triangle};
+
+struct Rng(u64);
+impl Rng {
+    fn f(&mut self) -> f32 {
+        self.0 = mix64(self.0.wrapping_add(0x9e37_79b9_7f4a_7c15));
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+    fn u2(&mut self) -> Vec2 {
+        Vec2::new(self.f(), self.f())
+    }
+    /// Log-uniform magnitude in [10^lo, 10^hi] with a random sign.
+    fn log_uniform(&mut self, lo: f32, hi: f32) -> f32 {
+        let m = 10f32.powf(lo + (hi - lo) * self.f());
+        if self.f() < 0.5 {
+            -m
+        } else {
+            m
+        }
+    }
+}
+
+/// Spawns `n` rays off random triangles with coordinates log-uniform in 10^lo..10^hi and counts
+/// how many hit the triangle they left.
+pub fn self_hits(n: usize, lo: f32, hi: f32, seed: u64) -> usize {
+    let mut rng = Rng(seed);
+    let mut hits = 0;
+    let mut tested = 0;
+    while tested < n {
+        let v: [Vec3A; 3] = std::array::from_fn(|_| {
+            Vec3A::new(
+                rng.log_uniform(lo, hi),
+                rng.log_uniform(lo, hi),
+                rng.log_uniform(lo, hi),
+            )
+        });
+        let ng = (v[1] - v[0]).cross(v[2] - v[0]);
+        if !(ng.length() > 0.0) || !ng.is_finite() {
+            continue;
+        }
+        let b = sample_uniform_triangle(rng.u2());
+        let sp = triangle_surface(&v, &[ng.normalize(); 3], b[1], b[2]);
+        for _ in 0..10 {
+            let w = sample_uniform_sphere(rng.u2());
+            let o = offset_ray_origin(sp.p, sp.p_error, sp.n_geom, w);
+            if intersect_triangle(&ShearedRay::new(o, w), &v, 0.0, f32::INFINITY).is_some() {
+                hits += 1;
+            }
+            tested += 1;
+        }
+    }
+    hits
+}
+
+#[test]
+fn spawned_rays_never_rehit_their_triangle() {
+    assert_eq!(self_hits(100_000, -4.0, 4.0, 1), 0);
+}
+
+/// An icosphere of radius 1 subdivided `levels` times (closed, shared vertices).
+pub fn icosphere(levels: u32) -> (Vec<Vec3A>, Vec<[u32; 3]>) {
+    let t = (1.0 + 5f32.sqrt()) / 2.0;
+    let mut v: Vec<Vec3A> = [
+        (-1.0, t, 0.0),
+        (1.0, t, 0.0),
+        (-1.0, -t, 0.0),
+        (1.0, -t, 0.0),
+        (0.0, -1.0, t),
+        (0.0, 1.0, t),
+        (0.0, -1.0, -t),
+        (0.0, 1.0, -t),
+        (t, 0.0, -1.0),
+        (t, 0.0, 1.0),
+        (-t, 0.0, -1.0),
+        (-t, 0.0, 1.0),
+    ]
+    .iter()
+    .map(|&(x, y, z)| Vec3A::new(x, y, z).normalize())
+    .collect();
+    let mut f: Vec<[u32; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..levels {
+        let mut mid = std::collections::HashMap::new();
+        let mut midpoint = |a: u32, b: u32, v: &mut Vec<Vec3A>| {
+            *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                v.push(((v[a as usize] + v[b as usize]) * 0.5).normalize());
+                v.len() as u32 - 1
+            })
+        };
+        let mut next = Vec::with_capacity(f.len() * 4);
+        for [a, b, c] in f {
+            let (ab, bc, ca) = (
+                midpoint(a, b, &mut v),
+                midpoint(b, c, &mut v),
+                midpoint(c, a, &mut v),
+            );
+            next.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
+        }
+        f = next;
+    }
+    (v, f)
+}
+
+/// Fires `n` rays from random interior points at vertices and edge points; returns escapes.
+pub fn escapes(levels: u32, n: usize, seed: u64) -> usize {
+    let (v, f) = icosphere(levels);
+    let prims: Vec<BvhPrimitive> = f
+        .iter()
+        .map(|t| BvhPrimitive::Triangle(t.map(|i| v[i as usize])))
+        .collect();
+    let accel = Accel::build(&prims);
+    let mut rng = Rng(seed);
+    let mut escaped = 0;
+    for i in 0..n {
+        let tri = &f[(rng.f() * f.len() as f32) as usize % f.len()];
+        let (a, b) = (v[tri[0] as usize], v[tri[1] as usize]);
+        // Even rays aim at a vertex, odd rays at a point on an edge.
+        let target = if i % 2 == 0 { a } else { a + (b - a) * rng.f() };
+        let origin = if i % 4 < 2 {
+            Vec3A::ZERO
+        } else {
+            Vec3A::new(rng.f() - 0.5, rng.f() - 0.5, rng.f() - 0.5) * 0.8
+        };
+        let dir = (target - origin).normalize();
+        if accel.closest(origin, dir, f32::INFINITY).is_none() {
+            escaped += 1;
+        }
+    }
+    escaped
+}
+
+#[test]
+fn no_ray_escapes_a_closed_mesh_through_vertices_or_edges() {
+    assert_eq!(escapes(4, 1_000_000, 2), 0);
+}
