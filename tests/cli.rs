@@ -13,21 +13,56 @@ fn renders_exr_and_png_with_overrides() {
     std::fs::create_dir_all(&dir).unwrap();
     let exr = dir.join("c.exr");
     let out = wavepath()
-        .args(["render", "scenes/cornell-box.toml", "--spp", "2", "--resolution", "40x30", "--threads", "1", "--quiet", "-o"])
+        .args([
+            "render",
+            "scenes/cornell-box.toml",
+            "--spp",
+            "2",
+            "--resolution",
+            "40x30",
+            "--threads",
+            "1",
+            "--quiet",
+            "-o",
+        ])
         .arg(&exr)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let summary = String::from_utf8_lossy(&out.stdout);
-    assert!(summary.contains("2400 samples") && summary.contains("M samples/s") && summary.contains("shadow"), "{summary}");
+    assert!(
+        summary.contains("2400 samples")
+            && summary.contains("M samples/s")
+            && summary.contains("shadow"),
+        "{summary}"
+    );
     let (w, h, px) = wavepath::output::read_exr(&exr).unwrap();
     assert_eq!((w, h), (40, 30));
-    assert!(px.iter().all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)));
+    assert!(px
+        .iter()
+        .all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)));
     assert!(px.iter().any(|p| p[0] > 0.0));
 
     let png = dir.join("c.png");
     let out = wavepath()
-        .args(["render", "scenes/cornell-box.toml", "--spp", "1", "--width", "16", "--height", "8", "--exposure", "1", "--quiet", "-o"])
+        .args([
+            "render",
+            "scenes/cornell-box.toml",
+            "--spp",
+            "1",
+            "--width",
+            "16",
+            "--height",
+            "8",
+            "--exposure",
+            "1",
+            "--quiet",
+            "-o",
+        ])
         .arg(&png)
         .output()
         .unwrap();
@@ -43,13 +78,30 @@ fn bad_input_fails_with_a_message_naming_the_file() {
     std::fs::create_dir_all(&dir).unwrap();
     let scene = dir.join("broken.toml");
     std::fs::write(&scene, "[camera]\nposition = [0, 0, 0]\nlook_at = [0, 0, 1]\nfov = 40\nresolution = [8, 8]\n[[shapes]]\ntype = \"obj\"\nfile = \"missing.obj\"\n").unwrap();
-    let out = wavepath().arg("render").arg(&scene).arg("--quiet").output().unwrap();
+    let out = wavepath()
+        .arg("render")
+        .arg(&scene)
+        .arg("--quiet")
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("broken.toml") && err.contains("shapes[0]") && err.contains("missing.obj"), "{err}");
-    let out = wavepath().args(["render", "no-such-scene.toml"]).output().unwrap();
-    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("no-such-scene.toml"));
-    let out = wavepath().args(["render", "scenes/cornell-box.toml", "--spp", "0"]).output().unwrap();
+    assert!(
+        err.contains("broken.toml") && err.contains("shapes[0]") && err.contains("missing.obj"),
+        "{err}"
+    );
+    let out = wavepath()
+        .args(["render", "no-such-scene.toml"])
+        .output()
+        .unwrap();
+    assert!(
+        !out.status.success()
+            && String::from_utf8_lossy(&out.stderr).contains("no-such-scene.toml")
+    );
+    let out = wavepath()
+        .args(["render", "scenes/cornell-box.toml", "--spp", "0"])
+        .output()
+        .unwrap();
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("spp"));
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -9,7 +9,12 @@ use wavepath::{load_scene, render, Overrides, RenderOptions};
 
 #[test]
 fn interrupt_mid_render_keeps_finished_samples() {
-    let o = Overrides { spp: Some(100_000), width: Some(32), height: Some(32), ..Default::default() };
+    let o = Overrides {
+        spp: Some(100_000),
+        width: Some(32),
+        height: Some(32),
+        ..Default::default()
+    };
     let scene = load_scene(Path::new("scenes/cornell-box.toml"), &o).unwrap();
     let flag = Arc::new(AtomicBool::new(false));
     let setter = {
@@ -19,7 +24,13 @@ fn interrupt_mid_render_keeps_finished_samples() {
             f.store(true, Ordering::SeqCst);
         })
     };
-    let out = render(&scene, &RenderOptions { progress: false, interrupt: Some(flag) });
+    let out = render(
+        &scene,
+        &RenderOptions {
+            progress: false,
+            interrupt: Some(flag),
+        },
+    );
     setter.join().unwrap();
     assert!(out.interrupted && !out.complete(&scene));
     let samples = out.film.samples();
@@ -28,15 +39,30 @@ fn interrupt_mid_render_keeps_finished_samples() {
     // Pixels differ in count by at most the samples of one pass (passes grow to 64).
     let (lo, hi) = out.film.sample_range();
     assert!(lo > 0 && hi - lo <= 64, "{lo}..{hi}");
-    assert!(out.film.pixels.iter().all(|p| p.mean().iter().all(|c| c.is_finite())));
+    assert!(out
+        .film
+        .pixels
+        .iter()
+        .all(|p| p.mean().iter().all(|c| c.is_finite())));
     assert!(out.summary().contains("samples"));
 }
 
 #[test]
 fn interrupt_before_start_renders_nothing() {
-    let o = Overrides { spp: Some(4), width: Some(8), height: Some(8), ..Default::default() };
+    let o = Overrides {
+        spp: Some(4),
+        width: Some(8),
+        height: Some(8),
+        ..Default::default()
+    };
     let scene = load_scene(Path::new("scenes/cornell-box.toml"), &o).unwrap();
-    let out = render(&scene, &RenderOptions { progress: false, interrupt: Some(Arc::new(AtomicBool::new(true))) });
+    let out = render(
+        &scene,
+        &RenderOptions {
+            progress: false,
+            interrupt: Some(Arc::new(AtomicBool::new(true))),
+        },
+    );
     assert!(out.interrupted);
     assert_eq!(out.film.samples(), 0);
 }
