@@ -96,16 +96,21 @@ impl Film {
 #[inline(never)]
 pub fn accumulate_wave(pixels: &mut [FilmPixel], radiance: &[[f32; 3]]) {
     for (px, l) in pixels.iter_mut().zip(radiance) {
-        let v = Vec3A::from(*l);
-        px.count += 1;
-        if !v.is_finite() {
-            px.nonfinite += 1;
-            continue;
-        }
-        for c in 0..3 {
-            let x = l[c] as f64;
-            px.sum[c] += x;
-            px.sum_sq[c] += x * x;
-        }
+        accumulate_sample(px, l);
+    }
+}
+
+/// Adds one sample; a non-finite one is counted and contributes zero.
+#[inline(always)]
+pub fn accumulate_sample(px: &mut FilmPixel, l: &[f32; 3]) {
+    px.count += 1;
+    if !Vec3A::from(*l).is_finite() {
+        px.nonfinite += 1;
+        return;
+    }
+    for c in 0..3 {
+        let x = l[c] as f64;
+        px.sum[c] += x;
+        px.sum_sq[c] += x * x;
     }
 }

@@ -9,6 +9,7 @@ pub mod film;
 pub mod geometry;
 pub mod materials;
 pub mod math;
+pub mod megakernel;
 pub mod output;
 pub mod render;
 pub mod sampling;
@@ -16,5 +17,5 @@ pub mod scene;
 pub mod stats;
 pub mod wavefront;
 
-pub use render::{render, RenderOptions, RenderOutput};
+pub use render::{render, Integrator, RenderOptions, RenderOutput};
 pub use scene::{file::load_scene, file::parse_scene, file::Overrides, Scene};

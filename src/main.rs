@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use wavepath::output::{write_image, ToneMap};
-use wavepath::{load_scene, render, Overrides, RenderOptions};
+use wavepath::{load_scene, render, Integrator, Overrides, RenderOptions};
 
 #[derive(Parser)]
 #[command(
@@ -62,6 +62,9 @@ struct RenderArgs {
     /// PNG tone mapping.
     #[arg(long, value_enum, default_value_t = ToneMap::Clamp)]
     tonemap: ToneMap,
+    /// Which integrator runs the paths.
+    #[arg(long, value_enum, default_value_t = Integrator::Wavefront)]
+    integrator: Integrator,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -149,6 +152,7 @@ fn run_render(a: RenderArgs) -> ExitCode {
         &scene,
         &RenderOptions {
             progress: !a.quiet,
+            integrator: a.integrator,
             interrupt: Some(interrupt),
         },
     );

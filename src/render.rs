@@ -4,6 +4,7 @@
 //! every sample finished so far. Reads the scene; writes a `Film` and `RenderStats`.
 
 use crate::film::Film;
+use crate::megakernel;
 use crate::scene::Scene;
 use crate::stats::RenderStats;
 use crate::wavefront::{render_wave, RenderPlan, Workspace};
@@ -13,9 +14,21 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+/// Which integrator runs the paths.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// SoA queues through separate stages (the default).
+    #[default]
+    Wavefront,
+    /// One path at a time per thread: the baseline and test oracle.
+    Megakernel,
+}
+
 #[derive(Clone, Default)]
 pub struct RenderOptions {
     pub progress: bool,
+    pub integrator: Integrator,
     /// Set (by a Ctrl-C handler, say) to stop after the waves in flight.
     pub interrupt: Option<Arc<AtomicBool>>,
 }
@@ -109,7 +122,20 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> RenderOutput {
                             if stop.load(Ordering::Relaxed) {
                                 break;
                             }
-                            render_wave(scene, &plan, &mut ws, sample, (ci * wave) as u32, chunk);
+                            let first = (ci * wave) as u32;
+                            match opts.integrator {
+                                Integrator::Wavefront => {
+                                    render_wave(scene, &plan, &mut ws, sample, first, chunk)
+                                }
+                                Integrator::Megakernel => megakernel::render_chunk(
+                                    scene,
+                                    &plan,
+                                    sample,
+                                    first,
+                                    chunk,
+                                    &mut ws.stats,
+                                ),
+                            }
                             bar.inc(chunk.len() as u64);
                         }
                         merged.lock().unwrap().merge(&ws.stats);

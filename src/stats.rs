@@ -12,16 +12,19 @@ pub enum Stage {
     Shadow = 3,
     Compact = 4,
     Film = 5,
+    /// The megakernel integrator's whole path loop (it has no separate stages).
+    Megakernel = 6,
 }
 
 impl Stage {
-    pub const ALL: [Stage; 6] = [
+    pub const ALL: [Stage; 7] = [
         Stage::Generate,
         Stage::Intersect,
         Stage::Shade,
         Stage::Shadow,
         Stage::Compact,
         Stage::Film,
+        Stage::Megakernel,
     ];
 
     pub fn name(self) -> &'static str {
@@ -32,6 +35,7 @@ impl Stage {
             Stage::Shadow => "shadow",
             Stage::Compact => "compact",
             Stage::Film => "film",
+            Stage::Megakernel => "megakernel",
         }
     }
 }
@@ -39,7 +43,7 @@ impl Stage {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RenderStats {
     /// Thread-nanoseconds spent in each stage (summed over workers).
-    pub stage_ns: [u64; 6],
+    pub stage_ns: [u64; 7],
     pub camera_rays: u64,
     pub extension_rays: u64,
     pub shadow_rays: u64,
@@ -91,6 +95,7 @@ impl RenderStats {
         let total = self.total_stage_ns().max(1) as f64;
         Stage::ALL
             .iter()
+            .filter(|s| self.stage_ns[**s as usize] > 0)
             .map(|s| {
                 let ns = self.stage_ns[*s as usize] as f64;
                 format!(

@@ -4,7 +4,19 @@
 use super::queues::{PathItem, PathQueue};
 use crate::sampling::{path_key, sample_1d, Dim};
 use crate::scene::Camera;
-use glam::Vec2;
+use glam::{Vec2, Vec3A};
+
+/// The primary ray of (pixel, sample): its random-number key and unit direction.
+#[inline(always)]
+pub fn camera_ray(camera: &Camera, seed: u64, sample: u32, pixel: u32) -> (u64, Vec3A) {
+    let key = path_key(seed, pixel, sample);
+    let (x, y) = (pixel % camera.width, pixel / camera.width);
+    let film = Vec2::new(
+        x as f32 + sample_1d(key, 0, Dim::FILM_X),
+        y as f32 + sample_1d(key, 0, Dim::FILM_Y),
+    );
+    (key, camera.direction(film))
+}
 
 #[inline(never)]
 pub fn generate_camera_rays(
@@ -16,17 +28,9 @@ pub fn generate_camera_rays(
     paths: &mut PathQueue,
 ) {
     paths.clear();
-    let width = camera.width;
     let o = camera.origin;
     for slot in 0..count {
-        let pixel = first_pixel + slot;
-        let key = path_key(seed, pixel, sample);
-        let (x, y) = (pixel % width, pixel / width);
-        let film = Vec2::new(
-            x as f32 + sample_1d(key, 0, Dim::FILM_X),
-            y as f32 + sample_1d(key, 0, Dim::FILM_Y),
-        );
-        let d = camera.direction(film);
+        let (key, d) = camera_ray(camera, seed, sample, first_pixel + slot);
         paths.push(PathItem {
             slot,
             key,

@@ -4,6 +4,24 @@
 
 use super::queues::PathQueue;
 use crate::sampling::{rng::bounce_stream, sample_1d, Dim};
+use glam::Vec3A;
+
+/// Russian roulette for a path that has just scattered at bounce `depth` (so it has scattered
+/// depth + 1 times). Returns the new throughput, or `None` when the path is ended.
+#[inline(always)]
+pub fn russian_roulette(beta: Vec3A, key: u64, depth: u32, rr_start_depth: u32) -> Option<Vec3A> {
+    if depth + 1 < rr_start_depth {
+        return Some(beta);
+    }
+    let q = beta.max_element();
+    if q >= 1.0 {
+        return Some(beta);
+    }
+    if !(q > 0.0) || sample_1d(key, bounce_stream(depth), Dim::ROULETTE) >= q {
+        return None;
+    }
+    Some(beta * (1.0 / q))
+}
 
 #[inline(never)]
 pub fn roulette_and_compact(
@@ -13,23 +31,21 @@ pub fn roulette_and_compact(
     kills: &mut u64,
 ) -> usize {
     if depth + 1 >= rr_start_depth {
-        let stream = bounce_stream(depth);
         for i in 0..paths.len() {
             if !paths.alive[i] {
                 continue;
             }
-            let q = paths.beta_r[i].max(paths.beta_g[i]).max(paths.beta_b[i]);
-            if q >= 1.0 {
-                continue;
-            }
-            if !(q > 0.0) || sample_1d(paths.key[i], stream, Dim::ROULETTE) >= q {
-                paths.alive[i] = false;
-                *kills += 1;
-            } else {
-                let inv = 1.0 / q;
-                paths.beta_r[i] *= inv;
-                paths.beta_g[i] *= inv;
-                paths.beta_b[i] *= inv;
+            let beta = Vec3A::new(paths.beta_r[i], paths.beta_g[i], paths.beta_b[i]);
+            match russian_roulette(beta, paths.key[i], depth, rr_start_depth) {
+                Some(b) => {
+                    paths.beta_r[i] = b.x;
+                    paths.beta_g[i] = b.y;
+                    paths.beta_b[i] = b.z;
+                }
+                None => {
+                    paths.alive[i] = false;
+                    *kills += 1;
+                }
             }
         }
     }

@@ -1,0 +1,82 @@
+//! The wavefront pipeline and the megakernel integrator agree. They share the per-vertex shading,
+//! roulette and random-number keys, so at a fixed seed the images must be identical bit for bit —
+//! which implies the per-pixel Z-test of DESIGN.md section 4 passes — and a per-tile Z-test against
+//! an independent megakernel render (another seed) must accept.
+
+use std::path::Path;
+use wavepath::film::Film;
+use wavepath::{load_scene, render, Integrator, Overrides, RenderOptions};
+
+fn film(scene_file: &str, integrator: Integrator, seed: u64, spp: u32) -> Film {
+    let o = Overrides {
+        spp: Some(spp),
+        width: Some(64),
+        height: Some(64),
+        seed: Some(seed),
+        wave_size: Some(1000),
+        ..Default::default()
+    };
+    let scene = load_scene(Path::new(scene_file), &o).unwrap();
+    render(
+        &scene,
+        &RenderOptions {
+            integrator,
+            ..Default::default()
+        },
+    )
+    .film
+}
+
+const SEED_A: u64 = 1;
+const SEED_B: u64 = 2;
+const SCENES: [&str; 1] = ["scenes/cornell-box.toml"];
+
+#[test]
+fn identical_images_at_the_same_seed() {
+    for s in SCENES {
+        let a = film(s, Integrator::Wavefront, 3, 4);
+        let b = film(s, Integrator::Megakernel, 3, 4);
+        assert!(a.pixels == b.pixels, "{s}: wavefront and megakernel differ");
+    }
+}
+
+#[test]
+fn tile_z_test_against_an_independent_render() {
+    // 8x8-pixel tiles; per tile, z = (mean luminance difference) / (standard error estimated from
+    // the per-pixel sample variances). Every tile must have |z| < 4.5: under the normal
+    // approximation the false-failure rate is 64 x 6.8e-6 = 4.4e-4 per scene; the seeds are fixed,
+    // so the outcome is reproducible.
+    for s in SCENES {
+        let a = film(s, Integrator::Wavefront, SEED_A, 32);
+        let b = film(s, Integrator::Megakernel, SEED_B, 32);
+        let lum = |p: &wavepath::film::FilmPixel| {
+            let m = p.mean();
+            let v = p.variance_of_mean();
+            (
+                0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2],
+                0.2126f64.powi(2) * v[0] + 0.7152f64.powi(2) * v[1] + 0.0722f64.powi(2) * v[2],
+            )
+        };
+        let mut worst: f64 = 0.0;
+        for ty in 0..8 {
+            for tx in 0..8 {
+                let (mut ma, mut va, mut mb, mut vb) = (0.0, 0.0, 0.0, 0.0);
+                for y in 0..8 {
+                    for x in 0..8 {
+                        let i = (ty * 8 + y) * 64 + tx * 8 + x;
+                        let (m, v) = lum(&a.pixels[i]);
+                        ma += m / 64.0;
+                        va += v / 4096.0;
+                        let (m, v) = lum(&b.pixels[i]);
+                        mb += m / 64.0;
+                        vb += v / 4096.0;
+                    }
+                }
+                let z = (ma - mb) / (va + vb).sqrt().max(1e-12);
+                worst = worst.max(z.abs());
+                assert!(z.abs() < 4.5, "{s}: tile ({tx}, {ty}) z = {z}");
+            }
+        }
+        println!("{s}: worst tile |z| = {worst:.2}");
+    }
+}
