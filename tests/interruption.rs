@@ -29,6 +29,7 @@ fn interrupt_mid_render_keeps_finished_samples() {
         &RenderOptions {
             progress: false,
             interrupt: Some(flag),
+            ..Default::default()
         },
     );
     setter.join().unwrap();
@@ -61,6 +62,7 @@ fn interrupt_before_start_renders_nothing() {
         &RenderOptions {
             progress: false,
             interrupt: Some(Arc::new(AtomicBool::new(true))),
+            ..Default::default()
         },
     );
     assert!(out.interrupted);
