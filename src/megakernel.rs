@@ -32,6 +32,7 @@ pub fn render_chunk(
             origin: scene.camera.origin,
             dir,
             beta: glam::Vec3A::ONE,
+            eta_scale: 1.0,
             prev_pdf: f32::INFINITY,
         };
         let mut radiance = [0.0f32; 3];
@@ -50,7 +51,7 @@ pub fn render_chunk(
             if !r.alive {
                 break;
             }
-            match russian_roulette(path.beta, key, depth, plan.rr_start_depth) {
+            match russian_roulette(path.beta, path.eta_scale, key, depth, plan.rr_start_depth) {
                 Some(b) => path.beta = b,
                 None => {
                     kills += 1;

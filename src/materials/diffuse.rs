@@ -30,11 +30,8 @@ pub fn sample(albedo: Vec3A, wo: Vec3A, u: Vec2) -> Option<BsdfSample> {
     if wo.z <= 0.0 || !(pdf > 0.0) {
         return None;
     }
-    Some(BsdfSample {
-        wi,
-        f: albedo * FRAC_1_PI,
-        pdf,
-    })
+    // f cos / pdf = (albedo / pi) cos / (cos / pi) = albedo.
+    Some(BsdfSample { wi, weight: albedo, pdf, delta: false, eta: 1.0 })
 }
 
 #[cfg(test)]
@@ -47,12 +44,11 @@ mod tests {
         let wo = Vec3A::new(0.3, 0.1, 0.9).normalize();
         let wi = Vec3A::new(-0.5, 0.2, 0.4).normalize();
         assert_eq!(eval(a, wo, wi), eval(a, wi, wo));
-        // Estimator f cos / pdf equals the albedo exactly for every sample.
         for i in 0..64 {
             let u = Vec2::new((i as f32 * 0.618).fract(), (i as f32 * 0.377).fract());
             if let Some(s) = sample(a, wo, u) {
-                let w = s.f * s.wi.z / s.pdf;
-                assert!((w - a).abs().max_element() < 1e-4, "{w}");
+                let w = eval(a, wo, s.wi) * s.wi.z / s.pdf;
+                assert!((w - s.weight).abs().max_element() < 1e-4, "{w}");
             }
         }
         assert!(sample(a, -wo, Vec2::splat(0.5)).is_none());

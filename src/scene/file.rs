@@ -4,7 +4,7 @@
 
 use super::mesh::{load_obj, ObjOptions};
 use super::{CameraDesc, Emission, RenderSettings, Scene, SceneBuilder, SceneError};
-use crate::materials::Material;
+use crate::materials::{texture::Texture, Material, MetallicRoughness};
 use glam::{DMat4, DQuat, DVec3, Vec3A};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -61,7 +61,32 @@ struct BackgroundSection {
 #[derive(Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 enum MaterialSection {
-    Diffuse { albedo: [f64; 3] },
+    Diffuse {
+        #[serde(default = "grey")]
+        albedo: [f64; 3],
+        /// Image file (sRGB), replaces albedo; UVs from the mesh.
+        texture: Option<String>,
+    },
+    MetallicRoughness {
+        albedo: [f64; 3],
+        roughness: f64,
+        metalness: f64,
+    },
+    Mirror {
+        #[serde(default = "white")]
+        tint: [f64; 3],
+    },
+    Dielectric {
+        ior: f64,
+    },
+}
+
+fn grey() -> [f64; 3] {
+    [0.8; 3]
+}
+
+fn white() -> [f64; 3] {
+    [1.0; 3]
 }
 
 #[derive(Deserialize)]
@@ -306,13 +331,46 @@ pub fn parse_scene(
     let mut material_ids = BTreeMap::new();
     for (mname, m) in &file.materials {
         let ctx = format!("{name}: materials.{mname} ({})", at(m.span()));
+        let reflectance = |v: [f64; 3], key: &str| -> Result<Vec3A, SceneError> {
+            let a = radiance(v, &format!("{ctx}: {key}"))?;
+            if a.max_element() > 1.0 {
+                return Err(SceneError(format!(
+                    "{ctx}: {key} {v:?} must be <= 1 (a surface cannot reflect more than it receives)"
+                )));
+            }
+            Ok(a)
+        };
+        let unit = |v: f64, key: &str| -> Result<f32, SceneError> {
+            if v.is_finite() && (0.0..=1.0).contains(&v) {
+                Ok(v as f32)
+            } else {
+                Err(SceneError(format!("{ctx}: {key} must be in [0, 1], got {v}")))
+            }
+        };
         let mat = match m.get_ref() {
-            MaterialSection::Diffuse { albedo } => {
-                let a = radiance(*albedo, &format!("{ctx}: albedo"))?;
-                if a.max_element() > 1.0 {
-                    return Err(SceneError(format!("{ctx}: albedo {albedo:?} must be <= 1 (a surface cannot reflect more than it receives)")));
+            MaterialSection::Diffuse { albedo, texture } => {
+                let texture = match texture {
+                    Some(file) => Some(b.add_texture(
+                        Texture::load(&base.join(file), &format!("{ctx}: texture"))
+                            .map_err(SceneError)?,
+                    )),
+                    None => None,
+                };
+                Material::Diffuse { albedo: reflectance(*albedo, "albedo")?, texture }
+            }
+            MaterialSection::MetallicRoughness { albedo, roughness, metalness } => {
+                Material::MetallicRoughness(MetallicRoughness {
+                    albedo: reflectance(*albedo, "albedo")?,
+                    roughness: unit(*roughness, "roughness")?,
+                    metalness: unit(*metalness, "metalness")?,
+                })
+            }
+            MaterialSection::Mirror { tint } => Material::Mirror { tint: reflectance(*tint, "tint")? },
+            MaterialSection::Dielectric { ior } => {
+                if !(ior.is_finite() && *ior > 0.0 && *ior < 100.0) {
+                    return Err(SceneError(format!("{ctx}: ior must be in (0, 100), got {ior}")));
                 }
-                Material::Diffuse { albedo: a }
+                Material::Dielectric { ior: *ior as f32 }
             }
         };
         material_ids.insert(mname.clone(), b.add_material(mat));
@@ -331,6 +389,7 @@ pub fn parse_scene(
             }),
             None if emissive => Ok(Some(b.add_material(Material::Diffuse {
                 albedo: Vec3A::ZERO,
+                texture: None,
             }))),
             None => Ok(None),
         }

@@ -13,7 +13,8 @@ use crate::bvh::{Accel, BvhPrimitive, Hit};
 use crate::geometry::{sphere_surface, triangle_double_area, triangle_surface, SurfacePoint};
 use crate::materials::{Material, MaterialKind};
 pub use camera::Camera;
-use glam::{DVec3, Vec3A};
+use crate::materials::texture::Texture;
+use glam::{DVec3, Vec2, Vec3A};
 pub use lights::{Emitter, EmitterShape, LightSet};
 use std::fmt;
 
@@ -33,6 +34,22 @@ pub struct RenderSettings {
     pub wave_size: usize,
     /// Worker threads; 0 = all cores.
     pub threads: usize,
+    pub light_strategy: LightStrategy,
+    /// Group hits by material kind in the shade stage (the default; off for measuring what it buys).
+    pub split_by_material: bool,
+}
+
+/// How direct light is estimated.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LightStrategy {
+    /// Light sampling and BSDF sampling combined by the power heuristic.
+    #[default]
+    Mis,
+    /// Light sampling only (emitters hit by BSDF rays count only after delta bounces).
+    LightOnly,
+    /// BSDF sampling only (no shadow rays).
+    BsdfOnly,
 }
 
 impl Default for RenderSettings {
@@ -46,6 +63,8 @@ impl Default for RenderSettings {
             seed: 0,
             wave_size: 4096,
             threads: 0,
+            light_strategy: LightStrategy::Mis,
+            split_by_material: true,
         }
     }
 }
@@ -107,6 +126,14 @@ pub struct Features {
     pub background: bool,
     pub triangles: bool,
     pub spheres: bool,
+    /// Mirror or glass surfaces: delta bounces (MIS weight 1 on the next emitter hit).
+    pub delta: bool,
+    /// Microfacet lobes.
+    pub glossy: bool,
+    /// Refraction (glass): eta tracking for Russian roulette.
+    pub transmission: bool,
+    /// Image textures (UV interpolation on diffuse hits).
+    pub textures: bool,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -140,10 +167,12 @@ pub struct Emission {
 pub struct SceneBuilder {
     tris: Vec<[DVec3; 3]>,
     tri_normals: Vec<Option<[Vec3A; 3]>>,
+    tri_uvs: Vec<[Vec2; 3]>,
     tri_material: Vec<u32>,
     tri_emission: Vec<Option<Emission>>,
     spheres: Vec<(DVec3, f64, u32, Option<Emission>)>,
     materials: Vec<Material>,
+    textures: Vec<Texture>,
     background: Vec3A,
     pub warnings: Vec<String>,
 }
@@ -161,6 +190,11 @@ impl SceneBuilder {
         (self.materials.len() - 1) as u32
     }
 
+    pub fn add_texture(&mut self, t: Texture) -> u32 {
+        self.textures.push(t);
+        (self.textures.len() - 1) as u32
+    }
+
     pub fn set_background(&mut self, radiance: Vec3A) {
         self.background = radiance;
     }
@@ -174,6 +208,7 @@ impl SceneBuilder {
         positions: &[DVec3],
         indices: &[u32],
         normals: Option<&[Vec3A]>,
+        uvs: Option<&[Vec2]>,
         material: u32,
         emission: Option<Emission>,
     ) -> Result<usize, SceneError> {
@@ -223,6 +258,8 @@ impl SceneBuilder {
             });
             self.tris.push(v);
             self.tri_normals.push(n);
+            let uv = uvs.and_then(|t| Some([*t.get(tri[0] as usize)?, *t.get(tri[1] as usize)?, *t.get(tri[2] as usize)?]));
+            self.tri_uvs.push(uv.filter(|uv| uv.iter().all(|x| x.is_finite())).unwrap_or([Vec2::ZERO; 3]));
             self.tri_material.push(material);
             self.tri_emission.push(emission);
             kept += 1;
@@ -267,7 +304,7 @@ impl SceneBuilder {
                 "{source}: edge1 and edge2 are parallel or zero: the quad has no area"
             )));
         }
-        let kept = self.add_mesh(source, &p, &[0, 1, 2, 0, 2, 3], None, material, emission)?;
+        let kept = self.add_mesh(source, &p, &[0, 1, 2, 0, 2, 3], None, None, material, emission)?;
         if kept != 2 {
             return Err(SceneError(format!(
                 "{source}: the quad is too thin to represent"
@@ -335,6 +372,7 @@ impl SceneBuilder {
         let n_tris = self.tris.len();
         let mut tri_verts = Vec::with_capacity(n_tris);
         let mut tri_normals = Vec::with_capacity(n_tris);
+        let mut tri_uvs = Vec::with_capacity(n_tris);
         let mut prims = Vec::with_capacity(n_tris + self.spheres.len());
         let mut prim_material = Vec::with_capacity(n_tris + self.spheres.len());
         let mut prim_emitter = Vec::with_capacity(n_tris + self.spheres.len());
@@ -353,6 +391,7 @@ impl SceneBuilder {
             let n_face = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
             tri_verts.push(v);
             tri_normals.push(self.tri_normals[i].unwrap_or([n_face; 3]));
+            tri_uvs.push(self.tri_uvs[i]);
             prims.push(BvhPrimitive::Triangle(v));
             prim_material.push(self.tri_material[i]);
             prim_emitter.push(push_emitter(
@@ -400,7 +439,16 @@ impl SceneBuilder {
         if self.materials.is_empty() {
             self.materials.push(Material::Diffuse {
                 albedo: Vec3A::ZERO,
+                texture: None,
             });
+        }
+        let prim_kind: Vec<MaterialKind> = prim_material.iter().map(|&m| self.materials[m as usize].kind()).collect();
+        let mut kinds_used = [false; MaterialKind::COUNT];
+        let mut textured = false;
+        for &m in &prim_material {
+            let mat = &self.materials[m as usize];
+            kinds_used[mat.kind() as usize] = true;
+            textured |= matches!(mat, Material::Diffuse { texture: Some(_), .. });
         }
         let lights = LightSet::new(emitters);
         let features = Features {
@@ -408,6 +456,10 @@ impl SceneBuilder {
             background: self.background.max_element() > 0.0,
             triangles: !tri_verts.is_empty(),
             spheres: !spheres.is_empty(),
+            delta: kinds_used[MaterialKind::Mirror as usize] || kinds_used[MaterialKind::Dielectric as usize],
+            glossy: kinds_used[MaterialKind::MetallicRoughness as usize],
+            transmission: kinds_used[MaterialKind::Dielectric as usize],
+            textures: textured,
         };
         if prims.is_empty() {
             self.warnings.push("the scene has no geometry".into());
@@ -431,8 +483,11 @@ impl SceneBuilder {
             materials: self.materials,
             tri_verts,
             tri_normals,
+            tri_uvs,
+            textures: self.textures,
             spheres,
             prim_material,
+            prim_kind,
             prim_emitter,
             lights,
             background: self.background,
@@ -505,9 +560,14 @@ pub struct Scene {
     /// Triangle vertices and vertex normals in the normalised frame; primitive id = index.
     pub tri_verts: Vec<[Vec3A; 3]>,
     pub tri_normals: Vec<[Vec3A; 3]>,
+    /// Texture coordinates per triangle vertex (zero where the mesh has none).
+    pub tri_uvs: Vec<[Vec2; 3]>,
+    pub textures: Vec<Texture>,
     /// Spheres (centre, radius); primitive id = tri_verts.len() + index.
     pub spheres: Vec<(Vec3A, f32)>,
     pub prim_material: Vec<u32>,
+    /// The material kind of each primitive (the shade stage's grouping key).
+    pub prim_kind: Vec<MaterialKind>,
     pub prim_emitter: Vec<u32>,
     pub lights: LightSet,
     pub background: Vec3A,
@@ -548,14 +608,27 @@ impl Scene {
         }
     }
 
+    /// Material kinds that some primitive uses, in kind order.
     pub fn material_kinds(&self) -> Vec<MaterialKind> {
-        let mut kinds: Vec<MaterialKind> = Vec::new();
-        for m in &self.materials {
-            if !kinds.contains(&m.kind()) {
-                kinds.push(m.kind());
-            }
+        let mut used = [false; MaterialKind::COUNT];
+        for &k in &self.prim_kind {
+            used[k as usize] = true;
         }
-        kinds
+        MaterialKind::ALL.into_iter().filter(|k| used[*k as usize]).collect()
+    }
+
+    #[inline(always)]
+    pub fn prim_kind(&self, prim: u32) -> MaterialKind {
+        self.prim_kind[prim as usize]
+    }
+
+    /// Interpolated texture coordinates of a hit (zero on spheres).
+    #[inline(always)]
+    pub fn uv(&self, hit: &Hit) -> Vec2 {
+        match self.tri_uvs.get(hit.prim as usize) {
+            Some(t) => t[0] * (1.0 - hit.b1 - hit.b2) + t[1] * hit.b1 + t[2] * hit.b2,
+            None => Vec2::ZERO,
+        }
     }
 
     pub fn primitive_count(&self) -> usize {

@@ -14,6 +14,7 @@ use crate::film::{accumulate_wave, FilmPixel};
 use crate::scene::Scene;
 use crate::stats::{RenderStats, Stage};
 use queues::{HitQueue, PathQueue, ShadowQueue};
+pub use crate::scene::LightStrategy;
 use std::time::Instant;
 
 /// What the integrator does for this scene, derived once from its feature set.
@@ -26,6 +27,10 @@ pub struct RenderPlan {
     pub max_depth: u32,
     pub rr_start_depth: u32,
     pub seed: u64,
+    /// How light sampling and BSDF-sampled emitter hits combine.
+    pub light_strategy: LightStrategy,
+    /// Shade grouped by material kind (one kernel per kind) rather than per path in queue order.
+    pub split_by_material: bool,
 }
 
 impl RenderPlan {
@@ -36,6 +41,9 @@ impl RenderPlan {
             max_depth: scene.settings.depth_limit(),
             rr_start_depth: scene.settings.rr_start_depth,
             seed: scene.settings.seed,
+            light_strategy: scene.settings.light_strategy,
+            // A scene with one material kind gains nothing from grouping.
+            split_by_material: scene.settings.split_by_material && scene.material_kinds().len() > 1,
         }
     }
 }
@@ -47,6 +55,8 @@ pub struct Workspace {
     pub shadows: ShadowQueue,
     /// Radiance gathered per wave slot.
     pub radiance: Vec<[f32; 3]>,
+    /// Per-wave scratch (the shade stage's sort by material kind), reset every bounce.
+    pub scratch: bumpalo::Bump,
     pub stats: RenderStats,
 }
 
@@ -57,6 +67,7 @@ impl Workspace {
             hits: HitQueue::with_capacity(wave_size),
             shadows: ShadowQueue::with_capacity(wave_size),
             radiance: Vec::with_capacity(wave_size),
+            scratch: bumpalo::Bump::with_capacity(wave_size * 8),
             stats: RenderStats::default(),
         }
     }
@@ -91,6 +102,7 @@ pub fn render_wave(
 ) {
     let count = film.len();
     let Workspace {
+        scratch,
         paths,
         hits,
         shadows,
@@ -134,7 +146,8 @@ pub fn render_wave(
                 hits,
                 radiance,
                 shadows,
-                &mut stats.failed_samples
+                &mut stats.failed_samples,
+                scratch
             )
         );
         if plan.nee {

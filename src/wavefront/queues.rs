@@ -21,6 +21,8 @@ pub struct PathQueue {
     pub beta_r: Vec<f32>,
     pub beta_g: Vec<f32>,
     pub beta_b: Vec<f32>,
+    /// Product of eta^2 over refractions (Russian roulette uses beta x eta_scale).
+    pub eta_scale: Vec<f32>,
     /// Solid-angle pdf of the BSDF sample that produced the ray; infinity for camera rays (and,
     /// later, delta lobes), which makes the MIS weight of an emitter hit 1.
     pub prev_pdf: Vec<f32>,
@@ -52,6 +54,7 @@ impl PathQueue {
             beta_r: f(),
             beta_g: f(),
             beta_b: f(),
+            eta_scale: f(),
             prev_pdf: f(),
             alive: Vec::with_capacity(n),
         }
@@ -74,7 +77,7 @@ impl PathQueue {
         self.alive.clear();
     }
 
-    fn f32_columns_mut(&mut self) -> [&mut Vec<f32>; 10] {
+    fn f32_columns_mut(&mut self) -> [&mut Vec<f32>; 11] {
         [
             &mut self.origin_x,
             &mut self.origin_y,
@@ -85,6 +88,7 @@ impl PathQueue {
             &mut self.beta_r,
             &mut self.beta_g,
             &mut self.beta_b,
+            &mut self.eta_scale,
             &mut self.prev_pdf,
         ]
     }
@@ -103,6 +107,7 @@ impl PathQueue {
         self.beta_r.push(1.0);
         self.beta_g.push(1.0);
         self.beta_b.push(1.0);
+        self.eta_scale.push(1.0);
         self.prev_pdf.push(f32::INFINITY);
         self.alive.push(true);
     }
@@ -126,6 +131,7 @@ impl PathQueue {
                     self.beta_r[w] = self.beta_r[r];
                     self.beta_g[w] = self.beta_g[r];
                     self.beta_b[w] = self.beta_b[r];
+                    self.eta_scale[w] = self.eta_scale[r];
                     self.prev_pdf[w] = self.prev_pdf[r];
                     self.alive[w] = true;
                 }
@@ -145,7 +151,7 @@ impl PathQueue {
     pub fn bytes(&self) -> usize {
         self.slot.capacity() * 4
             + self.key.capacity() * 8
-            + self.origin_x.capacity() * 4 * 10
+            + self.origin_x.capacity() * 4 * 11
             + self.alive.capacity()
     }
 }

@@ -1,19 +1,24 @@
 //! Stage `shade_hits`: for every path, the radiance its hit (or miss) contributes and what happens
 //! next. Misses gather the background; hits on emitters add emission weighted by MIS against light
-//! sampling; non-final hits sample one light (pushing a shadow ray) and sample the BSDF for the next
-//! ray. Reads `PathQueue`, `HitQueue` and the scene; writes the wave radiance buffer, the path's next
-//! ray, beta, prev_pdf and alive flag, and appends to `ShadowQueue` in path order.
+//! sampling; non-final hits on non-delta materials sample one light (a shadow ray), and every
+//! non-final hit samples its BSDF for the next ray. Reads `PathQueue`, `HitQueue` and the scene;
+//! writes the wave radiance buffer, the path's next ray, beta, eta_scale, prev_pdf and alive flag,
+//! and appends to `ShadowQueue`.
 //!
-//! The per-path work is `shade_vertex`, which the megakernel integrator calls too, so both
-//! integrators run the same arithmetic on the same random numbers.
+//! Hits are grouped by material kind (misses form their own group) with a counting sort into
+//! per-worker scratch (bumpalo), then each group runs one monomorphised kernel, so a kernel never
+//! branches on the material kind and a scene without glass never runs glass code. The per-path
+//! work (`shade_surface`, `shade_miss`, and `shade_vertex` which dispatches between them) is
+//! shared with the megakernel integrator: both run the same arithmetic on the same random numbers.
 
 use super::queues::{HitQueue, PathQueue, ShadowItem, ShadowQueue, NO_HIT};
-use super::RenderPlan;
+use super::{LightStrategy, RenderPlan};
 use crate::bvh::Hit;
-use crate::materials::{diffuse, Material};
+use crate::materials::{Bsdf, DielectricBsdf, DiffuseBsdf, Material, MaterialKind, MetallicRoughness, MirrorBsdf};
 use crate::math::{offset_ray_origin, power_heuristic, Frame};
 use crate::sampling::{rng::bounce_stream, sample_1d, Dim};
 use crate::scene::{Scene, NO_EMITTER};
+use bumpalo::Bump;
 use glam::{Vec2, Vec3A};
 
 /// The state of one path between bounces.
@@ -23,7 +28,10 @@ pub struct PathState {
     pub origin: Vec3A,
     pub dir: Vec3A,
     pub beta: Vec3A,
-    /// Solid-angle pdf of the BSDF sample that produced `dir`; infinity for camera rays.
+    /// Product of eta^2 over refractions: Russian roulette looks at beta x eta_scale.
+    pub eta_scale: f32,
+    /// Solid-angle pdf of the BSDF sample that produced `dir`; infinity for camera rays and delta
+    /// lobes (MIS weight 1 on the next emitter hit).
     pub prev_pdf: f32,
 }
 
@@ -35,38 +43,75 @@ pub struct LightSample {
     pub contribution: Vec3A,
 }
 
-/// What `shade_vertex` decided.
+/// What the shading of one vertex decided.
 pub struct VertexResult {
     pub alive: bool,
     pub light: Option<LightSample>,
     pub failed_sample: bool,
 }
 
-/// Shades one path at bounce `depth` given its closest hit (or `None` for a miss): adds emission
-/// (MIS-weighted) or background to `radiance`, returns a light sample to test, and updates `path`
-/// with the next ray and throughput when the path continues.
-#[inline(always)]
-pub fn shade_vertex(
-    scene: &Scene,
-    plan: &RenderPlan,
-    depth: u32,
-    path: &mut PathState,
-    hit: Option<Hit>,
-    radiance: &mut [f32; 3],
-) -> VertexResult {
-    let dead = VertexResult {
-        alive: false,
-        light: None,
-        failed_sample: false,
-    };
-    let beta = path.beta;
-    let Some(hit) = hit else {
-        if plan.escaped {
-            add(radiance, beta * scene.background);
+const DEAD: VertexResult = VertexResult { alive: false, light: None, failed_sample: false };
+
+/// Builds a kind's BSDF at a hit. `front`: the ray arrived on the side the geometric normal faces.
+pub trait FromHit: Bsdf {
+    fn from_hit(scene: &Scene, m: &Material, hit: &Hit, front: bool) -> Self;
+}
+
+impl FromHit for DiffuseBsdf {
+    #[inline(always)]
+    fn from_hit(scene: &Scene, m: &Material, hit: &Hit, _front: bool) -> Self {
+        match *m {
+            Material::Diffuse { texture: Some(t), .. } => DiffuseBsdf { albedo: scene.textures[t as usize].lookup(scene.uv(hit)) },
+            Material::Diffuse { albedo, .. } => DiffuseBsdf { albedo },
+            _ => unreachable!("diffuse kernel given {m:?}"),
         }
-        return dead;
-    };
+    }
+}
+
+impl FromHit for MetallicRoughness {
+    #[inline(always)]
+    fn from_hit(_: &Scene, m: &Material, _: &Hit, _: bool) -> Self {
+        match *m {
+            Material::MetallicRoughness(mr) => mr,
+            _ => unreachable!("metallic_roughness kernel given {m:?}"),
+        }
+    }
+}
+
+impl FromHit for MirrorBsdf {
+    #[inline(always)]
+    fn from_hit(_: &Scene, m: &Material, _: &Hit, _: bool) -> Self {
+        match *m {
+            Material::Mirror { tint } => MirrorBsdf { tint },
+            _ => unreachable!("mirror kernel given {m:?}"),
+        }
+    }
+}
+
+impl FromHit for DielectricBsdf {
+    #[inline(always)]
+    fn from_hit(_: &Scene, m: &Material, _: &Hit, front: bool) -> Self {
+        match *m {
+            Material::Dielectric { ior } => DielectricBsdf { eta: if front { ior } else { 1.0 / ior } },
+            _ => unreachable!("dielectric kernel given {m:?}"),
+        }
+    }
+}
+
+/// A ray that left the scene: background radiance (no light sampling of the background yet).
+#[inline(always)]
+pub fn shade_miss(scene: &Scene, plan: &RenderPlan, path: &PathState, radiance: &mut [f32; 3]) -> VertexResult {
+    if plan.escaped {
+        add(radiance, path.beta * scene.background);
+    }
+    DEAD
+}
+
+/// Shades one path at bounce `depth` on a hit whose material is of kind `B`.
+#[inline(always)]
+pub fn shade_surface<B: FromHit>(scene: &Scene, plan: &RenderPlan, depth: u32, path: &mut PathState, hit: Hit, radiance: &mut [f32; 3]) -> VertexResult {
     let prim = hit.prim as usize;
+    let beta = path.beta;
     let sp = scene.surface(&hit, path.origin, path.dir);
     let wo = -path.dir;
 
@@ -76,41 +121,41 @@ pub fn shade_vertex(
         let e = &scene.lights.emitters[emitter as usize];
         let le = e.radiance_towards(sp.n_geom, wo);
         if le != Vec3A::ZERO {
-            let weight = if plan.nee {
-                let cos_light = sp.n_geom.dot(wo).abs();
-                let pdf_light =
-                    scene.lights.pick_pmf(emitter as usize) * hit.t * hit.t / (cos_light * e.area);
-                power_heuristic(path.prev_pdf, pdf_light)
-            } else {
-                1.0
+            let weight = match plan.light_strategy {
+                _ if !plan.nee || path.prev_pdf == f32::INFINITY => 1.0,
+                LightStrategy::BsdfOnly => 1.0,
+                LightStrategy::LightOnly => 0.0,
+                LightStrategy::Mis => {
+                    let cos_light = sp.n_geom.dot(wo).abs();
+                    let pdf_light = scene.lights.pick_pmf(emitter as usize) * hit.t * hit.t / (cos_light * e.area);
+                    power_heuristic(path.prev_pdf, pdf_light)
+                }
             };
             add(radiance, beta * le * weight);
         }
     }
     if depth >= plan.max_depth {
-        return dead;
+        return DEAD;
     }
 
     // Two-sided shading: turn both normals to the side the ray came from.
-    let flip = if sp.n_geom.dot(wo) < 0.0 { -1.0 } else { 1.0 };
+    let front = sp.n_geom.dot(wo) >= 0.0;
+    let flip = if front { 1.0 } else { -1.0 };
     let n_geom = sp.n_geom * flip;
     let frame = Frame::from_normal(sp.n_shading * flip);
     let wo_local = frame.to_local(wo);
-    let Material::Diffuse { albedo } = scene.materials[scene.prim_material[prim] as usize];
+    let bsdf = B::from_hit(scene, &scene.materials[scene.prim_material[prim] as usize], &hit, front);
     let key = path.key;
     let stream = bounce_stream(depth);
 
     // Next-event estimation: one emitter by power, one point on it by area.
     let mut light = None;
-    if plan.nee {
+    if plan.nee && !B::DELTA && plan.light_strategy != LightStrategy::BsdfOnly {
         let u_pick = sample_1d(key, stream, Dim::LIGHT_PICK);
         let u_keep = sample_1d(key, stream, Dim::LIGHT_PICK_ALIAS);
         if let Some((li, pick_pmf)) = scene.lights.pick(u_pick, u_keep) {
             let e = &scene.lights.emitters[li];
-            let u = Vec2::new(
-                sample_1d(key, stream, Dim::LIGHT_U),
-                sample_1d(key, stream, Dim::LIGHT_V),
-            );
+            let u = Vec2::new(sample_1d(key, stream, Dim::LIGHT_U), sample_1d(key, stream, Dim::LIGHT_V));
             let lp = e.sample_point(u);
             let to_light = lp.p - sp.p;
             let dist2 = to_light.length_squared();
@@ -119,49 +164,115 @@ pub fn shade_vertex(
             let cos_light = lp.n_geom.dot(wi).abs();
             let wi_local = frame.to_local(wi);
             if le != Vec3A::ZERO && wi.dot(n_geom) > 0.0 && cos_light > 0.0 && dist2 > 0.0 {
-                let f = diffuse::eval(albedo, wo_local, wi_local) * wi_local.z.abs();
+                let f = bsdf.eval(wo_local, wi_local) * wi_local.z.abs();
                 let pdf_light = pick_pmf * dist2 / (cos_light * e.area);
                 if f != Vec3A::ZERO && pdf_light.is_finite() && pdf_light > 0.0 {
-                    let weight = power_heuristic(pdf_light, diffuse::pdf(wo_local, wi_local));
+                    let weight = match plan.light_strategy {
+                        LightStrategy::Mis => power_heuristic(pdf_light, bsdf.pdf(wo_local, wi_local)),
+                        _ => 1.0,
+                    };
                     let origin = offset_ray_origin(sp.p, sp.p_error, n_geom, wi);
                     let target = offset_ray_origin(lp.p, lp.p_error, lp.n_geom, origin - lp.p);
-                    light = Some(LightSample {
-                        origin,
-                        dir: target - origin,
-                        contribution: beta * f * le * (weight / pdf_light),
-                    });
+                    light = Some(LightSample { origin, dir: target - origin, contribution: beta * f * le * (weight / pdf_light) });
                 }
             }
         }
     }
 
-    // BSDF sampling for the next ray.
-    let u = Vec2::new(
-        sample_1d(key, stream, Dim::BSDF_U),
-        sample_1d(key, stream, Dim::BSDF_V),
-    );
-    let next = diffuse::sample(albedo, wo_local, u).and_then(|s| {
+    // BSDF sampling for the next ray; a direction on the wrong side of the geometric surface
+    // (possible with shading normals) ends the path instead of leaking light.
+    let u_lobe = sample_1d(key, stream, Dim::BSDF_LOBE);
+    let u = Vec2::new(sample_1d(key, stream, Dim::BSDF_U), sample_1d(key, stream, Dim::BSDF_V));
+    let next = bsdf.sample(wo_local, u_lobe, u).and_then(|s| {
         let wi = frame.to_world(s.wi);
-        let throughput = s.f * s.wi.z.abs() / s.pdf;
-        (wi.dot(n_geom) > 0.0 && throughput.is_finite()).then_some((wi, throughput, s.pdf))
+        let same_side = (wi.dot(n_geom) > 0.0) == (s.wi.z > 0.0);
+        (same_side && s.wi.z != 0.0 && s.weight.is_finite() && !(s.pdf <= 0.0) && wi.is_finite()).then_some((wi, s))
     });
     match next {
-        Some((wi, throughput, pdf)) => {
-            path.beta = beta * throughput;
+        Some((wi, s)) => {
+            path.beta = beta * s.weight;
+            path.eta_scale *= s.eta * s.eta;
             path.origin = offset_ray_origin(sp.p, sp.p_error, n_geom, wi);
             path.dir = wi;
-            path.prev_pdf = pdf;
-            VertexResult {
-                alive: path.beta.max_element() > 0.0,
-                light,
-                failed_sample: false,
-            }
+            path.prev_pdf = if s.delta { f32::INFINITY } else { s.pdf };
+            VertexResult { alive: path.beta.max_element() > 0.0, light, failed_sample: false }
         }
-        None => VertexResult {
-            alive: false,
-            light,
-            failed_sample: true,
-        },
+        None => VertexResult { alive: false, light, failed_sample: true },
+    }
+}
+
+/// The shading of one vertex, dispatching on the hit's material kind (the megakernel's entry).
+#[inline(always)]
+pub fn shade_vertex(scene: &Scene, plan: &RenderPlan, depth: u32, path: &mut PathState, hit: Option<Hit>, radiance: &mut [f32; 3]) -> VertexResult {
+    let Some(hit) = hit else {
+        return shade_miss(scene, plan, path, radiance);
+    };
+    match scene.prim_kind(hit.prim) {
+        MaterialKind::Diffuse => shade_surface::<DiffuseBsdf>(scene, plan, depth, path, hit, radiance),
+        MaterialKind::MetallicRoughness => shade_surface::<MetallicRoughness>(scene, plan, depth, path, hit, radiance),
+        MaterialKind::Mirror => shade_surface::<MirrorBsdf>(scene, plan, depth, path, hit, radiance),
+        MaterialKind::Dielectric => shade_surface::<DielectricBsdf>(scene, plan, depth, path, hit, radiance),
+    }
+}
+
+#[inline(always)]
+fn load(paths: &PathQueue, i: usize) -> PathState {
+    PathState {
+        key: paths.key[i],
+        origin: Vec3A::new(paths.origin_x[i], paths.origin_y[i], paths.origin_z[i]),
+        dir: Vec3A::new(paths.dir_x[i], paths.dir_y[i], paths.dir_z[i]),
+        beta: Vec3A::new(paths.beta_r[i], paths.beta_g[i], paths.beta_b[i]),
+        eta_scale: paths.eta_scale[i],
+        prev_pdf: paths.prev_pdf[i],
+    }
+}
+
+#[inline(always)]
+fn store(paths: &mut PathQueue, i: usize, path: &PathState, r: &VertexResult, shadows: &mut ShadowQueue, failed: &mut u64) {
+    if let Some(l) = r.light {
+        shadows.push(ShadowItem { origin: l.origin.into(), dir: l.dir.into(), contribution: l.contribution.into(), slot: paths.slot[i] });
+    }
+    *failed += r.failed_sample as u64;
+    paths.alive[i] = r.alive;
+    if r.alive {
+        paths.origin_x[i] = path.origin.x;
+        paths.origin_y[i] = path.origin.y;
+        paths.origin_z[i] = path.origin.z;
+        paths.dir_x[i] = path.dir.x;
+        paths.dir_y[i] = path.dir.y;
+        paths.dir_z[i] = path.dir.z;
+        paths.beta_r[i] = path.beta.x;
+        paths.beta_g[i] = path.beta.y;
+        paths.beta_b[i] = path.beta.z;
+        paths.eta_scale[i] = path.eta_scale;
+        paths.prev_pdf[i] = path.prev_pdf;
+    }
+}
+
+#[inline(always)]
+fn hit_at(hits: &HitQueue, i: usize) -> Hit {
+    Hit { t: hits.t[i], prim: hits.prim[i], b1: hits.b1[i], b2: hits.b2[i] }
+}
+
+/// One kind's kernel over its index list.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn shade_group<B: FromHit>(
+    scene: &Scene,
+    plan: &RenderPlan,
+    depth: u32,
+    idx: &[u32],
+    paths: &mut PathQueue,
+    hits: &HitQueue,
+    radiance: &mut [[f32; 3]],
+    shadows: &mut ShadowQueue,
+    failed: &mut u64,
+) {
+    for &i in idx {
+        let i = i as usize;
+        let mut path = load(paths, i);
+        let r = shade_surface::<B>(scene, plan, depth, &mut path, hit_at(hits, i), &mut radiance[paths.slot[i] as usize]);
+        store(paths, i, &path, &r, shadows, failed);
     }
 }
 
@@ -176,53 +287,58 @@ pub fn shade_hits(
     radiance: &mut [[f32; 3]],
     shadows: &mut ShadowQueue,
     failed_samples: &mut u64,
+    scratch: &mut Bump,
 ) {
     shadows.clear();
-    for i in 0..paths.len() {
-        let slot = paths.slot[i];
-        let mut path = PathState {
-            key: paths.key[i],
-            origin: Vec3A::new(paths.origin_x[i], paths.origin_y[i], paths.origin_z[i]),
-            dir: Vec3A::new(paths.dir_x[i], paths.dir_y[i], paths.dir_z[i]),
-            beta: Vec3A::new(paths.beta_r[i], paths.beta_g[i], paths.beta_b[i]),
-            prev_pdf: paths.prev_pdf[i],
-        };
-        let prim = hits.prim[i];
-        let hit = (prim != NO_HIT).then(|| Hit {
-            t: hits.t[i],
-            prim,
-            b1: hits.b1[i],
-            b2: hits.b2[i],
-        });
-        let r = shade_vertex(
-            scene,
-            plan,
-            depth,
-            &mut path,
-            hit,
-            &mut radiance[slot as usize],
-        );
-        if let Some(l) = r.light {
-            shadows.push(ShadowItem {
-                origin: l.origin.into(),
-                dir: l.dir.into(),
-                contribution: l.contribution.into(),
-                slot,
-            });
+    let n = paths.len();
+    if !plan.split_by_material {
+        for i in 0..n {
+            let mut path = load(paths, i);
+            let prim = hits.prim[i];
+            let hit = (prim != NO_HIT).then(|| hit_at(hits, i));
+            let r = shade_vertex(scene, plan, depth, &mut path, hit, &mut radiance[paths.slot[i] as usize]);
+            store(paths, i, &path, &r, shadows, failed_samples);
         }
-        *failed_samples += r.failed_sample as u64;
-        paths.alive[i] = r.alive;
-        if r.alive {
-            paths.origin_x[i] = path.origin.x;
-            paths.origin_y[i] = path.origin.y;
-            paths.origin_z[i] = path.origin.z;
-            paths.dir_x[i] = path.dir.x;
-            paths.dir_y[i] = path.dir.y;
-            paths.dir_z[i] = path.dir.z;
-            paths.beta_r[i] = path.beta.x;
-            paths.beta_g[i] = path.beta.y;
-            paths.beta_b[i] = path.beta.z;
-            paths.prev_pdf[i] = path.prev_pdf;
+        return;
+    }
+    // Counting sort of path indices by group: 0 = miss, 1 + kind otherwise.
+    scratch.reset();
+    const GROUPS: usize = MaterialKind::COUNT + 1;
+    let group = bumpalo::collections::Vec::from_iter_in(
+        hits.prim[..n].iter().map(|&p| if p == NO_HIT { 0u8 } else { 1 + scene.prim_kind(p) as u8 }),
+        scratch,
+    );
+    let mut start = [0usize; GROUPS + 1];
+    for &g in group.iter() {
+        start[g as usize + 1] += 1;
+    }
+    for g in 0..GROUPS {
+        start[g + 1] += start[g];
+    }
+    let mut fill = start;
+    let mut order = bumpalo::collections::Vec::with_capacity_in(n, scratch);
+    order.resize(n, 0u32);
+    for (i, &g) in group.iter().enumerate() {
+        order[fill[g as usize]] = i as u32;
+        fill[g as usize] += 1;
+    }
+    let range = |g: usize| &order[start[g]..start[g + 1]];
+    for &i in range(0) {
+        let i = i as usize;
+        let path = load(paths, i);
+        let r = shade_miss(scene, plan, &path, &mut radiance[paths.slot[i] as usize]);
+        store(paths, i, &path, &r, shadows, failed_samples);
+    }
+    for kind in MaterialKind::ALL {
+        let idx = range(1 + kind as usize);
+        if idx.is_empty() {
+            continue;
+        }
+        match kind {
+            MaterialKind::Diffuse => shade_group::<DiffuseBsdf>(scene, plan, depth, idx, paths, hits, radiance, shadows, failed_samples),
+            MaterialKind::MetallicRoughness => shade_group::<MetallicRoughness>(scene, plan, depth, idx, paths, hits, radiance, shadows, failed_samples),
+            MaterialKind::Mirror => shade_group::<MirrorBsdf>(scene, plan, depth, idx, paths, hits, radiance, shadows, failed_samples),
+            MaterialKind::Dielectric => shade_group::<DielectricBsdf>(scene, plan, depth, idx, paths, hits, radiance, shadows, failed_samples),
         }
     }
 }

@@ -1,0 +1,104 @@
+//! The metallic-roughness BRDF of the original assignment's framework, done with a modern GGX:
+//! F0 = lerp(0.04, albedo, metalness), Schlick Fresnel F = F(wo . h), GGX D with alpha = roughness^2
+//! (clamped to `MIN_ALPHA`), height-correlated Smith G2, and a diffuse lobe
+//! (1 - metalness)(1 - F) albedo / pi. f = D G2 F / (4 cos_o cos_i) + diffuse.
+//! The assignment's alpha = (0.02 + 0.98 r)^2 is roughness' = 0.02 + 0.98 r in this mapping.
+//! Sampling picks the specular lobe (visible normals) with probability proportional to the
+//! luminance of F(cos_o), else the cosine-weighted diffuse lobe; `pdf` is the combined density.
+//! Local-frame contracts: see `materials`.
+
+use super::microfacet::{ggx_d, ggx_g1, ggx_g2, reflect, sample_visible_normal, schlick, MIN_ALPHA};
+use super::BsdfSample;
+use crate::math::luminance;
+use crate::sampling::warps::{cosine_hemisphere_pdf, sample_cosine_hemisphere};
+use glam::{Vec2, Vec3A};
+use std::f32::consts::FRAC_1_PI;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MetallicRoughness {
+    pub albedo: Vec3A,
+    pub roughness: f32,
+    pub metalness: f32,
+}
+
+impl MetallicRoughness {
+    #[inline(always)]
+    pub fn alpha(&self) -> f32 {
+        (self.roughness * self.roughness).max(MIN_ALPHA)
+    }
+
+    #[inline(always)]
+    fn f0(&self) -> Vec3A {
+        Vec3A::splat(0.04).lerp(self.albedo, self.metalness)
+    }
+
+    /// Probability of sampling the specular lobe for `wo`.
+    #[inline(always)]
+    fn specular_probability(&self, wo: Vec3A) -> f32 {
+        let f = schlick(self.f0(), wo.z);
+        let ws = luminance(f);
+        let wd = luminance((Vec3A::ONE - f) * self.albedo) * (1.0 - self.metalness);
+        if ws + wd > 0.0 {
+            ws / (ws + wd)
+        } else {
+            1.0
+        }
+    }
+
+    #[inline(always)]
+    pub fn eval(&self, wo: Vec3A, wi: Vec3A) -> Vec3A {
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            return Vec3A::ZERO;
+        }
+        let h = (wo + wi).normalize_or_zero();
+        if h == Vec3A::ZERO {
+            return Vec3A::ZERO;
+        }
+        let alpha = self.alpha();
+        let f = schlick(self.f0(), wo.dot(h));
+        let spec = f * (ggx_d(h, alpha) * ggx_g2(wo, wi, alpha) / (4.0 * wo.z * wi.z));
+        let diff = (Vec3A::ONE - f) * self.albedo * ((1.0 - self.metalness) * FRAC_1_PI);
+        spec + diff
+    }
+
+    #[inline(always)]
+    pub fn pdf(&self, wo: Vec3A, wi: Vec3A) -> f32 {
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            return 0.0;
+        }
+        let h = (wo + wi).normalize_or_zero();
+        if h == Vec3A::ZERO {
+            return 0.0;
+        }
+        let alpha = self.alpha();
+        let p_spec = self.specular_probability(wo);
+        let spec = ggx_g1(wo, alpha) * ggx_d(h, alpha) / (4.0 * wo.z);
+        p_spec * spec + (1.0 - p_spec) * cosine_hemisphere_pdf(wi)
+    }
+
+    /// `u_lobe` picks the lobe, `u` samples it.
+    #[inline(always)]
+    pub fn sample(&self, wo: Vec3A, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
+        if wo.z <= 0.0 {
+            return None;
+        }
+        let wi = if u_lobe < self.specular_probability(wo) {
+            let h = sample_visible_normal(wo, self.alpha(), u);
+            if h == Vec3A::ZERO {
+                return None;
+            }
+            reflect(wo, h)
+        } else {
+            sample_cosine_hemisphere(u)
+        };
+        if wi.z <= 0.0 {
+            return None;
+        }
+        let pdf = self.pdf(wo, wi);
+        if !(pdf > 0.0 && pdf.is_finite()) {
+            return None;
+        }
+        let weight = self.eval(wo, wi) * (wi.z / pdf);
+        Some(BsdfSample { wi, weight, pdf, delta: false, eta: 1.0 })
+    }
+}
