@@ -31,7 +31,13 @@ pub fn sample(albedo: Vec3A, wo: Vec3A, u: Vec2) -> Option<BsdfSample> {
         return None;
     }
     // f cos / pdf = (albedo / pi) cos / (cos / pi) = albedo.
-    Some(BsdfSample { wi, weight: albedo, pdf, delta: false, eta: 1.0 })
+    Some(BsdfSample {
+        wi,
+        weight: albedo,
+        pdf,
+        delta: false,
+        eta: 1.0,
+    })
 }
 
 #[cfg(test)]

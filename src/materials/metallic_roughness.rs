@@ -1,13 +1,19 @@
 //! The metallic-roughness BRDF of the original assignment's framework, done with a modern GGX:
-//! F0 = lerp(0.04, albedo, metalness), Schlick Fresnel F = F(wo . h), GGX D with alpha = roughness^2
-//! (clamped to `MIN_ALPHA`), height-correlated Smith G2, and a diffuse lobe
-//! (1 - metalness)(1 - F) albedo / pi. f = D G2 F / (4 cos_o cos_i) + diffuse.
+//! F0 = lerp(0.04, albedo, metalness), Schlick Fresnel F(c) = F0 + (1 - F0)(1 - c)^5, GGX D with
+//! alpha = roughness^2 (clamped to `MIN_ALPHA`), height-correlated Smith G2:
+//!   f = D G2 F(wo . h) / (4 cos_o cos_i) + (1 - metalness) (1 - F(cos_o)) (1 - F(cos_i)) albedo / pi.
+//! The assignment writes the diffuse lobe as (1 - metalness)(1 - F) albedo / pi; with F = F(wo . h)
+//! that lobe reflects more than it receives (directional albedo 1.025 for a white dielectric at
+//! roughness 0.05 and 60 degrees, measured by tests/materials.rs), so wavepath uses the reciprocal,
+//! energy-bounded product (1 - F(cos_o))(1 - F(cos_i)) for the "(1 - F)".
 //! The assignment's alpha = (0.02 + 0.98 r)^2 is roughness' = 0.02 + 0.98 r in this mapping.
 //! Sampling picks the specular lobe (visible normals) with probability proportional to the
 //! luminance of F(cos_o), else the cosine-weighted diffuse lobe; `pdf` is the combined density.
 //! Local-frame contracts: see `materials`.
 
-use super::microfacet::{ggx_d, ggx_g1, ggx_g2, reflect, sample_visible_normal, schlick, MIN_ALPHA};
+use super::microfacet::{
+    ggx_d, ggx_g1, ggx_g2, reflect, sample_visible_normal, schlick, MIN_ALPHA,
+};
 use super::BsdfSample;
 use crate::math::luminance;
 use crate::sampling::warps::{cosine_hemisphere_pdf, sample_cosine_hemisphere};
@@ -57,7 +63,9 @@ impl MetallicRoughness {
         let alpha = self.alpha();
         let f = schlick(self.f0(), wo.dot(h));
         let spec = f * (ggx_d(h, alpha) * ggx_g2(wo, wi, alpha) / (4.0 * wo.z * wi.z));
-        let diff = (Vec3A::ONE - f) * self.albedo * ((1.0 - self.metalness) * FRAC_1_PI);
+        let f0 = self.f0();
+        let diffuse_fresnel = (Vec3A::ONE - schlick(f0, wo.z)) * (Vec3A::ONE - schlick(f0, wi.z));
+        let diff = diffuse_fresnel * self.albedo * ((1.0 - self.metalness) * FRAC_1_PI);
         spec + diff
     }
 
@@ -99,6 +107,12 @@ impl MetallicRoughness {
             return None;
         }
         let weight = self.eval(wo, wi) * (wi.z / pdf);
-        Some(BsdfSample { wi, weight, pdf, delta: false, eta: 1.0 })
+        Some(BsdfSample {
+            wi,
+            weight,
+            pdf,
+            delta: false,
+            eta: 1.0,
+        })
     }
 }

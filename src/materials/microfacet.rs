@@ -13,9 +13,11 @@ pub fn ggx_d(h: Vec3A, alpha: f32) -> f32 {
     if h.z <= 0.0 {
         return 0.0;
     }
+    // cos^2 (a^2 - 1) + 1 written as a^2 cos^2 + sin^2 with sin^2 from x, y: the textbook form
+    // cancels catastrophically in f32 near the peak (D was 1.3% high at alpha = 0.0025, found by
+    // the chi-square test).
     let a2 = alpha * alpha;
-    let c2 = h.z * h.z;
-    let d = c2 * (a2 - 1.0) + 1.0;
+    let d = a2 * h.z * h.z + (h.x * h.x + h.y * h.y);
     a2 / (PI * d * d)
 }
 
@@ -26,8 +28,7 @@ pub fn ggx_lambda(w: Vec3A, alpha: f32) -> f32 {
     if c2 <= 0.0 {
         return f32::INFINITY;
     }
-    let s2 = (1.0 - c2).max(0.0);
-    let tan2 = s2 / c2;
+    let tan2 = (w.x * w.x + w.y * w.y) / c2;
     ((1.0 + alpha * alpha * tan2).sqrt() - 1.0) * 0.5
 }
 

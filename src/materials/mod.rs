@@ -34,10 +34,17 @@ pub struct BsdfSample {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Material {
     /// Lambertian; `texture` (an index into the scene's textures) replaces `albedo` where set.
-    Diffuse { albedo: Vec3A, texture: Option<u32> },
+    Diffuse {
+        albedo: Vec3A,
+        texture: Option<u32>,
+    },
     MetallicRoughness(MetallicRoughness),
-    Mirror { tint: Vec3A },
-    Dielectric { ior: f32 },
+    Mirror {
+        tint: Vec3A,
+    },
+    Dielectric {
+        ior: f32,
+    },
 }
 
 /// The kind of a material: the key the shade stage groups hits by.
@@ -51,7 +58,12 @@ pub enum MaterialKind {
 
 impl MaterialKind {
     pub const COUNT: usize = 4;
-    pub const ALL: [MaterialKind; 4] = [MaterialKind::Diffuse, MaterialKind::MetallicRoughness, MaterialKind::Mirror, MaterialKind::Dielectric];
+    pub const ALL: [MaterialKind; 4] = [
+        MaterialKind::Diffuse,
+        MaterialKind::MetallicRoughness,
+        MaterialKind::Mirror,
+        MaterialKind::Dielectric,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {

@@ -12,7 +12,13 @@ pub fn sample_mirror(tint: Vec3A, wo: Vec3A) -> Option<BsdfSample> {
     if wo.z <= 0.0 {
         return None;
     }
-    Some(BsdfSample { wi: Vec3A::new(-wo.x, -wo.y, wo.z), weight: tint, pdf: f32::INFINITY, delta: true, eta: 1.0 })
+    Some(BsdfSample {
+        wi: Vec3A::new(-wo.x, -wo.y, wo.z),
+        weight: tint,
+        pdf: f32::INFINITY,
+        delta: true,
+        eta: 1.0,
+    })
 }
 
 /// Unpolarised Fresnel reflectance for light arriving at cos_i (> 0) from the side where the
@@ -40,10 +46,22 @@ pub fn sample_dielectric(eta: f32, wo: Vec3A, u: f32) -> Option<BsdfSample> {
     }
     let f = fresnel_dielectric(wo.z, eta);
     if u < f {
-        return Some(BsdfSample { wi: Vec3A::new(-wo.x, -wo.y, wo.z), weight: Vec3A::ONE, pdf: f32::INFINITY, delta: true, eta: 1.0 });
+        return Some(BsdfSample {
+            wi: Vec3A::new(-wo.x, -wo.y, wo.z),
+            weight: Vec3A::ONE,
+            pdf: f32::INFINITY,
+            delta: true,
+            eta: 1.0,
+        });
     }
     let sin2_t = (1.0 - wo.z * wo.z) / (eta * eta);
     let cos_t = (1.0 - sin2_t).max(0.0).sqrt();
     let wi = Vec3A::new(-wo.x / eta, -wo.y / eta, -cos_t).normalize();
-    Some(BsdfSample { wi, weight: Vec3A::splat(1.0 / (eta * eta)), pdf: f32::INFINITY, delta: true, eta })
+    Some(BsdfSample {
+        wi,
+        weight: Vec3A::splat(1.0 / (eta * eta)),
+        pdf: f32::INFINITY,
+        delta: true,
+        eta,
+    })
 }

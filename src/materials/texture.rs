@@ -24,17 +24,31 @@ impl Texture {
     /// Loads an image file; `what` names the referring element in errors.
     pub fn load(path: &Path, what: &str) -> Result<Texture, String> {
         if !path.is_file() {
-            return Err(format!("{what}: texture '{}' does not exist or is not a file", path.display()));
+            return Err(format!(
+                "{what}: texture '{}' does not exist or is not a file",
+                path.display()
+            ));
         }
-        let img = image::open(path).map_err(|e| format!("{what}: cannot read texture '{}': {e}", path.display()))?;
+        let img = image::open(path)
+            .map_err(|e| format!("{what}: cannot read texture '{}': {e}", path.display()))?;
         let rgb = img.to_rgb8();
         let (width, height) = rgb.dimensions();
         if width == 0 || height == 0 {
-            return Err(format!("{what}: texture '{}' has a zero dimension", path.display()));
+            return Err(format!(
+                "{what}: texture '{}' has a zero dimension",
+                path.display()
+            ));
         }
         let lut: Vec<f32> = (0..256).map(|i| srgb_to_linear(i as f32 / 255.0)).collect();
-        let texels = rgb.pixels().map(|p| Vec3A::new(lut[p[0] as usize], lut[p[1] as usize], lut[p[2] as usize])).collect();
-        Ok(Texture { width, height, texels })
+        let texels = rgb
+            .pixels()
+            .map(|p| Vec3A::new(lut[p[0] as usize], lut[p[1] as usize], lut[p[2] as usize]))
+            .collect();
+        Ok(Texture {
+            width,
+            height,
+            texels,
+        })
     }
 
     /// Bilinear lookup with repeat wrapping.
@@ -62,11 +76,17 @@ mod tests {
 
     #[test]
     fn bilinear_and_wrap() {
-        let t = Texture { width: 2, height: 1, texels: vec![Vec3A::ZERO, Vec3A::ONE] };
+        let t = Texture {
+            width: 2,
+            height: 1,
+            texels: vec![Vec3A::ZERO, Vec3A::ONE],
+        };
         assert!((t.lookup(Vec2::new(0.25, 0.5)).x - 0.0).abs() < 1e-6);
         assert!((t.lookup(Vec2::new(0.75, 0.5)).x - 1.0).abs() < 1e-6);
         assert!((t.lookup(Vec2::new(0.5, 0.5)).x - 0.5).abs() < 1e-6);
         assert!((t.lookup(Vec2::new(1.25, 0.5)) - t.lookup(Vec2::new(0.25, 0.5))).length() < 1e-6);
-        assert!((srgb_to_linear(1.0) - 1.0).abs() < 1e-6 && (srgb_to_linear(0.5) - 0.214).abs() < 1e-3);
+        assert!(
+            (srgb_to_linear(1.0) - 1.0).abs() < 1e-6 && (srgb_to_linear(0.5) - 0.214).abs() < 1e-3
+        );
     }
 }

@@ -102,8 +102,12 @@ pub fn chi2_from_counts(observed: &[u64], expected: &[f64], failed: u64) -> Chi2
     }
 }
 
-/// Direction test: the sphere is parametrised by (x, y) = ((cos theta + 1) / 2, phi / 2 pi), which
-/// preserves area up to the constant 4 pi; `pdf` is a solid-angle density.
+/// Direction test: the sphere is parametrised by (x, y) = (theta / pi, phi / 2 pi), so a lobe
+/// around the pole keeps its angular width (in cos theta it would shrink quadratically);
+/// `pdf` is a solid-angle density, integrated as pdf sin(theta) 2 pi^2. Each cell's expected
+/// mass is integrated adaptively (midpoint rule, refined where refinement changes the estimate),
+/// and cells that received samples are refined at least three levels deep, so that lobes narrower
+/// than a cell (GGX at alpha = 0.0025) are integrated rather than missed.
 pub fn chi2_test_sphere(
     sample: impl Fn(Vec2) -> Option<Vec3A>,
     pdf: impl Fn(Vec3A) -> f32,
@@ -116,32 +120,109 @@ pub fn chi2_test_sphere(
         if phi < 0.0 {
             phi += 2.0 * PI;
         }
-        Vec2::new(((w.z as f64 + 1.0) * 0.5) as f32, (phi / (2.0 * PI)) as f32)
+        // atan2 rather than acos: near the poles z = cos(theta) loses the angle to rounding.
+        let theta = ((w.x as f64).hypot(w.y as f64)).atan2(w.z as f64);
+        Vec2::new((theta / PI) as f32, (phi / (2.0 * PI)) as f32)
     };
-    let from_square = |x: f64, y: f64| {
-        let z = 2.0 * x - 1.0;
-        let r = (1.0 - z * z).max(0.0).sqrt();
-        let phi = 2.0 * PI * y;
-        Vec3A::new((r * phi.cos()) as f32, (r * phi.sin()) as f32, z as f32)
+    let density = |x: f64, y: f64| {
+        let (theta, phi) = (x * PI, y * 2.0 * PI);
+        let w = Vec3A::new(
+            (theta.sin() * phi.cos()) as f32,
+            (theta.sin() * phi.sin()) as f32,
+            theta.cos() as f32,
+        );
+        pdf(w) as f64 * theta.sin() * 2.0 * PI * PI
     };
-    let sub = 8;
-    chi2_test(
-        |u| sample(u).map(to_square),
-        |x0, x1, y0, y1| {
-            let (dx, dy) = ((x1 - x0) / sub as f64, (y1 - y0) / sub as f64);
-            let mut sum = 0.0;
-            for j in 0..sub {
-                for i in 0..sub {
-                    let w = from_square(x0 + (i as f64 + 0.5) * dx, y0 + (j as f64 + 0.5) * dy);
-                    sum += pdf(w) as f64;
-                }
+    // First pass: where do the samples land?
+    let mut observed = vec![0u64; res * res];
+    let mut failed = 0;
+    for i in 0..n {
+        match sample(uniform_pair(seed, i)).map(to_square) {
+            Some(p) if p.is_finite() => {
+                let x = ((p.x.clamp(0.0, 1.0) * res as f32) as usize).min(res - 1);
+                let y = ((p.y.clamp(0.0, 1.0) * res as f32) as usize).min(res - 1);
+                observed[y * res + x] += 1;
             }
-            sum * dx * dy * 4.0 * PI
-        },
-        n,
-        res,
-        seed,
-    )
+            _ => failed += 1,
+        }
+    }
+    let step = 1.0 / res as f64;
+    let tol = 0.05 / n as f64;
+    let mut expected = vec![0.0f64; res * res];
+    for y in 0..res {
+        for x in 0..res {
+            let (x0, y0) = (x as f64 * step, y as f64 * step);
+            let min_depth = if observed[y * res + x] > 0 { 3 } else { 0 };
+            expected[y * res + x] =
+                n as f64 * integrate_cell(&density, x0, y0, step, tol, min_depth, 7);
+        }
+    }
+    if std::env::var_os("WAVEPATH_CHI2_DEBUG").is_some() {
+        let mut cells: Vec<usize> = (0..res * res).collect();
+        cells.sort_by(|&a, &b| {
+            let c = |i: usize| {
+                if expected[i] < 5.0 {
+                    0.0
+                } else {
+                    (observed[i] as f64 - expected[i]).powi(2) / expected[i]
+                }
+            };
+            c(b).total_cmp(&c(a))
+        });
+        for &i in cells.iter().take(12) {
+            eprintln!(
+                "cell x {} y {}: observed {} expected {:.1}",
+                i % res,
+                i / res,
+                observed[i],
+                expected[i]
+            );
+        }
+    }
+    chi2_from_counts(&observed, &expected, failed)
+}
+
+/// Adaptive midpoint integration of `f` over the square [x0, x0 + size] x [y0, y0 + size].
+fn integrate_cell(
+    f: &impl Fn(f64, f64) -> f64,
+    x0: f64,
+    y0: f64,
+    size: f64,
+    tol: f64,
+    min_depth: u32,
+    max_depth: u32,
+) -> f64 {
+    let grid = |x0: f64, y0: f64, size: f64, k: usize| {
+        let d = size / k as f64;
+        let mut s = 0.0;
+        for j in 0..k {
+            for i in 0..k {
+                s += f(x0 + (i as f64 + 0.5) * d, y0 + (j as f64 + 0.5) * d);
+            }
+        }
+        s * d * d
+    };
+    let coarse = grid(x0, y0, size, 4);
+    let h = size * 0.5;
+    let quads = [(x0, y0), (x0 + h, y0), (x0, y0 + h), (x0 + h, y0 + h)];
+    let fine: f64 = quads.iter().map(|&(qx, qy)| grid(qx, qy, h, 4)).sum();
+    if max_depth == 0 || (min_depth == 0 && (fine - coarse).abs() <= tol) {
+        return fine;
+    }
+    quads
+        .iter()
+        .map(|&(qx, qy)| {
+            integrate_cell(
+                f,
+                qx,
+                qy,
+                h,
+                tol * 0.25,
+                min_depth.saturating_sub(1),
+                max_depth - 1,
+            )
+        })
+        .sum()
 }
 
 /// Square test with a density over [0,1]^2 integrated numerically, except that cells cut by the

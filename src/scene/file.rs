@@ -344,31 +344,44 @@ pub fn parse_scene(
             if v.is_finite() && (0.0..=1.0).contains(&v) {
                 Ok(v as f32)
             } else {
-                Err(SceneError(format!("{ctx}: {key} must be in [0, 1], got {v}")))
+                Err(SceneError(format!(
+                    "{ctx}: {key} must be in [0, 1], got {v}"
+                )))
             }
         };
         let mat = match m.get_ref() {
             MaterialSection::Diffuse { albedo, texture } => {
                 let texture = match texture {
-                    Some(file) => Some(b.add_texture(
-                        Texture::load(&base.join(file), &format!("{ctx}: texture"))
-                            .map_err(SceneError)?,
-                    )),
+                    Some(file) => Some(
+                        b.add_texture(
+                            Texture::load(&base.join(file), &format!("{ctx}: texture"))
+                                .map_err(SceneError)?,
+                        ),
+                    ),
                     None => None,
                 };
-                Material::Diffuse { albedo: reflectance(*albedo, "albedo")?, texture }
-            }
-            MaterialSection::MetallicRoughness { albedo, roughness, metalness } => {
-                Material::MetallicRoughness(MetallicRoughness {
+                Material::Diffuse {
                     albedo: reflectance(*albedo, "albedo")?,
-                    roughness: unit(*roughness, "roughness")?,
-                    metalness: unit(*metalness, "metalness")?,
-                })
+                    texture,
+                }
             }
-            MaterialSection::Mirror { tint } => Material::Mirror { tint: reflectance(*tint, "tint")? },
+            MaterialSection::MetallicRoughness {
+                albedo,
+                roughness,
+                metalness,
+            } => Material::MetallicRoughness(MetallicRoughness {
+                albedo: reflectance(*albedo, "albedo")?,
+                roughness: unit(*roughness, "roughness")?,
+                metalness: unit(*metalness, "metalness")?,
+            }),
+            MaterialSection::Mirror { tint } => Material::Mirror {
+                tint: reflectance(*tint, "tint")?,
+            },
             MaterialSection::Dielectric { ior } => {
                 if !(ior.is_finite() && *ior > 0.0 && *ior < 100.0) {
-                    return Err(SceneError(format!("{ctx}: ior must be in (0, 100), got {ior}")));
+                    return Err(SceneError(format!(
+                        "{ctx}: ior must be in (0, 100), got {ior}"
+                    )));
                 }
                 Material::Dielectric { ior: *ior as f32 }
             }

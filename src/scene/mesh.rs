@@ -99,8 +99,14 @@ pub fn load_obj(
                     })
                     .collect()
             });
-        let uvs: Option<Vec<Vec2>> = (!mesh.texcoords.is_empty() && mesh.texcoords.len() / 2 == mesh.positions.len() / 3)
-            .then(|| mesh.texcoords.chunks_exact(2).map(|t| Vec2::new(t[0], t[1])).collect());
+        let uvs: Option<Vec<Vec2>> = (!mesh.texcoords.is_empty()
+            && mesh.texcoords.len() / 2 == mesh.positions.len() / 3)
+            .then(|| {
+                mesh.texcoords
+                    .chunks_exact(2)
+                    .map(|t| Vec2::new(t[0], t[1]))
+                    .collect()
+            });
         let (material, mut emission) = match (opts.material, mesh.material_id) {
             (Some(m), _) => (m, None),
             (None, Some(id)) if id < mtl_ids.len() => (mtl_ids[id], mtl_emission[id]),
@@ -150,11 +156,19 @@ fn checked_rgb(c: [f32; 3], what: &str) -> Result<Vec3A, SceneError> {
 /// - Ks non-black otherwise -> metallic_roughness, metalness 0, roughness from Ns by the
 ///   Blinn-Phong / Beckmann correspondence alpha = sqrt(2 / (Ns + 2)), roughness = sqrt(alpha);
 /// - else diffuse with albedo Kd (default 0.8) and texture `map_Kd` when given.
-fn mtl_material(builder: &mut SceneBuilder, m: &tobj::Material, ctx: &str, dir: &Path) -> Result<Material, SceneError> {
+fn mtl_material(
+    builder: &mut SceneBuilder,
+    m: &tobj::Material,
+    ctx: &str,
+    dir: &Path,
+) -> Result<Material, SceneError> {
     let what = |key: &str| format!("{ctx}: MTL material '{}' {key}", m.name);
     let kd = checked_rgb(m.diffuse.unwrap_or([0.8, 0.8, 0.8]), &what("Kd"))?;
     if kd.max_element() > 1.0 {
-        builder.warnings.push(format!("{}: {kd} above 1 reflects more than it receives; clamped to 1", what("Kd")));
+        builder.warnings.push(format!(
+            "{}: {kd} above 1 reflects more than it receives; clamped to 1",
+            what("Kd")
+        ));
     }
     let kd = kd.min(Vec3A::ONE);
     let ks = match m.specular {
@@ -166,19 +180,29 @@ fn mtl_material(builder: &mut SceneBuilder, m: &tobj::Material, ctx: &str, dir: 
             None => Ok(None),
             Some(v) => match v.trim().parse::<f32>() {
                 Ok(x) if x.is_finite() && (0.0..=1.0).contains(&x) => Ok(Some(x)),
-                _ => Err(SceneError(format!("{} is '{v}': expected a number in [0, 1]", what(key)))),
+                _ => Err(SceneError(format!(
+                    "{} is '{v}': expected a number in [0, 1]",
+                    what(key)
+                ))),
             },
         }
     };
     match m.illumination_model {
         Some(3) | Some(5) => {
-            let tint = if ks.max_element() > 0.0 { ks } else { Vec3A::ONE };
+            let tint = if ks.max_element() > 0.0 {
+                ks
+            } else {
+                Vec3A::ONE
+            };
             return Ok(Material::Mirror { tint });
         }
         Some(4) | Some(6) | Some(7) => {
             let ior = m.optical_density.unwrap_or(1.5);
             if !(ior.is_finite() && ior > 0.0) {
-                return Err(SceneError(format!("{} is {ior}: the index of refraction must be > 0", what("Ni"))));
+                return Err(SceneError(format!(
+                    "{} is {ior}: the index of refraction must be > 0",
+                    what("Ni")
+                )));
             }
             return Ok(Material::Dielectric { ior });
         }
@@ -186,19 +210,35 @@ fn mtl_material(builder: &mut SceneBuilder, m: &tobj::Material, ctx: &str, dir: 
     }
     let (pr, pm) = (scalar("Pr")?, scalar("Pm")?);
     if pr.is_some() || pm.is_some() {
-        return Ok(Material::MetallicRoughness(MetallicRoughness { albedo: kd, roughness: pr.unwrap_or(1.0), metalness: pm.unwrap_or(0.0) }));
+        return Ok(Material::MetallicRoughness(MetallicRoughness {
+            albedo: kd,
+            roughness: pr.unwrap_or(1.0),
+            metalness: pm.unwrap_or(0.0),
+        }));
     }
     if ks.max_element() > 0.0 {
         let ns = m.shininess.unwrap_or(10.0).max(0.0);
         if !ns.is_finite() {
-            return Err(SceneError(format!("{} is {ns}: must be finite", what("Ns"))));
+            return Err(SceneError(format!(
+                "{} is {ns}: must be finite",
+                what("Ns")
+            )));
         }
         let alpha = (2.0 / (ns + 2.0)).sqrt();
-        return Ok(Material::MetallicRoughness(MetallicRoughness { albedo: kd, roughness: alpha.sqrt(), metalness: 0.0 }));
+        return Ok(Material::MetallicRoughness(MetallicRoughness {
+            albedo: kd,
+            roughness: alpha.sqrt(),
+            metalness: 0.0,
+        }));
     }
     let texture = match &m.diffuse_texture {
-        Some(file) => Some(builder.add_texture(Texture::load(&dir.join(file.trim()), &what("map_Kd")).map_err(SceneError)?)),
+        Some(file) => Some(builder.add_texture(
+            Texture::load(&dir.join(file.trim()), &what("map_Kd")).map_err(SceneError)?,
+        )),
         None => None,
     };
-    Ok(Material::Diffuse { albedo: kd, texture })
+    Ok(Material::Diffuse {
+        albedo: kd,
+        texture,
+    })
 }

@@ -11,9 +11,9 @@ pub mod mesh;
 
 use crate::bvh::{Accel, BvhPrimitive, Hit};
 use crate::geometry::{sphere_surface, triangle_double_area, triangle_surface, SurfacePoint};
+use crate::materials::texture::Texture;
 use crate::materials::{Material, MaterialKind};
 pub use camera::Camera;
-use crate::materials::texture::Texture;
 use glam::{DVec3, Vec2, Vec3A};
 pub use lights::{Emitter, EmitterShape, LightSet};
 use std::fmt;
@@ -258,8 +258,17 @@ impl SceneBuilder {
             });
             self.tris.push(v);
             self.tri_normals.push(n);
-            let uv = uvs.and_then(|t| Some([*t.get(tri[0] as usize)?, *t.get(tri[1] as usize)?, *t.get(tri[2] as usize)?]));
-            self.tri_uvs.push(uv.filter(|uv| uv.iter().all(|x| x.is_finite())).unwrap_or([Vec2::ZERO; 3]));
+            let uv = uvs.and_then(|t| {
+                Some([
+                    *t.get(tri[0] as usize)?,
+                    *t.get(tri[1] as usize)?,
+                    *t.get(tri[2] as usize)?,
+                ])
+            });
+            self.tri_uvs.push(
+                uv.filter(|uv| uv.iter().all(|x| x.is_finite()))
+                    .unwrap_or([Vec2::ZERO; 3]),
+            );
             self.tri_material.push(material);
             self.tri_emission.push(emission);
             kept += 1;
@@ -304,7 +313,15 @@ impl SceneBuilder {
                 "{source}: edge1 and edge2 are parallel or zero: the quad has no area"
             )));
         }
-        let kept = self.add_mesh(source, &p, &[0, 1, 2, 0, 2, 3], None, None, material, emission)?;
+        let kept = self.add_mesh(
+            source,
+            &p,
+            &[0, 1, 2, 0, 2, 3],
+            None,
+            None,
+            material,
+            emission,
+        )?;
         if kept != 2 {
             return Err(SceneError(format!(
                 "{source}: the quad is too thin to represent"
@@ -442,13 +459,22 @@ impl SceneBuilder {
                 texture: None,
             });
         }
-        let prim_kind: Vec<MaterialKind> = prim_material.iter().map(|&m| self.materials[m as usize].kind()).collect();
+        let prim_kind: Vec<MaterialKind> = prim_material
+            .iter()
+            .map(|&m| self.materials[m as usize].kind())
+            .collect();
         let mut kinds_used = [false; MaterialKind::COUNT];
         let mut textured = false;
         for &m in &prim_material {
             let mat = &self.materials[m as usize];
             kinds_used[mat.kind() as usize] = true;
-            textured |= matches!(mat, Material::Diffuse { texture: Some(_), .. });
+            textured |= matches!(
+                mat,
+                Material::Diffuse {
+                    texture: Some(_),
+                    ..
+                }
+            );
         }
         let lights = LightSet::new(emitters);
         let features = Features {
@@ -456,7 +482,8 @@ impl SceneBuilder {
             background: self.background.max_element() > 0.0,
             triangles: !tri_verts.is_empty(),
             spheres: !spheres.is_empty(),
-            delta: kinds_used[MaterialKind::Mirror as usize] || kinds_used[MaterialKind::Dielectric as usize],
+            delta: kinds_used[MaterialKind::Mirror as usize]
+                || kinds_used[MaterialKind::Dielectric as usize],
             glossy: kinds_used[MaterialKind::MetallicRoughness as usize],
             transmission: kinds_used[MaterialKind::Dielectric as usize],
             textures: textured,
@@ -614,7 +641,10 @@ impl Scene {
         for &k in &self.prim_kind {
             used[k as usize] = true;
         }
-        MaterialKind::ALL.into_iter().filter(|k| used[*k as usize]).collect()
+        MaterialKind::ALL
+            .into_iter()
+            .filter(|k| used[*k as usize])
+            .collect()
     }
 
     #[inline(always)]

@@ -11,10 +11,10 @@ pub mod shade;
 pub mod shadow;
 
 use crate::film::{accumulate_wave, FilmPixel};
+pub use crate::scene::LightStrategy;
 use crate::scene::Scene;
 use crate::stats::{RenderStats, Stage};
 use queues::{HitQueue, PathQueue, ShadowQueue};
-pub use crate::scene::LightStrategy;
 use std::time::Instant;
 
 /// What the integrator does for this scene, derived once from its feature set.

@@ -9,7 +9,13 @@ use glam::Vec3A;
 /// Russian roulette for a path that has just scattered at bounce `depth` (so it has scattered
 /// depth + 1 times). Returns the new throughput, or `None` when the path is ended.
 #[inline(always)]
-pub fn russian_roulette(beta: Vec3A, eta_scale: f32, key: u64, depth: u32, rr_start_depth: u32) -> Option<Vec3A> {
+pub fn russian_roulette(
+    beta: Vec3A,
+    eta_scale: f32,
+    key: u64,
+    depth: u32,
+    rr_start_depth: u32,
+) -> Option<Vec3A> {
     if depth + 1 < rr_start_depth {
         return Some(beta);
     }
@@ -36,7 +42,13 @@ pub fn roulette_and_compact(
                 continue;
             }
             let beta = Vec3A::new(paths.beta_r[i], paths.beta_g[i], paths.beta_b[i]);
-            match russian_roulette(beta, paths.eta_scale[i], paths.key[i], depth, rr_start_depth) {
+            match russian_roulette(
+                beta,
+                paths.eta_scale[i],
+                paths.key[i],
+                depth,
+                rr_start_depth,
+            ) {
                 Some(b) => {
                     paths.beta_r[i] = b.x;
                     paths.beta_g[i] = b.y;

@@ -14,7 +14,9 @@
 use super::queues::{HitQueue, PathQueue, ShadowItem, ShadowQueue, NO_HIT};
 use super::{LightStrategy, RenderPlan};
 use crate::bvh::Hit;
-use crate::materials::{Bsdf, DielectricBsdf, DiffuseBsdf, Material, MaterialKind, MetallicRoughness, MirrorBsdf};
+use crate::materials::{
+    Bsdf, DielectricBsdf, DiffuseBsdf, Material, MaterialKind, MetallicRoughness, MirrorBsdf,
+};
 use crate::math::{offset_ray_origin, power_heuristic, Frame};
 use crate::sampling::{rng::bounce_stream, sample_1d, Dim};
 use crate::scene::{Scene, NO_EMITTER};
@@ -50,7 +52,11 @@ pub struct VertexResult {
     pub failed_sample: bool,
 }
 
-const DEAD: VertexResult = VertexResult { alive: false, light: None, failed_sample: false };
+const DEAD: VertexResult = VertexResult {
+    alive: false,
+    light: None,
+    failed_sample: false,
+};
 
 /// Builds a kind's BSDF at a hit. `front`: the ray arrived on the side the geometric normal faces.
 pub trait FromHit: Bsdf {
@@ -61,7 +67,11 @@ impl FromHit for DiffuseBsdf {
     #[inline(always)]
     fn from_hit(scene: &Scene, m: &Material, hit: &Hit, _front: bool) -> Self {
         match *m {
-            Material::Diffuse { texture: Some(t), .. } => DiffuseBsdf { albedo: scene.textures[t as usize].lookup(scene.uv(hit)) },
+            Material::Diffuse {
+                texture: Some(t), ..
+            } => DiffuseBsdf {
+                albedo: scene.textures[t as usize].lookup(scene.uv(hit)),
+            },
             Material::Diffuse { albedo, .. } => DiffuseBsdf { albedo },
             _ => unreachable!("diffuse kernel given {m:?}"),
         }
@@ -92,7 +102,9 @@ impl FromHit for DielectricBsdf {
     #[inline(always)]
     fn from_hit(_: &Scene, m: &Material, _: &Hit, front: bool) -> Self {
         match *m {
-            Material::Dielectric { ior } => DielectricBsdf { eta: if front { ior } else { 1.0 / ior } },
+            Material::Dielectric { ior } => DielectricBsdf {
+                eta: if front { ior } else { 1.0 / ior },
+            },
             _ => unreachable!("dielectric kernel given {m:?}"),
         }
     }
@@ -100,7 +112,12 @@ impl FromHit for DielectricBsdf {
 
 /// A ray that left the scene: background radiance (no light sampling of the background yet).
 #[inline(always)]
-pub fn shade_miss(scene: &Scene, plan: &RenderPlan, path: &PathState, radiance: &mut [f32; 3]) -> VertexResult {
+pub fn shade_miss(
+    scene: &Scene,
+    plan: &RenderPlan,
+    path: &PathState,
+    radiance: &mut [f32; 3],
+) -> VertexResult {
     if plan.escaped {
         add(radiance, path.beta * scene.background);
     }
@@ -109,7 +126,14 @@ pub fn shade_miss(scene: &Scene, plan: &RenderPlan, path: &PathState, radiance: 
 
 /// Shades one path at bounce `depth` on a hit whose material is of kind `B`.
 #[inline(always)]
-pub fn shade_surface<B: FromHit>(scene: &Scene, plan: &RenderPlan, depth: u32, path: &mut PathState, hit: Hit, radiance: &mut [f32; 3]) -> VertexResult {
+pub fn shade_surface<B: FromHit>(
+    scene: &Scene,
+    plan: &RenderPlan,
+    depth: u32,
+    path: &mut PathState,
+    hit: Hit,
+    radiance: &mut [f32; 3],
+) -> VertexResult {
     let prim = hit.prim as usize;
     let beta = path.beta;
     let sp = scene.surface(&hit, path.origin, path.dir);
@@ -127,7 +151,8 @@ pub fn shade_surface<B: FromHit>(scene: &Scene, plan: &RenderPlan, depth: u32, p
                 LightStrategy::LightOnly => 0.0,
                 LightStrategy::Mis => {
                     let cos_light = sp.n_geom.dot(wo).abs();
-                    let pdf_light = scene.lights.pick_pmf(emitter as usize) * hit.t * hit.t / (cos_light * e.area);
+                    let pdf_light = scene.lights.pick_pmf(emitter as usize) * hit.t * hit.t
+                        / (cos_light * e.area);
                     power_heuristic(path.prev_pdf, pdf_light)
                 }
             };
@@ -144,7 +169,12 @@ pub fn shade_surface<B: FromHit>(scene: &Scene, plan: &RenderPlan, depth: u32, p
     let n_geom = sp.n_geom * flip;
     let frame = Frame::from_normal(sp.n_shading * flip);
     let wo_local = frame.to_local(wo);
-    let bsdf = B::from_hit(scene, &scene.materials[scene.prim_material[prim] as usize], &hit, front);
+    let bsdf = B::from_hit(
+        scene,
+        &scene.materials[scene.prim_material[prim] as usize],
+        &hit,
+        front,
+    );
     let key = path.key;
     let stream = bounce_stream(depth);
 
@@ -155,7 +185,10 @@ pub fn shade_surface<B: FromHit>(scene: &Scene, plan: &RenderPlan, depth: u32, p
         let u_keep = sample_1d(key, stream, Dim::LIGHT_PICK_ALIAS);
         if let Some((li, pick_pmf)) = scene.lights.pick(u_pick, u_keep) {
             let e = &scene.lights.emitters[li];
-            let u = Vec2::new(sample_1d(key, stream, Dim::LIGHT_U), sample_1d(key, stream, Dim::LIGHT_V));
+            let u = Vec2::new(
+                sample_1d(key, stream, Dim::LIGHT_U),
+                sample_1d(key, stream, Dim::LIGHT_V),
+            );
             let lp = e.sample_point(u);
             let to_light = lp.p - sp.p;
             let dist2 = to_light.length_squared();
@@ -168,12 +201,18 @@ pub fn shade_surface<B: FromHit>(scene: &Scene, plan: &RenderPlan, depth: u32, p
                 let pdf_light = pick_pmf * dist2 / (cos_light * e.area);
                 if f != Vec3A::ZERO && pdf_light.is_finite() && pdf_light > 0.0 {
                     let weight = match plan.light_strategy {
-                        LightStrategy::Mis => power_heuristic(pdf_light, bsdf.pdf(wo_local, wi_local)),
+                        LightStrategy::Mis => {
+                            power_heuristic(pdf_light, bsdf.pdf(wo_local, wi_local))
+                        }
                         _ => 1.0,
                     };
                     let origin = offset_ray_origin(sp.p, sp.p_error, n_geom, wi);
                     let target = offset_ray_origin(lp.p, lp.p_error, lp.n_geom, origin - lp.p);
-                    light = Some(LightSample { origin, dir: target - origin, contribution: beta * f * le * (weight / pdf_light) });
+                    light = Some(LightSample {
+                        origin,
+                        dir: target - origin,
+                        contribution: beta * f * le * (weight / pdf_light),
+                    });
                 }
             }
         }
@@ -182,11 +221,15 @@ pub fn shade_surface<B: FromHit>(scene: &Scene, plan: &RenderPlan, depth: u32, p
     // BSDF sampling for the next ray; a direction on the wrong side of the geometric surface
     // (possible with shading normals) ends the path instead of leaking light.
     let u_lobe = sample_1d(key, stream, Dim::BSDF_LOBE);
-    let u = Vec2::new(sample_1d(key, stream, Dim::BSDF_U), sample_1d(key, stream, Dim::BSDF_V));
+    let u = Vec2::new(
+        sample_1d(key, stream, Dim::BSDF_U),
+        sample_1d(key, stream, Dim::BSDF_V),
+    );
     let next = bsdf.sample(wo_local, u_lobe, u).and_then(|s| {
         let wi = frame.to_world(s.wi);
         let same_side = (wi.dot(n_geom) > 0.0) == (s.wi.z > 0.0);
-        (same_side && s.wi.z != 0.0 && s.weight.is_finite() && !(s.pdf <= 0.0) && wi.is_finite()).then_some((wi, s))
+        (same_side && s.wi.z != 0.0 && s.weight.is_finite() && !(s.pdf <= 0.0) && wi.is_finite())
+            .then_some((wi, s))
     });
     match next {
         Some((wi, s)) => {
@@ -195,23 +238,46 @@ pub fn shade_surface<B: FromHit>(scene: &Scene, plan: &RenderPlan, depth: u32, p
             path.origin = offset_ray_origin(sp.p, sp.p_error, n_geom, wi);
             path.dir = wi;
             path.prev_pdf = if s.delta { f32::INFINITY } else { s.pdf };
-            VertexResult { alive: path.beta.max_element() > 0.0, light, failed_sample: false }
+            VertexResult {
+                alive: path.beta.max_element() > 0.0,
+                light,
+                failed_sample: false,
+            }
         }
-        None => VertexResult { alive: false, light, failed_sample: true },
+        None => VertexResult {
+            alive: false,
+            light,
+            failed_sample: true,
+        },
     }
 }
 
 /// The shading of one vertex, dispatching on the hit's material kind (the megakernel's entry).
 #[inline(always)]
-pub fn shade_vertex(scene: &Scene, plan: &RenderPlan, depth: u32, path: &mut PathState, hit: Option<Hit>, radiance: &mut [f32; 3]) -> VertexResult {
+pub fn shade_vertex(
+    scene: &Scene,
+    plan: &RenderPlan,
+    depth: u32,
+    path: &mut PathState,
+    hit: Option<Hit>,
+    radiance: &mut [f32; 3],
+) -> VertexResult {
     let Some(hit) = hit else {
         return shade_miss(scene, plan, path, radiance);
     };
     match scene.prim_kind(hit.prim) {
-        MaterialKind::Diffuse => shade_surface::<DiffuseBsdf>(scene, plan, depth, path, hit, radiance),
-        MaterialKind::MetallicRoughness => shade_surface::<MetallicRoughness>(scene, plan, depth, path, hit, radiance),
-        MaterialKind::Mirror => shade_surface::<MirrorBsdf>(scene, plan, depth, path, hit, radiance),
-        MaterialKind::Dielectric => shade_surface::<DielectricBsdf>(scene, plan, depth, path, hit, radiance),
+        MaterialKind::Diffuse => {
+            shade_surface::<DiffuseBsdf>(scene, plan, depth, path, hit, radiance)
+        }
+        MaterialKind::MetallicRoughness => {
+            shade_surface::<MetallicRoughness>(scene, plan, depth, path, hit, radiance)
+        }
+        MaterialKind::Mirror => {
+            shade_surface::<MirrorBsdf>(scene, plan, depth, path, hit, radiance)
+        }
+        MaterialKind::Dielectric => {
+            shade_surface::<DielectricBsdf>(scene, plan, depth, path, hit, radiance)
+        }
     }
 }
 
@@ -228,9 +294,21 @@ fn load(paths: &PathQueue, i: usize) -> PathState {
 }
 
 #[inline(always)]
-fn store(paths: &mut PathQueue, i: usize, path: &PathState, r: &VertexResult, shadows: &mut ShadowQueue, failed: &mut u64) {
+fn store(
+    paths: &mut PathQueue,
+    i: usize,
+    path: &PathState,
+    r: &VertexResult,
+    shadows: &mut ShadowQueue,
+    failed: &mut u64,
+) {
     if let Some(l) = r.light {
-        shadows.push(ShadowItem { origin: l.origin.into(), dir: l.dir.into(), contribution: l.contribution.into(), slot: paths.slot[i] });
+        shadows.push(ShadowItem {
+            origin: l.origin.into(),
+            dir: l.dir.into(),
+            contribution: l.contribution.into(),
+            slot: paths.slot[i],
+        });
     }
     *failed += r.failed_sample as u64;
     paths.alive[i] = r.alive;
@@ -251,7 +329,12 @@ fn store(paths: &mut PathQueue, i: usize, path: &PathState, r: &VertexResult, sh
 
 #[inline(always)]
 fn hit_at(hits: &HitQueue, i: usize) -> Hit {
-    Hit { t: hits.t[i], prim: hits.prim[i], b1: hits.b1[i], b2: hits.b2[i] }
+    Hit {
+        t: hits.t[i],
+        prim: hits.prim[i],
+        b1: hits.b1[i],
+        b2: hits.b2[i],
+    }
 }
 
 /// One kind's kernel over its index list.
@@ -271,7 +354,14 @@ fn shade_group<B: FromHit>(
     for &i in idx {
         let i = i as usize;
         let mut path = load(paths, i);
-        let r = shade_surface::<B>(scene, plan, depth, &mut path, hit_at(hits, i), &mut radiance[paths.slot[i] as usize]);
+        let r = shade_surface::<B>(
+            scene,
+            plan,
+            depth,
+            &mut path,
+            hit_at(hits, i),
+            &mut radiance[paths.slot[i] as usize],
+        );
         store(paths, i, &path, &r, shadows, failed);
     }
 }
@@ -296,7 +386,14 @@ pub fn shade_hits(
             let mut path = load(paths, i);
             let prim = hits.prim[i];
             let hit = (prim != NO_HIT).then(|| hit_at(hits, i));
-            let r = shade_vertex(scene, plan, depth, &mut path, hit, &mut radiance[paths.slot[i] as usize]);
+            let r = shade_vertex(
+                scene,
+                plan,
+                depth,
+                &mut path,
+                hit,
+                &mut radiance[paths.slot[i] as usize],
+            );
             store(paths, i, &path, &r, shadows, failed_samples);
         }
         return;
@@ -305,7 +402,13 @@ pub fn shade_hits(
     scratch.reset();
     const GROUPS: usize = MaterialKind::COUNT + 1;
     let group = bumpalo::collections::Vec::from_iter_in(
-        hits.prim[..n].iter().map(|&p| if p == NO_HIT { 0u8 } else { 1 + scene.prim_kind(p) as u8 }),
+        hits.prim[..n].iter().map(|&p| {
+            if p == NO_HIT {
+                0u8
+            } else {
+                1 + scene.prim_kind(p) as u8
+            }
+        }),
         scratch,
     );
     let mut start = [0usize; GROUPS + 1];
@@ -335,10 +438,50 @@ pub fn shade_hits(
             continue;
         }
         match kind {
-            MaterialKind::Diffuse => shade_group::<DiffuseBsdf>(scene, plan, depth, idx, paths, hits, radiance, shadows, failed_samples),
-            MaterialKind::MetallicRoughness => shade_group::<MetallicRoughness>(scene, plan, depth, idx, paths, hits, radiance, shadows, failed_samples),
-            MaterialKind::Mirror => shade_group::<MirrorBsdf>(scene, plan, depth, idx, paths, hits, radiance, shadows, failed_samples),
-            MaterialKind::Dielectric => shade_group::<DielectricBsdf>(scene, plan, depth, idx, paths, hits, radiance, shadows, failed_samples),
+            MaterialKind::Diffuse => shade_group::<DiffuseBsdf>(
+                scene,
+                plan,
+                depth,
+                idx,
+                paths,
+                hits,
+                radiance,
+                shadows,
+                failed_samples,
+            ),
+            MaterialKind::MetallicRoughness => shade_group::<MetallicRoughness>(
+                scene,
+                plan,
+                depth,
+                idx,
+                paths,
+                hits,
+                radiance,
+                shadows,
+                failed_samples,
+            ),
+            MaterialKind::Mirror => shade_group::<MirrorBsdf>(
+                scene,
+                plan,
+                depth,
+                idx,
+                paths,
+                hits,
+                radiance,
+                shadows,
+                failed_samples,
+            ),
+            MaterialKind::Dielectric => shade_group::<DielectricBsdf>(
+                scene,
+                plan,
+                depth,
+                idx,
+                paths,
+                hits,
+                radiance,
+                shadows,
+                failed_samples,
+            ),
         }
     }
 }

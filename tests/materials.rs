@@ -1,0 +1,235 @@
+//! Materials: chi-square of every sampling routine against its pdf, reciprocity, energy bounds,
+//! the exact behaviour of the delta lobes, and MTL / TOML mapping.
+
+use glam::{Vec2, Vec3A};
+use wavepath::materials::specular::{fresnel_dielectric, sample_dielectric, sample_mirror};
+use wavepath::materials::{Bsdf, MetallicRoughness};
+use wavepath::sampling::chi2::{chi2_test_sphere, sidak_alpha};
+use wavepath::sampling::rng::mix64;
+
+const ANGLES_DEG: [f32; 4] = [0.0, 30.0, 60.0, 85.0];
+const ROUGHNESS: [f32; 4] = [0.05, 0.3, 0.6, 1.0];
+const METALNESS: [f32; 2] = [0.0, 1.0];
+
+fn wo_at(deg: f32) -> Vec3A {
+    let t = deg.to_radians();
+    Vec3A::new(t.sin(), 0.0, t.cos()).normalize()
+}
+
+fn material(roughness: f32, metalness: f32) -> MetallicRoughness {
+    MetallicRoughness {
+        albedo: Vec3A::new(0.9, 0.6, 0.3),
+        roughness,
+        metalness,
+    }
+}
+
+struct Rng(u64);
+impl Rng {
+    fn f(&mut self) -> f32 {
+        self.0 = mix64(self.0.wrapping_add(0x9e37_79b9_7f4a_7c15));
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+    fn dir(&mut self) -> Vec3A {
+        let w = wavepath::sampling::warps::sample_cosine_hemisphere(Vec2::new(self.f(), self.f()));
+        w.normalize()
+    }
+}
+
+#[test]
+fn metallic_roughness_sampling_passes_chi2() {
+    // 32 configurations; Sidak-corrected so that the whole family fails falsely with p = 0.01.
+    let tests = (ANGLES_DEG.len() * ROUGHNESS.len() * METALNESS.len()) as u32;
+    let alpha = sidak_alpha(0.01, tests);
+    let mut worst = (1.0f64, String::new());
+    for &deg in &ANGLES_DEG {
+        for &r in &ROUGHNESS {
+            for &m in &METALNESS {
+                let mat = material(r, m);
+                let wo = wo_at(deg);
+                // The third uniform number (lobe choice) is derived from the first two's hash.
+                let result = chi2_test_sphere(
+                    |u| {
+                        let lobe = (mix64((u.x.to_bits() as u64) << 32 | u.y.to_bits() as u64)
+                            >> 40) as f32
+                            / (1u64 << 24) as f32;
+                        mat.sample(wo, lobe, u).map(|s| s.wi)
+                    },
+                    |wi| mat.pdf(wo, wi),
+                    1_000_000,
+                    101,
+                    (deg as u64) * 100 + (r * 10.0) as u64 + m as u64,
+                );
+                let label = format!("theta {deg}, roughness {r}, metalness {m}: {result:?}");
+                if result.p_value < worst.0 {
+                    worst = (result.p_value, label.clone());
+                }
+                assert!(result.p_value > alpha, "{label}");
+            }
+        }
+    }
+    println!("lowest p-value: {:?}", worst);
+}
+
+#[test]
+fn sample_weights_match_eval_and_pdf() {
+    let mut rng = Rng(3);
+    for &r in &ROUGHNESS {
+        for &m in &METALNESS {
+            let mat = material(r, m);
+            for &deg in &ANGLES_DEG {
+                let wo = wo_at(deg);
+                for _ in 0..2000 {
+                    let Some(s) = mat.sample(wo, rng.f(), Vec2::new(rng.f(), rng.f())) else {
+                        continue;
+                    };
+                    let expect = mat.eval(wo, s.wi) * s.wi.z / mat.pdf(wo, s.wi);
+                    assert!(
+                        (s.weight - expect).abs().max_element()
+                            <= 1e-4 * expect.max_element().max(1.0)
+                    );
+                    assert!(s.weight.is_finite() && s.pdf.is_finite() && s.pdf > 0.0 && !s.delta);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn metallic_roughness_is_reciprocal() {
+    let mut rng = Rng(4);
+    for &r in &ROUGHNESS {
+        for &m in &[0.0, 0.5, 1.0] {
+            let mat = material(r, m);
+            for _ in 0..10_000 {
+                let (a, b) = (rng.dir(), rng.dir());
+                let (f_ab, f_ba) = (mat.eval(a, b), mat.eval(b, a));
+                assert!(
+                    (f_ab - f_ba).abs().max_element() <= 1e-5 * f_ab.max_element().max(1e-3),
+                    "{f_ab} vs {f_ba}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn directional_albedo_never_exceeds_one() {
+    // E[weight] = directional albedo. 2e5 samples; the bound allows 1% plus 5 standard errors.
+    let mut rng = Rng(5);
+    for &r in &ROUGHNESS {
+        for &m in &[0.0, 0.5, 1.0] {
+            let mat = MetallicRoughness {
+                albedo: Vec3A::ONE,
+                roughness: r,
+                metalness: m,
+            };
+            for &deg in &ANGLES_DEG {
+                let wo = wo_at(deg);
+                let n = 200_000;
+                let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+                for _ in 0..n {
+                    let w = mat
+                        .sample(wo, rng.f(), Vec2::new(rng.f(), rng.f()))
+                        .map_or(0.0, |s| s.weight.max_element() as f64);
+                    sum += w;
+                    sum2 += w * w;
+                }
+                let mean = sum / n as f64;
+                let se = ((sum2 / n as f64 - mean * mean).max(0.0) / n as f64).sqrt();
+                assert!(
+                    mean <= 1.01 + 5.0 * se,
+                    "albedo {mean} (se {se}) at roughness {r}, metalness {m}, {deg} deg"
+                );
+                // Single-scattering GGX loses energy at high roughness and grazing angles, but
+                // never all of it.
+                assert!(
+                    mean > 0.1,
+                    "implausibly dark: {mean} at roughness {r}, metalness {m}, {deg} deg"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn white_mirror_and_glass_conserve_energy_exactly() {
+    let mut rng = Rng(6);
+    for &deg in &ANGLES_DEG {
+        let wo = wo_at(deg);
+        let s = sample_mirror(Vec3A::ONE, wo).unwrap();
+        assert_eq!(s.weight, Vec3A::ONE);
+        assert!((s.wi - Vec3A::new(-wo.x, -wo.y, wo.z)).length() < 1e-6 && s.delta);
+        for eta in [1.5f32, 1.0 / 1.5, 1.33] {
+            // Reflection frequency = F within binomial error (5 sigma on 1e5 draws), and the
+            // importance-carrying throughput weight x eta^2 (for refraction) is exactly 1.
+            let f = fresnel_dielectric(wo.z, eta) as f64;
+            let n = 100_000;
+            let mut reflected = 0;
+            for _ in 0..n {
+                let s = sample_dielectric(eta, wo, rng.f()).unwrap();
+                let energy = s.weight.x * s.eta * s.eta;
+                assert!((energy - 1.0).abs() < 1e-5, "energy {energy}");
+                if s.wi.z > 0.0 {
+                    reflected += 1;
+                } else {
+                    // Snell: eta sin(theta_t) = sin(theta_i), and the tangent direction flips.
+                    let sin_i = (1.0 - wo.z * wo.z).sqrt();
+                    let sin_t = (1.0 - s.wi.z * s.wi.z).sqrt();
+                    assert!(
+                        (eta * sin_t - sin_i).abs() < 1e-4,
+                        "snell {eta} {sin_i} {sin_t}"
+                    );
+                    assert!(s.wi.x * wo.x <= 0.0 && (s.wi.length() - 1.0).abs() < 1e-5);
+                }
+            }
+            let freq = reflected as f64 / n as f64;
+            let sigma = (f * (1.0 - f) / n as f64).sqrt().max(1e-4);
+            assert!(
+                (freq - f).abs() < 5.0 * sigma,
+                "eta {eta}, {deg} deg: reflected {freq} vs F {f}"
+            );
+        }
+    }
+    // Total internal reflection from inside glass beyond the critical angle (41.8 deg).
+    assert_eq!(fresnel_dielectric(wo_at(60.0).z, 1.0 / 1.5), 1.0);
+    assert!(
+        sample_dielectric(1.0 / 1.5, wo_at(60.0), 0.999)
+            .unwrap()
+            .wi
+            .z
+            > 0.0
+    );
+}
+
+#[test]
+fn edge_inputs_give_finite_samples() {
+    let one = 1.0 - f32::EPSILON / 2.0;
+    let us = [
+        Vec2::ZERO,
+        Vec2::ONE,
+        Vec2::new(one, one),
+        Vec2::new(0.0, one),
+        Vec2::new(one, 0.0),
+    ];
+    for &r in &[0.0f32, 0.05, 1.0] {
+        for &m in &METALNESS {
+            let mat = material(r, m);
+            for &deg in &[0.0f32, 89.9] {
+                for u in us {
+                    for lobe in [0.0, one] {
+                        if let Some(s) = mat.sample(wo_at(deg), lobe, u) {
+                            assert!(
+                                s.wi.is_finite()
+                                    && s.weight.is_finite()
+                                    && s.pdf.is_finite()
+                                    && s.pdf > 0.0,
+                                "{s:?}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
