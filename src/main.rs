@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use wavepath::output::{write_image, ToneMap};
+use wavepath::scene::LightStrategy;
 use wavepath::{load_scene, render, Integrator, Overrides, RenderOptions};
 
 #[derive(Parser)]
@@ -62,6 +63,12 @@ struct RenderArgs {
     /// PNG tone mapping.
     #[arg(long, value_enum, default_value_t = ToneMap::Clamp)]
     tonemap: ToneMap,
+    /// How direct light is estimated.
+    #[arg(long, value_enum)]
+    light_strategy: Option<LightStrategy>,
+    /// Shade hits in queue order instead of grouped by material kind (to measure the grouping).
+    #[arg(long)]
+    no_material_split: bool,
     /// Which integrator runs the paths.
     #[arg(long, value_enum, default_value_t = Integrator::Wavefront)]
     integrator: Integrator,
@@ -112,6 +119,8 @@ fn run_render(a: RenderArgs) -> ExitCode {
         rr_start_depth: a.rr_start_depth,
         wave_size: a.wave_size,
         threads: a.threads,
+        light_strategy: a.light_strategy,
+        split_by_material: a.no_material_split.then_some(false),
     };
     let load_start = std::time::Instant::now();
     let scene = match load_scene(&a.scene, &overrides) {

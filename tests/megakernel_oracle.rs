@@ -29,7 +29,11 @@ fn film(scene_file: &str, integrator: Integrator, seed: u64, spp: u32) -> Film {
 
 const SEED_A: u64 = 1;
 const SEED_B: u64 = 2;
-const SCENES: [&str; 1] = ["scenes/cornell-box.toml"];
+const SCENES: [&str; 3] = [
+    "scenes/cornell-box.toml",
+    "scenes/cornell-spheres.toml",
+    "scenes/material-showcase.toml",
+];
 
 #[test]
 fn identical_images_at_the_same_seed() {

@@ -149,6 +149,8 @@ pub struct Overrides {
     pub rr_start_depth: Option<u32>,
     pub wave_size: Option<usize>,
     pub threads: Option<usize>,
+    pub light_strategy: Option<super::LightStrategy>,
+    pub split_by_material: Option<bool>,
 }
 
 /// Loads a scene file from disk.
@@ -310,6 +312,8 @@ pub fn parse_scene(
     s.rr_start_depth = o.rr_start_depth.unwrap_or(s.rr_start_depth);
     s.wave_size = o.wave_size.unwrap_or(s.wave_size);
     s.threads = o.threads.unwrap_or(s.threads);
+    s.light_strategy = o.light_strategy.unwrap_or(s.light_strategy);
+    s.split_by_material = o.split_by_material.unwrap_or(s.split_by_material);
     s.validate()
         .map_err(|e| SceneError(format!("{name}: {e}")))?;
 
