@@ -4,7 +4,9 @@
 //! the acceleration structure, `render` drives waves through the `wavefront` stages (generate,
 //! intersect, shade, shadow, roulette + compaction), `film` accumulates, `output` writes images.
 
+pub mod bench;
 pub mod bvh;
+pub mod charts;
 pub mod film;
 pub mod geometry;
 pub mod materials;

@@ -24,6 +24,52 @@ struct Cli {
 enum Command {
     /// Render a scene file to an image.
     Render(RenderArgs),
+    /// Measure throughput and stage costs (see profiling/README.md).
+    Bench(BenchArgs),
+}
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// Scene files (default: every .toml in scenes/).
+    scenes: Vec<PathBuf>,
+    /// Thread counts, e.g. 1,2,4.
+    #[arg(long, value_delimiter = ',', default_value = "2")]
+    threads: Vec<usize>,
+    /// Wave sizes, e.g. 1024,4096,16384.
+    #[arg(long, value_delimiter = ',', default_value = "4096")]
+    wave_size: Vec<usize>,
+    /// Timed repetitions per point.
+    #[arg(long, default_value_t = 5)]
+    reps: usize,
+    /// Untimed warm-up renders per point.
+    #[arg(long, default_value_t = 1)]
+    warmup: usize,
+    #[arg(long, default_value_t = 8)]
+    spp: u32,
+    /// WIDTHxHEIGHT.
+    #[arg(long, value_parser = parse_resolution, default_value = "512x512")]
+    resolution: (u32, u32),
+    /// Scattering events (pbrt convention; Mitsuba's max_depth minus 1).
+    #[arg(long, default_value_t = 7, allow_hyphen_values = true)]
+    max_depth: i64,
+    #[arg(long, default_value_t = 5)]
+    rr_start_depth: u32,
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Skip the megakernel runs (no ratio).
+    #[arg(long)]
+    no_megakernel: bool,
+    /// Shade in queue order instead of grouped by material kind.
+    #[arg(long)]
+    no_material_split: bool,
+    /// Write the report as JSON (schema wavepath-bench/1).
+    #[arg(long)]
+    json: Option<PathBuf>,
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// Write stage-breakdown.svg and thread-scaling.svg into this folder.
+    #[arg(long)]
+    charts: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -75,6 +121,9 @@ struct RenderArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// Write a Chrome trace of the stage spans (open in Perfetto / chrome://tracing).
+    #[arg(long)]
+    trace: Option<PathBuf>,
 }
 
 fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
@@ -93,15 +142,131 @@ fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()),
-        )
-        .with_writer(std::io::stderr)
-        .init();
+    use tracing_subscriber::prelude::*;
     let cli = Cli::parse();
+    let filter =
+        || tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into());
+    let fmt = tracing_subscriber::fmt::layer()
+        .with_writer(std::io::stderr)
+        .with_filter(filter());
+    // The chrome layer sees every stage span (one per stage per wave); the guard flushes on drop.
+    let trace_file = match &cli.command {
+        Command::Render(a) => a.trace.clone(),
+        Command::Bench(_) => None,
+    };
+    let (chrome, _guard) = match trace_file {
+        Some(f) => {
+            let (layer, guard) = tracing_chrome::ChromeLayerBuilder::new()
+                .file(f)
+                .include_args(true)
+                .build();
+            (
+                Some(layer.with_filter(tracing_subscriber::filter::LevelFilter::TRACE)),
+                Some(guard),
+            )
+        }
+        None => (None, None),
+    };
+    tracing_subscriber::registry().with(fmt).with(chrome).init();
     match cli.command {
         Command::Render(args) => run_render(args),
+        Command::Bench(args) => run_bench(args),
+    }
+}
+
+fn run_bench(a: BenchArgs) -> ExitCode {
+    let scenes = if a.scenes.is_empty() {
+        wavepath::bench::shipped_scenes(std::path::Path::new("scenes"))
+    } else {
+        a.scenes.clone()
+    };
+    if scenes.is_empty() {
+        eprintln!("error: no scenes given and none found in scenes/");
+        return ExitCode::FAILURE;
+    }
+    let cfg = wavepath::bench::BenchConfig {
+        scenes,
+        threads: a.threads.clone(),
+        wave_sizes: a.wave_size.clone(),
+        reps: a.reps,
+        warmup: a.warmup,
+        overrides: Overrides {
+            spp: Some(a.spp),
+            width: Some(a.resolution.0),
+            height: Some(a.resolution.1),
+            max_depth: Some(a.max_depth),
+            rr_start_depth: Some(a.rr_start_depth),
+            seed: a.seed,
+            split_by_material: a.no_material_split.then_some(false),
+            ..Default::default()
+        },
+        megakernel: !a.no_megakernel,
+    };
+    let report = match wavepath::bench::run_bench(&cfg, |r| {
+        eprintln!(
+            "  {} {:?} {} threads wave {}: {:.3} M samples/s",
+            r.scene,
+            r.integrator,
+            r.threads,
+            r.wave_size,
+            r.samples_per_second.median * 1e-6
+        )
+    }) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    print!("{}", wavepath::bench::to_table(&report));
+    let write = |path: &PathBuf, text: String| -> bool {
+        match std::fs::write(path, text) {
+            Ok(()) => {
+                eprintln!("wrote {}", path.display());
+                true
+            }
+            Err(e) => {
+                eprintln!("error: cannot write '{}': {e}", path.display());
+                false
+            }
+        }
+    };
+    let mut ok = true;
+    if let Some(p) = &a.json {
+        ok &= write(
+            p,
+            serde_json::to_string_pretty(&report).expect("report serialises"),
+        );
+    }
+    if let Some(p) = &a.csv {
+        ok &= write(p, wavepath::bench::to_csv(&report));
+    }
+    if let Some(dir) = &a.charts {
+        let _ = std::fs::create_dir_all(dir);
+        let charts = [
+            (
+                "stage-breakdown.svg",
+                wavepath::charts::stage_breakdown_svg(&report, &dir.join("stage-breakdown.svg")),
+            ),
+            (
+                "thread-scaling.svg",
+                wavepath::charts::thread_scaling_svg(&report, &dir.join("thread-scaling.svg")),
+            ),
+        ];
+        for (name, result) in charts {
+            match result {
+                Ok(()) => eprintln!("wrote {}", dir.join(name).display()),
+                Err(e) => {
+                    eprintln!("error: chart {name}: {e}");
+                    ok = false;
+                }
+            }
+        }
+    }
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
     }
 }
 

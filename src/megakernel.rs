@@ -39,6 +39,7 @@ pub fn render_chunk(
         let mut depth = 0u32;
         loop {
             extension += (depth > 0) as u64;
+            stats.note_bounce(depth, 1);
             let hit = scene.accel.closest(path.origin, path.dir, f32::INFINITY);
             let r = shade_vertex(scene, plan, depth, &mut path, hit, &mut radiance);
             failed += r.failed_sample as u64;

@@ -1,0 +1,477 @@
+//! `wavepath bench`: throughput and stage-cost measurement. Per scene, integrator, thread count and
+//! wave size: warm-up renders, then repeated renders, reported as median and spread of samples/s
+//! and rays/s (camera, extension, shadow), time per stage and its share, paths alive per bounce,
+//! peak memory, and the wavefront / megakernel ratio. Results go to a table on stdout and to JSON
+//! (schema `wavepath-bench/1`, documented in profiling/README.md) and CSV, with the machine, the
+//! commit and the settings recorded. Reads scene files; writes reports.
+
+use crate::render::{render, Integrator, RenderOptions, RenderOutput};
+use crate::scene::file::{load_scene, Overrides};
+use crate::stats::Stage;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+#[derive(Clone, Debug)]
+pub struct BenchConfig {
+    pub scenes: Vec<PathBuf>,
+    pub threads: Vec<usize>,
+    pub wave_sizes: Vec<usize>,
+    pub reps: usize,
+    pub warmup: usize,
+    pub overrides: Overrides,
+    /// Also run the megakernel at every (threads, wave size) point, for the ratio.
+    pub megakernel: bool,
+}
+
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Spread {
+    pub median: f64,
+    pub min: f64,
+    pub max: f64,
+}
+
+impl Spread {
+    pub fn of(values: &[f64]) -> Spread {
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        let median = if n == 0 {
+            f64::NAN
+        } else if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        };
+        Spread {
+            median,
+            min: *v.first().unwrap_or(&f64::NAN),
+            max: *v.last().unwrap_or(&f64::NAN),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct StageCost {
+    pub stage: &'static str,
+    /// Median thread-seconds per render.
+    pub seconds: f64,
+    /// Share of all stage time.
+    pub share: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchResult {
+    pub scene: String,
+    pub integrator: Integrator,
+    pub threads: usize,
+    pub wave_size: usize,
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    pub reps: usize,
+    pub wall_seconds: Spread,
+    pub samples_per_second: Spread,
+    pub camera_rays_per_second: Spread,
+    pub extension_rays_per_second: Spread,
+    pub shadow_rays_per_second: Spread,
+    pub stages: Vec<StageCost>,
+    /// Paths alive at the start of each bounce, per camera sample (1.0 at bounce 0).
+    pub paths_per_bounce: Vec<f64>,
+    pub queue_bytes_per_worker: usize,
+    pub nonfinite_samples: u64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ScalingPoint {
+    pub scene: String,
+    pub integrator: Integrator,
+    pub wave_size: usize,
+    pub threads: usize,
+    pub samples_per_second: f64,
+    pub speedup: f64,
+    /// speedup / threads.
+    pub efficiency: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Ratio {
+    pub scene: String,
+    pub threads: usize,
+    pub wave_size: usize,
+    /// Median wavefront samples/s over median megakernel samples/s.
+    pub wavefront_over_megakernel: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Machine {
+    pub cpu_model: String,
+    pub logical_cores: usize,
+    pub target_features: Vec<&'static str>,
+    pub debug_assertions: bool,
+    pub os: &'static str,
+    pub arch: &'static str,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Settings {
+    pub reps: usize,
+    pub warmup: usize,
+    pub spp: Option<u32>,
+    pub width: Option<u32>,
+    pub height: Option<u32>,
+    pub max_depth: Option<i64>,
+    pub rr_start_depth: Option<u32>,
+    pub seed: Option<u64>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchReport {
+    pub schema: &'static str,
+    pub wavepath_version: &'static str,
+    pub commit: String,
+    pub machine: Machine,
+    pub settings: Settings,
+    /// Peak resident set size of the process over the whole bench.
+    pub peak_rss_bytes: u64,
+    pub results: Vec<BenchResult>,
+    pub scaling: Vec<ScalingPoint>,
+    pub ratios: Vec<Ratio>,
+}
+
+pub const SCHEMA: &str = "wavepath-bench/1";
+
+pub fn machine() -> Machine {
+    let cpu_model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown".into());
+    let mut f = Vec::new();
+    macro_rules! feature {
+        ($($name:tt),*) => {$(if cfg!(target_feature = $name) { f.push($name); })*};
+    }
+    feature!("sse2", "sse4.1", "sse4.2", "avx", "avx2", "fma", "avx512f", "neon");
+    Machine {
+        cpu_model,
+        logical_cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        target_features: f,
+        debug_assertions: cfg!(debug_assertions),
+        os: std::env::consts::OS,
+        arch: std::env::consts::ARCH,
+    }
+}
+
+/// The commit of the working directory, or "unknown" outside a git checkout.
+pub fn commit() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "--short=12", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// Peak resident set size (VmHWM) in bytes, where /proc reports it.
+pub fn peak_rss_bytes() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+        })
+        .map_or(0, |kb| kb * 1024)
+}
+
+/// Every `.toml` scene directly in `dir`, sorted.
+pub fn shipped_scenes(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map(|d| {
+            d.filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+fn one_point(
+    scene_path: &Path,
+    cfg: &BenchConfig,
+    integrator: Integrator,
+    threads: usize,
+    wave: usize,
+) -> Result<BenchResult, String> {
+    let o = Overrides {
+        threads: Some(threads),
+        wave_size: Some(wave),
+        ..cfg.overrides.clone()
+    };
+    let scene = load_scene(scene_path, &o).map_err(|e| e.0)?;
+    let opts = RenderOptions {
+        integrator,
+        ..Default::default()
+    };
+    for _ in 0..cfg.warmup {
+        render(&scene, &opts);
+    }
+    let runs: Vec<RenderOutput> = (0..cfg.reps.max(1))
+        .map(|_| render(&scene, &opts))
+        .collect();
+    let per =
+        |f: &dyn Fn(&RenderOutput) -> f64| Spread::of(&runs.iter().map(f).collect::<Vec<_>>());
+    let secs = |r: &RenderOutput| r.wall.as_secs_f64().max(1e-9);
+    let total_stage: Vec<f64> = runs
+        .iter()
+        .map(|r| r.stats.total_stage_ns().max(1) as f64)
+        .collect();
+    let stages = Stage::ALL
+        .iter()
+        .filter(|s| runs[0].stats.stage_ns[**s as usize] > 0)
+        .map(|s| {
+            let seconds = per(&|r| r.stats.stage_ns[*s as usize] as f64 * 1e-9).median;
+            let share = Spread::of(
+                &runs
+                    .iter()
+                    .zip(&total_stage)
+                    .map(|(r, t)| r.stats.stage_ns[*s as usize] as f64 / t)
+                    .collect::<Vec<_>>(),
+            )
+            .median;
+            StageCost {
+                stage: s.name(),
+                seconds,
+                share,
+            }
+        })
+        .collect();
+    let first = &runs[0];
+    let cam = first.stats.camera_rays.max(1) as f64;
+    Ok(BenchResult {
+        scene: scene_path.display().to_string(),
+        integrator,
+        threads: first.threads,
+        wave_size: wave,
+        width: scene.settings.width,
+        height: scene.settings.height,
+        spp: scene.settings.spp,
+        reps: runs.len(),
+        wall_seconds: per(&|r| secs(r)),
+        samples_per_second: per(&|r| r.film.samples() as f64 / secs(r)),
+        camera_rays_per_second: per(&|r| r.stats.camera_rays as f64 / secs(r)),
+        extension_rays_per_second: per(&|r| r.stats.extension_rays as f64 / secs(r)),
+        shadow_rays_per_second: per(&|r| r.stats.shadow_rays as f64 / secs(r)),
+        stages,
+        paths_per_bounce: first
+            .stats
+            .paths_per_bounce
+            .iter()
+            .map(|&n| n as f64 / cam)
+            .collect(),
+        queue_bytes_per_worker: first.queue_bytes_per_worker,
+        nonfinite_samples: runs.iter().map(|r| r.film.nonfinite()).sum(),
+    })
+}
+
+/// Runs the whole bench; `progress` gets one line per finished point.
+pub fn run_bench(
+    cfg: &BenchConfig,
+    mut progress: impl FnMut(&BenchResult),
+) -> Result<BenchReport, String> {
+    let mut results = Vec::new();
+    for scene in &cfg.scenes {
+        for &t in &cfg.threads {
+            for &w in &cfg.wave_sizes {
+                let mut integrators = vec![Integrator::Wavefront];
+                if cfg.megakernel {
+                    integrators.push(Integrator::Megakernel);
+                }
+                for i in integrators {
+                    let r = one_point(scene, cfg, i, t, w)?;
+                    progress(&r);
+                    results.push(r);
+                }
+            }
+        }
+    }
+    let mut scaling = Vec::new();
+    let mut ratios = Vec::new();
+    for r in &results {
+        let base = results
+            .iter()
+            .filter(|b| {
+                b.scene == r.scene && b.integrator == r.integrator && b.wave_size == r.wave_size
+            })
+            .min_by_key(|b| b.threads)
+            .unwrap();
+        let speedup =
+            r.samples_per_second.median / base.samples_per_second.median * base.threads as f64;
+        scaling.push(ScalingPoint {
+            scene: r.scene.clone(),
+            integrator: r.integrator,
+            wave_size: r.wave_size,
+            threads: r.threads,
+            samples_per_second: r.samples_per_second.median,
+            speedup,
+            efficiency: speedup / r.threads as f64,
+        });
+        if r.integrator == Integrator::Wavefront {
+            if let Some(m) = results.iter().find(|m| {
+                m.integrator == Integrator::Megakernel
+                    && m.scene == r.scene
+                    && m.threads == r.threads
+                    && m.wave_size == r.wave_size
+            }) {
+                ratios.push(Ratio {
+                    scene: r.scene.clone(),
+                    threads: r.threads,
+                    wave_size: r.wave_size,
+                    wavefront_over_megakernel: r.samples_per_second.median
+                        / m.samples_per_second.median,
+                });
+            }
+        }
+    }
+    let o = &cfg.overrides;
+    Ok(BenchReport {
+        schema: SCHEMA,
+        wavepath_version: env!("CARGO_PKG_VERSION"),
+        commit: commit(),
+        machine: machine(),
+        settings: Settings {
+            reps: cfg.reps,
+            warmup: cfg.warmup,
+            spp: o.spp,
+            width: o.width,
+            height: o.height,
+            max_depth: o.max_depth,
+            rr_start_depth: o.rr_start_depth,
+            seed: o.seed,
+        },
+        peak_rss_bytes: peak_rss_bytes(),
+        results,
+        scaling,
+        ratios,
+    })
+}
+
+/// The results as CSV: one row per result, stage seconds as columns.
+pub fn to_csv(report: &BenchReport) -> String {
+    let mut out = String::from("scene,integrator,threads,wave_size,width,height,spp,reps,samples_per_s_median,samples_per_s_min,samples_per_s_max,camera_rays_per_s,extension_rays_per_s,shadow_rays_per_s");
+    for s in Stage::ALL {
+        out += &format!(",{}_s", s.name());
+    }
+    out += ",queue_bytes_per_worker,commit,cpu\n";
+    for r in &report.results {
+        let integrator = match r.integrator {
+            Integrator::Wavefront => "wavefront",
+            Integrator::Megakernel => "megakernel",
+        };
+        out += &format!(
+            "{},{},{},{},{},{},{},{},{:.1},{:.1},{:.1},{:.1},{:.1},{:.1}",
+            r.scene,
+            integrator,
+            r.threads,
+            r.wave_size,
+            r.width,
+            r.height,
+            r.spp,
+            r.reps,
+            r.samples_per_second.median,
+            r.samples_per_second.min,
+            r.samples_per_second.max,
+            r.camera_rays_per_second.median,
+            r.extension_rays_per_second.median,
+            r.shadow_rays_per_second.median
+        );
+        for s in Stage::ALL {
+            let v = r
+                .stages
+                .iter()
+                .find(|c| c.stage == s.name())
+                .map_or(0.0, |c| c.seconds);
+            out += &format!(",{v:.4}");
+        }
+        out += &format!(
+            ",{},{},\"{}\"\n",
+            r.queue_bytes_per_worker, report.commit, report.machine.cpu_model
+        );
+    }
+    out
+}
+
+/// A human-readable table.
+pub fn to_table(report: &BenchReport) -> String {
+    let mut out = format!(
+        "wavepath bench | commit {} | {} ({} logical cores, features {:?}) | peak RSS {:.1} MiB\n",
+        report.commit,
+        report.machine.cpu_model,
+        report.machine.logical_cores,
+        report.machine.target_features,
+        report.peak_rss_bytes as f64 / (1 << 20) as f64
+    );
+    out += &format!(
+        "{:<34} {:<10} {:>3} {:>6} {:>22} {:>9} {:>9} {:>9}  stages (share of thread time)\n",
+        "scene",
+        "integrator",
+        "thr",
+        "wave",
+        "Msamples/s med [min,max]",
+        "cam Mr/s",
+        "ext Mr/s",
+        "shd Mr/s"
+    );
+    for r in &report.results {
+        let stages: Vec<String> = r
+            .stages
+            .iter()
+            .map(|s| format!("{} {:.0}%", s.stage, 100.0 * s.share))
+            .collect();
+        out += &format!(
+            "{:<34} {:<10} {:>3} {:>6} {:>8.3} [{:.3},{:.3}] {:>9.2} {:>9.2} {:>9.2}  {}\n",
+            r.scene,
+            format!("{:?}", r.integrator).to_lowercase(),
+            r.threads,
+            r.wave_size,
+            r.samples_per_second.median * 1e-6,
+            r.samples_per_second.min * 1e-6,
+            r.samples_per_second.max * 1e-6,
+            r.camera_rays_per_second.median * 1e-6,
+            r.extension_rays_per_second.median * 1e-6,
+            r.shadow_rays_per_second.median * 1e-6,
+            stages.join(", ")
+        );
+    }
+    if !report.ratios.is_empty() {
+        out += "wavefront / megakernel (median samples/s):\n";
+        for r in &report.ratios {
+            out += &format!(
+                "  {:<34} {} threads, wave {}: {:.3}\n",
+                r.scene, r.threads, r.wave_size, r.wavefront_over_megakernel
+            );
+        }
+    }
+    let threads: std::collections::BTreeSet<usize> =
+        report.scaling.iter().map(|s| s.threads).collect();
+    if threads.len() > 1 {
+        out += "scaling (speedup over the fewest threads, parallel efficiency):\n";
+        for s in &report.scaling {
+            out += &format!(
+                "  {:<34} {:<10} wave {:>6} {:>3} threads: {:.3} Msamples/s, speedup {:.2}, efficiency {:.0}%\n",
+                s.scene,
+                format!("{:?}", s.integrator).to_lowercase(),
+                s.wave_size,
+                s.threads,
+                s.samples_per_second * 1e-6,
+                s.speedup,
+                100.0 * s.efficiency
+            );
+        }
+    }
+    out
+}

@@ -1,0 +1,130 @@
+//! A tiny bench run produces JSON with the documented schema (stable keys) and matching CSV.
+
+use std::process::Command;
+
+#[test]
+fn tiny_bench_writes_the_documented_json_and_csv() {
+    let dir = std::env::temp_dir().join(format!("wavepath-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (json, csv, charts) = (dir.join("b.json"), dir.join("b.csv"), dir.join("charts"));
+    let out = Command::new(env!("CARGO_BIN_EXE_wavepath"))
+        .args([
+            "bench",
+            "scenes/cornell-box.toml",
+            "scenes/cornell-spheres.toml",
+            "--spp",
+            "1",
+            "--resolution",
+            "32x32",
+            "--reps",
+            "2",
+            "--warmup",
+            "0",
+            "--threads",
+            "1,2",
+            "--wave-size",
+            "256,1024",
+        ])
+        .arg("--json")
+        .arg(&json)
+        .arg("--csv")
+        .arg(&csv)
+        .arg("--charts")
+        .arg(&charts)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["schema"], "wavepath-bench/1");
+    for key in [
+        "wavepath_version",
+        "commit",
+        "machine",
+        "settings",
+        "peak_rss_bytes",
+        "results",
+        "scaling",
+        "ratios",
+    ] {
+        assert!(v.get(key).is_some(), "missing top-level key {key}");
+    }
+    for key in [
+        "cpu_model",
+        "logical_cores",
+        "target_features",
+        "debug_assertions",
+        "os",
+        "arch",
+    ] {
+        assert!(v["machine"].get(key).is_some(), "missing machine.{key}");
+    }
+    let results = v["results"].as_array().unwrap();
+    // 2 scenes x 2 thread counts x 2 wave sizes x 2 integrators.
+    assert_eq!(results.len(), 16);
+    for r in results {
+        for key in [
+            "scene",
+            "integrator",
+            "threads",
+            "wave_size",
+            "width",
+            "height",
+            "spp",
+            "reps",
+            "queue_bytes_per_worker",
+            "nonfinite_samples",
+        ] {
+            assert!(r.get(key).is_some(), "missing results[].{key}");
+        }
+        for key in [
+            "wall_seconds",
+            "samples_per_second",
+            "camera_rays_per_second",
+            "extension_rays_per_second",
+            "shadow_rays_per_second",
+        ] {
+            let s = &r[key];
+            let (med, min, max) = (
+                s["median"].as_f64().unwrap(),
+                s["min"].as_f64().unwrap(),
+                s["max"].as_f64().unwrap(),
+            );
+            assert!(min <= med && med <= max && min > 0.0, "{key}: {s}");
+        }
+        assert_eq!(r["nonfinite_samples"], 0);
+        let shares: f64 = r["stages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["share"].as_f64().unwrap())
+            .sum();
+        assert!((shares - 1.0).abs() < 0.05, "stage shares sum to {shares}");
+        let bounces = r["paths_per_bounce"].as_array().unwrap();
+        assert!((bounces[0].as_f64().unwrap() - 1.0).abs() < 1e-9);
+        assert!(
+            bounces
+                .windows(2)
+                .all(|w| w[1].as_f64().unwrap() <= w[0].as_f64().unwrap() + 1e-9),
+            "occupancy must not grow"
+        );
+    }
+    assert_eq!(v["ratios"].as_array().unwrap().len(), 8);
+    assert_eq!(v["scaling"].as_array().unwrap().len(), 16);
+    let csv = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(csv.lines().count(), 17);
+    assert!(csv
+        .lines()
+        .next()
+        .unwrap()
+        .starts_with("scene,integrator,threads,wave_size"));
+    for chart in ["stage-breakdown.svg", "thread-scaling.svg"] {
+        let svg = std::fs::read_to_string(charts.join(chart)).unwrap();
+        assert!(svg.starts_with("<svg") && svg.len() > 1000, "{chart}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
