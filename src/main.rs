@@ -112,6 +112,9 @@ struct RenderArgs {
     /// How direct light is estimated.
     #[arg(long, value_enum)]
     light_strategy: Option<LightStrategy>,
+    /// How next-event estimation samples the environment.
+    #[arg(long, value_enum)]
+    env_sampling: Option<wavepath::scene::EnvSampling>,
     /// Shade hits in queue order instead of grouped by material kind (to measure the grouping).
     #[arg(long)]
     no_material_split: bool,
@@ -286,6 +289,7 @@ fn run_render(a: RenderArgs) -> ExitCode {
         threads: a.threads,
         light_strategy: a.light_strategy,
         split_by_material: a.no_material_split.then_some(false),
+        env_sampling: a.env_sampling,
     };
     let load_start = std::time::Instant::now();
     let scene = match load_scene(&a.scene, &overrides) {

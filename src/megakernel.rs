@@ -8,7 +8,6 @@ use crate::film::{accumulate_sample, FilmPixel};
 use crate::scene::Scene;
 use crate::stats::{RenderStats, Stage};
 use crate::wavefront::generate::camera_ray;
-use crate::wavefront::queues::SHADOW_TMAX;
 use crate::wavefront::roulette::russian_roulette;
 use crate::wavefront::shade::{add, shade_vertex, PathState};
 use crate::wavefront::RenderPlan;
@@ -45,7 +44,7 @@ pub fn render_chunk(
             failed += r.failed_sample as u64;
             if let Some(l) = r.light {
                 shadow += 1;
-                if !scene.accel.occluded(l.origin, l.dir, SHADOW_TMAX) {
+                if !scene.accel.occluded(l.origin, l.dir, l.tmax) {
                     add(&mut radiance, l.contribution);
                 }
             }

@@ -78,7 +78,7 @@ fov = 10
 resolution = [24, 24]
 
 [render]
-spp = 16
+spp = 64
 max_depth = -1
 
 [background]
@@ -96,11 +96,22 @@ material = "white"
 "#;
     let scene = parse_scene(src, "furnace.toml", Path::new("."), &Overrides::default()).unwrap();
     let out = render(&scene, &RenderOptions::default());
-    // A 10-degree view of a unit sphere at distance 4 is filled by the sphere: every sample sees
-    // it, and every Lambertian bounce off a convex object escapes, so each sample is exactly a.
+    // A 10-degree view of a unit sphere at distance 4 is filled by the sphere, and a convex
+    // Lambertian object under a uniform environment L shows a L. The environment is sampled by
+    // NEE (uniform sphere directions, half of them blocked by the sphere itself) and by the BSDF,
+    // combined by MIS, so pixels are noisy: the image mean must be within 1%, each pixel within
+    // 6 of its own standard errors (false-failure rate < 576 x 2e-9).
+    let mut sum = 0.0;
     for p in &out.film.pixels {
-        for c in p.mean() {
-            assert!((c - 0.8).abs() < 0.008, "pixel {c}");
+        let (m, v) = (p.mean(), p.variance_of_mean());
+        for c in 0..3 {
+            assert!(
+                (m[c] - 0.8).abs() < 6.0 * v[c].sqrt() + 1e-6,
+                "pixel {m:?} var {v:?}"
+            );
+            sum += m[c];
         }
     }
+    let mean = sum / (3 * out.film.pixels.len()) as f64;
+    assert!((mean - 0.8).abs() < 0.008, "mean {mean}");
 }

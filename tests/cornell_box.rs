@@ -13,7 +13,7 @@ fn mean_and_se(seed: u64) -> ([f64; 3], [f64; 3], u64) {
         ..Default::default()
     };
     let scene = load_scene(Path::new("scenes/cornell-box.toml"), &o).unwrap();
-    assert!(scene.features.emitters && !scene.features.background);
+    assert!(scene.features.emitters && !scene.features.environment);
     let out = render(&scene, &RenderOptions::default());
     let n = out.film.pixels.len() as f64;
     let mut se = [0.0; 3];

@@ -205,7 +205,7 @@ fov = 30
 resolution = [32, 32]
 
 [render]
-spp = 4
+spp = 64
 max_depth = 1
 
 [background]
@@ -231,14 +231,26 @@ file = "m.obj"
     // The textured quad under a white background shows the texture (diffuse plane: radiance = albedo).
     // Image +x is world -x here (camera looks down +z), so world-left red appears on the image's right.
     let f = render(&s, &RenderOptions::default()).film;
-    let px = |x: usize, y: usize| f.pixels[y * 32 + x].mean();
+    // Mean of a 3x3 block: the environment is light-sampled, so single pixels are noisy.
+    let px = |x: usize, y: usize| {
+        let mut m = [0.0; 3];
+        for dy in 0..3 {
+            for dx in 0..3 {
+                let p = f.pixels[(y + dy - 1) * 32 + x + dx - 1].mean();
+                for c in 0..3 {
+                    m[c] += p[c] / 9.0;
+                }
+            }
+        }
+        m
+    };
     let (right, left) = (px(26, 16), px(5, 16));
     assert!(
-        right[0] > 0.95 && right[2] < 0.05,
+        right[0] > 0.9 && right[2] < 0.1,
         "image right (texture left) {right:?}"
     );
     assert!(
-        left[2] > 0.95 && left[0] < 0.05,
+        left[2] > 0.9 && left[0] < 0.1,
         "image left (texture right) {left:?}"
     );
 

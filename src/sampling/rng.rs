@@ -19,6 +19,8 @@ impl Dim {
     pub const BSDF_U: u32 = 5;
     pub const BSDF_V: u32 = 6;
     pub const ROULETTE: u32 = 7;
+    pub const ENV_BIN: u32 = 8;
+    pub const ENV_KEEP: u32 = 9;
 
     /// Dimensions reserved per stream.
     pub const PER_STREAM: u64 = 16;

@@ -2,6 +2,7 @@
 //! name the file, the element and its line, and the command-line overrides. Reads the scene file and
 //! the meshes it names; writes a `Scene`.
 
+use super::environment::{EnvMap, Environment, SkyParams};
 use super::mesh::{load_obj, ObjOptions};
 use super::{CameraDesc, Emission, RenderSettings, Scene, SceneBuilder, SceneError};
 use crate::materials::{texture::Texture, Material, MetallicRoughness};
@@ -19,6 +20,8 @@ struct SceneFile {
     render: Option<Spanned<RenderSection>>,
     #[serde(default)]
     background: Option<Spanned<BackgroundSection>>,
+    #[serde(default)]
+    environment: Option<Spanned<EnvironmentSection>>,
     #[serde(default)]
     materials: BTreeMap<String, Spanned<MaterialSection>>,
     #[serde(default)]
@@ -56,6 +59,66 @@ struct RenderSection {
 #[serde(deny_unknown_fields)]
 struct BackgroundSection {
     radiance: [f64; 3],
+}
+
+#[derive(Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+enum EnvironmentSection {
+    Constant {
+        radiance: [f64; 3],
+    },
+    Map {
+        file: String,
+        #[serde(default = "one")]
+        scale: f64,
+        #[serde(default)]
+        rotation_degrees: f64,
+    },
+    Sky {
+        #[serde(default = "sun_default")]
+        sun_direction: [f64; 3],
+        #[serde(default = "sun_radiance_default")]
+        sun_radiance: [f64; 3],
+        #[serde(default = "half")]
+        sun_angle_degrees: f64,
+        #[serde(default = "zenith_default")]
+        zenith: [f64; 3],
+        #[serde(default = "horizon_default")]
+        horizon: [f64; 3],
+        #[serde(default = "ground_default")]
+        ground: [f64; 3],
+        #[serde(default = "sky_width")]
+        width: u32,
+        #[serde(default = "one")]
+        scale: f64,
+        #[serde(default)]
+        rotation_degrees: f64,
+    },
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn half() -> f64 {
+    0.5
+}
+fn sun_default() -> [f64; 3] {
+    [0.4, 0.6, -0.7]
+}
+fn sun_radiance_default() -> [f64; 3] {
+    [4.0e4, 3.6e4, 3.0e4]
+}
+fn zenith_default() -> [f64; 3] {
+    [0.15, 0.3, 0.8]
+}
+fn horizon_default() -> [f64; 3] {
+    [0.7, 0.8, 1.0]
+}
+fn ground_default() -> [f64; 3] {
+    [0.2, 0.18, 0.15]
+}
+fn sky_width() -> u32 {
+    2048
 }
 
 #[derive(Deserialize)]
@@ -151,6 +214,7 @@ pub struct Overrides {
     pub threads: Option<usize>,
     pub light_strategy: Option<super::LightStrategy>,
     pub split_by_material: Option<bool>,
+    pub env_sampling: Option<super::EnvSampling>,
 }
 
 /// Loads a scene file from disk.
@@ -314,6 +378,7 @@ pub fn parse_scene(
     s.threads = o.threads.unwrap_or(s.threads);
     s.light_strategy = o.light_strategy.unwrap_or(s.light_strategy);
     s.split_by_material = o.split_by_material.unwrap_or(s.split_by_material);
+    s.env_sampling = o.env_sampling.unwrap_or(s.env_sampling);
     s.validate()
         .map_err(|e| SceneError(format!("{name}: {e}")))?;
 
@@ -327,10 +392,90 @@ pub fn parse_scene(
     let mut b = SceneBuilder::new();
     if let Some(bg) = file.background {
         let ctx = format!("{name}: [background] ({})", at(bg.span()));
+        if file.environment.is_some() {
+            return Err(SceneError(format!(
+                "{ctx}: a scene has either [background] or [environment], not both"
+            )));
+        }
         b.set_background(radiance(
             bg.into_inner().radiance,
             &format!("{ctx}: radiance"),
         )?);
+    }
+    if let Some(env) = file.environment {
+        let ctx = format!("{name}: [environment] ({})", at(env.span()));
+        let positive = |v: f64, key: &str| -> Result<f32, SceneError> {
+            if v.is_finite() && v > 0.0 {
+                Ok(v as f32)
+            } else {
+                Err(SceneError(format!(
+                    "{ctx}: {key} must be a finite number > 0, got {v}"
+                )))
+            }
+        };
+        let environment = match env.into_inner() {
+            EnvironmentSection::Constant { radiance: r } => {
+                Environment::Constant(radiance(r, &format!("{ctx}: radiance"))?)
+            }
+            EnvironmentSection::Map {
+                file,
+                scale,
+                rotation_degrees,
+            } => {
+                let scale = positive(scale, "scale")?;
+                Environment::Map(Box::new(
+                    EnvMap::load(
+                        &base.join(&file),
+                        scale,
+                        rotation_degrees as f32,
+                        &ctx,
+                        &mut b.warnings,
+                    )
+                    .map_err(SceneError)?,
+                ))
+            }
+            EnvironmentSection::Sky {
+                sun_direction,
+                sun_radiance,
+                sun_angle_degrees,
+                zenith,
+                horizon,
+                ground,
+                width,
+                scale,
+                rotation_degrees,
+            } => {
+                let dir = finite3(sun_direction, &format!("{ctx}: sun_direction"))?;
+                if dir.length() == 0.0 {
+                    return Err(SceneError(format!("{ctx}: sun_direction must not be zero")));
+                }
+                if !(8..=16384).contains(&width) {
+                    return Err(SceneError(format!(
+                        "{ctx}: width must be in 8..=16384, got {width}"
+                    )));
+                }
+                let p = SkyParams {
+                    zenith: radiance(zenith, &format!("{ctx}: zenith"))?,
+                    horizon: radiance(horizon, &format!("{ctx}: horizon"))?,
+                    ground: radiance(ground, &format!("{ctx}: ground"))?,
+                    sun_direction: Vec3A::new(dir.x as f32, dir.y as f32, dir.z as f32).normalize(),
+                    sun_radiance: radiance(sun_radiance, &format!("{ctx}: sun_radiance"))?,
+                    sun_angle_degrees: positive(sun_angle_degrees, "sun_angle_degrees")?,
+                    width,
+                };
+                Environment::Map(Box::new(
+                    EnvMap::sky(
+                        &p,
+                        positive(scale, "scale")?,
+                        rotation_degrees as f32,
+                        &ctx,
+                        &mut b.warnings,
+                    )
+                    .map_err(SceneError)?,
+                ))
+            }
+        };
+        b.set_environment(environment);
     }
     let mut material_ids = BTreeMap::new();
     for (mname, m) in &file.materials {
@@ -521,7 +666,7 @@ material = "white"
         assert_eq!(s.settings.width, 16);
         assert_eq!(s.settings.spp, RenderSettings::default().spp);
         assert_eq!(s.spheres.len(), 1);
-        assert!(!s.features.emitters && !s.features.background);
+        assert!(!s.features.emitters && !s.features.environment);
     }
 
     #[test]

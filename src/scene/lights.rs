@@ -76,18 +76,36 @@ impl Emitter {
     }
 }
 
-/// The scene's emitters and the power-proportional table that picks one.
+/// The scene's emitters (and the environment, as the last entry) and the power-proportional
+/// table that picks one.
 #[derive(Clone, Debug, Default)]
 pub struct LightSet {
     pub emitters: Vec<Emitter>,
     pub table: Option<AliasTable>,
+    /// The environment takes part, as entry `emitters.len()`.
+    pub has_environment: bool,
 }
 
 impl LightSet {
-    pub fn new(emitters: Vec<Emitter>) -> LightSet {
-        let weights: Vec<f64> = emitters.iter().map(Emitter::power).collect();
+    /// `environment_power`: the environment's power on the same scale as `Emitter::power`
+    /// (pi r^2 x its luminance integral over the sphere, r = the scene's bounding radius).
+    pub fn new(emitters: Vec<Emitter>, environment_power: Option<f64>) -> LightSet {
+        let mut weights: Vec<f64> = emitters.iter().map(Emitter::power).collect();
+        if let Some(p) = environment_power {
+            weights.push(p);
+        }
         let table = AliasTable::new(&weights).ok();
-        LightSet { emitters, table }
+        LightSet {
+            emitters,
+            table,
+            has_environment: environment_power.is_some(),
+        }
+    }
+
+    /// The pick index of the environment, when it is a light.
+    #[inline(always)]
+    pub fn environment_index(&self) -> Option<usize> {
+        self.has_environment.then_some(self.emitters.len())
     }
 
     pub fn is_empty(&self) -> bool {

@@ -5,6 +5,7 @@
 //! error bounds behave the same at any scene scale or position.
 
 pub mod camera;
+pub mod environment;
 pub mod file;
 pub mod lights;
 pub mod mesh;
@@ -14,6 +15,7 @@ use crate::geometry::{sphere_surface, triangle_double_area, triangle_surface, Su
 use crate::materials::texture::Texture;
 use crate::materials::{Material, MaterialKind};
 pub use camera::Camera;
+pub use environment::{EnvSampling, Environment};
 use glam::{DVec3, Vec2, Vec3A};
 pub use lights::{Emitter, EmitterShape, LightSet};
 use std::fmt;
@@ -35,6 +37,7 @@ pub struct RenderSettings {
     /// Worker threads; 0 = all cores.
     pub threads: usize,
     pub light_strategy: LightStrategy,
+    pub env_sampling: EnvSampling,
     /// Group hits by material kind in the shade stage (the default; off for measuring what it buys).
     pub split_by_material: bool,
 }
@@ -64,6 +67,7 @@ impl Default for RenderSettings {
             wave_size: 4096,
             threads: 0,
             light_strategy: LightStrategy::Mis,
+            env_sampling: EnvSampling::Alias,
             split_by_material: true,
         }
     }
@@ -122,8 +126,9 @@ impl RenderSettings {
 pub struct Features {
     /// Emissive primitives exist: next-event estimation, shadow rays and MIS on emitter hits.
     pub emitters: bool,
-    /// A non-black background: escaped rays gather radiance.
-    pub background: bool,
+    /// An environment (constant or map): escaped rays gather radiance, and it is a light for
+    /// next-event estimation.
+    pub environment: bool,
     pub triangles: bool,
     pub spheres: bool,
     /// Mirror or glass surfaces: delta bounces (MIS weight 1 on the next emitter hit).
@@ -173,7 +178,7 @@ pub struct SceneBuilder {
     spheres: Vec<(DVec3, f64, u32, Option<Emission>)>,
     materials: Vec<Material>,
     textures: Vec<Texture>,
-    background: Vec3A,
+    environment: Option<Environment>,
     pub warnings: Vec<String>,
 }
 
@@ -195,8 +200,14 @@ impl SceneBuilder {
         (self.textures.len() - 1) as u32
     }
 
+    /// A constant background radiance (black = none).
     pub fn set_background(&mut self, radiance: Vec3A) {
-        self.background = radiance;
+        self.environment =
+            (radiance.max_element() > 0.0).then_some(Environment::Constant(radiance));
+    }
+
+    pub fn set_environment(&mut self, env: Environment) {
+        self.environment = Some(env);
     }
 
     /// Adds an indexed triangle mesh. Triangles with non-finite or repeated vertices, or zero
@@ -476,10 +487,18 @@ impl SceneBuilder {
                 }
             );
         }
-        let lights = LightSet::new(emitters);
+        let bounding_radius = if lo.x <= hi.x {
+            ((hi - lo).length() * 0.5 * scale).max(1e-3)
+        } else {
+            1.0
+        };
+        let environment_power = self.environment.as_ref().map(|e| {
+            std::f64::consts::PI * bounding_radius * bounding_radius * e.luminance_integral()
+        });
+        let lights = LightSet::new(emitters, environment_power);
         let features = Features {
-            emitters: !lights.is_empty(),
-            background: self.background.max_element() > 0.0,
+            emitters: !lights.emitters.is_empty(),
+            environment: self.environment.is_some(),
             triangles: !tri_verts.is_empty(),
             spheres: !spheres.is_empty(),
             delta: kinds_used[MaterialKind::Mirror as usize]
@@ -491,7 +510,7 @@ impl SceneBuilder {
         if prims.is_empty() {
             self.warnings.push("the scene has no geometry".into());
         }
-        if !features.emitters && !features.background {
+        if !features.emitters && !features.environment {
             self.warnings.push("the scene has no light (no emitter and a black background): the image will be black".into());
         }
         let accel = Accel::build(&prims);
@@ -517,7 +536,7 @@ impl SceneBuilder {
             prim_kind,
             prim_emitter,
             lights,
-            background: self.background,
+            environment: self.environment,
             accel,
             features,
             world_center: center,
@@ -597,7 +616,7 @@ pub struct Scene {
     pub prim_kind: Vec<MaterialKind>,
     pub prim_emitter: Vec<u32>,
     pub lights: LightSet,
-    pub background: Vec3A,
+    pub environment: Option<Environment>,
     pub accel: Accel,
     pub features: Features,
     /// The normalising frame: local = (world - world_center) * world_scale.

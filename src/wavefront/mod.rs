@@ -20,10 +20,12 @@ use std::time::Instant;
 /// What the integrator does for this scene, derived once from its feature set.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderPlan {
-    /// Next-event estimation, shadow rays and MIS on emitter hits (the scene has emitters).
+    /// Next-event estimation, shadow rays and MIS on emitter hits (the scene has a light:
+    /// emitters or an environment).
     pub nee: bool,
-    /// Escaped rays gather the background (it is not black).
+    /// Escaped rays gather the environment (there is one).
     pub escaped: bool,
+    pub env_sampling: crate::scene::EnvSampling,
     pub max_depth: u32,
     pub rr_start_depth: u32,
     pub seed: u64,
@@ -36,8 +38,9 @@ pub struct RenderPlan {
 impl RenderPlan {
     pub fn new(scene: &Scene) -> RenderPlan {
         RenderPlan {
-            nee: scene.features.emitters,
-            escaped: scene.features.background,
+            nee: !scene.lights.is_empty(),
+            escaped: scene.features.environment,
+            env_sampling: scene.settings.env_sampling,
             max_depth: scene.settings.depth_limit(),
             rr_start_depth: scene.settings.rr_start_depth,
             seed: scene.settings.seed,

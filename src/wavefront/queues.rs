@@ -196,6 +196,7 @@ pub struct ShadowItem {
     pub origin: [f32; 3],
     pub dir: [f32; 3],
     pub contribution: [f32; 3],
+    pub tmax: f32,
     pub slot: u32,
 }
 
@@ -211,6 +212,8 @@ pub struct ShadowQueue {
     pub contrib_r: Vec<f32>,
     pub contrib_g: Vec<f32>,
     pub contrib_b: Vec<f32>,
+    /// SHADOW_TMAX for area lights (dir reaches the light point), infinity for the environment.
+    pub tmax: Vec<f32>,
     pub slot: Vec<u32>,
 }
 
@@ -230,6 +233,7 @@ impl ShadowQueue {
             contrib_r: f(),
             contrib_g: f(),
             contrib_b: f(),
+            tmax: f(),
             slot: Vec::with_capacity(n),
         }
     }
@@ -253,6 +257,7 @@ impl ShadowQueue {
             &mut self.contrib_r,
             &mut self.contrib_g,
             &mut self.contrib_b,
+            &mut self.tmax,
         ] {
             c.clear();
         }
@@ -270,11 +275,12 @@ impl ShadowQueue {
         self.contrib_r.push(s.contribution[0]);
         self.contrib_g.push(s.contribution[1]);
         self.contrib_b.push(s.contribution[2]);
+        self.tmax.push(s.tmax);
         self.slot.push(s.slot);
     }
 
     pub fn bytes(&self) -> usize {
-        self.slot.capacity() * 40
+        self.slot.capacity() * 44
     }
 }
 

@@ -11,7 +11,7 @@
 //! work (`shade_surface`, `shade_miss`, and `shade_vertex` which dispatches between them) is
 //! shared with the megakernel integrator: both run the same arithmetic on the same random numbers.
 
-use super::queues::{HitQueue, PathQueue, ShadowItem, ShadowQueue, NO_HIT};
+use super::queues::{HitQueue, PathQueue, ShadowItem, ShadowQueue, NO_HIT, SHADOW_TMAX};
 use super::{LightStrategy, RenderPlan};
 use crate::bvh::Hit;
 use crate::materials::{
@@ -42,6 +42,8 @@ pub struct PathState {
 pub struct LightSample {
     pub origin: Vec3A,
     pub dir: Vec3A,
+    /// `SHADOW_TMAX` toward a point on an emitter, infinity toward the environment.
+    pub tmax: f32,
     pub contribution: Vec3A,
 }
 
@@ -110,7 +112,8 @@ impl FromHit for DielectricBsdf {
     }
 }
 
-/// A ray that left the scene: background radiance (no light sampling of the background yet).
+/// A ray that left the scene: environment radiance, MIS-weighted against having sampled this
+/// direction as a light.
 #[inline(always)]
 pub fn shade_miss(
     scene: &Scene,
@@ -119,7 +122,19 @@ pub fn shade_miss(
     radiance: &mut [f32; 3],
 ) -> VertexResult {
     if plan.escaped {
-        add(radiance, path.beta * scene.background);
+        if let Some(env) = &scene.environment {
+            let le = env.radiance(path.dir);
+            let weight = match (plan.light_strategy, scene.lights.environment_index()) {
+                _ if !plan.nee || path.prev_pdf == f32::INFINITY => 1.0,
+                (LightStrategy::BsdfOnly, _) | (_, None) => 1.0,
+                (LightStrategy::LightOnly, _) => 0.0,
+                (LightStrategy::Mis, Some(i)) => power_heuristic(
+                    path.prev_pdf,
+                    scene.lights.pick_pmf(i) * env.pdf(path.dir, plan.env_sampling),
+                ),
+            };
+            add(radiance, path.beta * le * weight);
+        }
     }
     DEAD
 }
@@ -178,39 +193,71 @@ pub fn shade_surface<B: FromHit>(
     let key = path.key;
     let stream = bounce_stream(depth);
 
-    // Next-event estimation: one emitter by power, one point on it by area.
+    // Next-event estimation: one light by power (an emitter, or the environment), then one point
+    // on the emitter by area or one direction toward the environment.
     let mut light = None;
     if plan.nee && !B::DELTA && plan.light_strategy != LightStrategy::BsdfOnly {
         let u_pick = sample_1d(key, stream, Dim::LIGHT_PICK);
         let u_keep = sample_1d(key, stream, Dim::LIGHT_PICK_ALIAS);
-        if let Some((li, pick_pmf)) = scene.lights.pick(u_pick, u_keep) {
-            let e = &scene.lights.emitters[li];
-            let u = Vec2::new(
-                sample_1d(key, stream, Dim::LIGHT_U),
-                sample_1d(key, stream, Dim::LIGHT_V),
-            );
-            let lp = e.sample_point(u);
-            let to_light = lp.p - sp.p;
-            let dist2 = to_light.length_squared();
-            let wi = to_light / dist2.sqrt();
-            let le = e.radiance_towards(lp.n_geom, -wi);
-            let cos_light = lp.n_geom.dot(wi).abs();
+        let u = Vec2::new(
+            sample_1d(key, stream, Dim::LIGHT_U),
+            sample_1d(key, stream, Dim::LIGHT_V),
+        );
+        // (direction, radiance, solid-angle pdf including the pick, shadow-ray direction and tmax)
+        let sampled = match scene.lights.pick(u_pick, u_keep) {
+            Some((li, pick_pmf)) if Some(li) == scene.lights.environment_index() => {
+                let env = scene
+                    .environment
+                    .as_ref()
+                    .expect("environment light without an environment");
+                let (u_bin, u_keep) = (
+                    sample_1d(key, stream, Dim::ENV_BIN),
+                    sample_1d(key, stream, Dim::ENV_KEEP),
+                );
+                env.sample(u_bin, u_keep, u, plan.env_sampling)
+                    .and_then(|(wi, le, pdf)| {
+                        let origin = offset_ray_origin(sp.p, sp.p_error, n_geom, wi);
+                        (pdf > 0.0).then_some((wi, le, pick_pmf * pdf, origin, wi, f32::INFINITY))
+                    })
+            }
+            Some((li, pick_pmf)) => {
+                let e = &scene.lights.emitters[li];
+                let lp = e.sample_point(u);
+                let to_light = lp.p - sp.p;
+                let dist2 = to_light.length_squared();
+                let wi = to_light / dist2.sqrt();
+                let cos_light = lp.n_geom.dot(wi).abs();
+                let pdf = pick_pmf * dist2 / (cos_light * e.area);
+                (cos_light > 0.0 && dist2 > 0.0 && pdf.is_finite()).then(|| {
+                    let origin = offset_ray_origin(sp.p, sp.p_error, n_geom, wi);
+                    let target = offset_ray_origin(lp.p, lp.p_error, lp.n_geom, origin - lp.p);
+                    (
+                        wi,
+                        e.radiance_towards(lp.n_geom, -wi),
+                        pdf,
+                        origin,
+                        target - origin,
+                        SHADOW_TMAX,
+                    )
+                })
+            }
+            None => None,
+        };
+        if let Some((wi, le, pdf_light, origin, dir, tmax)) = sampled {
             let wi_local = frame.to_local(wi);
-            if le != Vec3A::ZERO && wi.dot(n_geom) > 0.0 && cos_light > 0.0 && dist2 > 0.0 {
+            if le != Vec3A::ZERO && wi.dot(n_geom) > 0.0 && pdf_light > 0.0 {
                 let f = bsdf.eval(wo_local, wi_local) * wi_local.z.abs();
-                let pdf_light = pick_pmf * dist2 / (cos_light * e.area);
-                if f != Vec3A::ZERO && pdf_light.is_finite() && pdf_light > 0.0 {
+                if f != Vec3A::ZERO {
                     let weight = match plan.light_strategy {
                         LightStrategy::Mis => {
                             power_heuristic(pdf_light, bsdf.pdf(wo_local, wi_local))
                         }
                         _ => 1.0,
                     };
-                    let origin = offset_ray_origin(sp.p, sp.p_error, n_geom, wi);
-                    let target = offset_ray_origin(lp.p, lp.p_error, lp.n_geom, origin - lp.p);
                     light = Some(LightSample {
                         origin,
-                        dir: target - origin,
+                        dir,
+                        tmax,
                         contribution: beta * f * le * (weight / pdf_light),
                     });
                 }
@@ -307,6 +354,7 @@ fn store(
             origin: l.origin.into(),
             dir: l.dir.into(),
             contribution: l.contribution.into(),
+            tmax: l.tmax,
             slot: paths.slot[i],
         });
     }

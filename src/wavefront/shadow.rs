@@ -12,7 +12,8 @@ pub fn trace_shadow_rays(accel: &Accel, shadows: &ShadowQueue, radiance: &mut [[
     for i in 0..n {
         let o = Vec3A::new(s.origin_x[i], s.origin_y[i], s.origin_z[i]);
         let d = Vec3A::new(s.dir_x[i], s.dir_y[i], s.dir_z[i]);
-        if !accel.occluded(o, d, SHADOW_TMAX) {
+        debug_assert!(s.tmax[i] == SHADOW_TMAX || s.tmax[i] == f32::INFINITY);
+        if !accel.occluded(o, d, s.tmax[i]) {
             let l = &mut radiance[s.slot[i] as usize];
             l[0] += s.contrib_r[i];
             l[1] += s.contrib_g[i];

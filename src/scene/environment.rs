@@ -1,0 +1,420 @@
+//! Environment lights: a constant radiance, or a lat-long (equirectangular) map from OpenEXR,
+//! Radiance .hdr, or the built-in procedural sky, importance-sampled with an alias table over its
+//! texels. Reads map files; sampling and lookup read the map and its table only.
+//!
+//! Direction <-> texel convention (the original assignment's): theta is the angle from +y, phi the
+//! angle around +y, a direction is w = (sin theta sin phi, cos theta, sin theta cos phi);
+//! u = phi / (2 pi), v = 1 - theta / pi; the image's row 0 (top) is +y and column 0 is phi = 0,
+//! where w(theta, 0) lies in the y-z plane on the +z side. In pixels:
+//! column = u W, row = (1 - v) H = theta H / pi. `rotation_degrees` turns the map about +y.
+//! Lookups and sampling use the same piecewise-constant function (nearest texel), so the radiance
+//! and the pdf agree exactly.
+
+use crate::math::luminance;
+use crate::sampling::{warps, AliasTable};
+use glam::{Vec2, Vec3A};
+use std::f32::consts::PI;
+use std::path::Path;
+
+/// A lat-long radiance map with its sampling table.
+#[derive(Clone, Debug)]
+pub struct EnvMap {
+    pub width: u32,
+    pub height: u32,
+    /// Linear RGB radiance (already scaled), row-major from the top row.
+    pub texels: Vec<Vec3A>,
+    table: AliasTable,
+    /// cos and sin of the rotation about +y.
+    rot_cos: f32,
+    rot_sin: f32,
+    /// Integral of luminance over the sphere (for light selection by power).
+    pub luminance_integral: f64,
+}
+
+#[derive(Clone, Debug)]
+pub enum Environment {
+    Constant(Vec3A),
+    Map(Box<EnvMap>),
+}
+
+/// How directions toward the environment are sampled for next-event estimation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EnvSampling {
+    /// Texels by luminance x sin(theta), through the alias table (the default).
+    #[default]
+    Alias,
+    /// Uniform directions on the sphere (the baseline the alias table is measured against).
+    Uniform,
+}
+
+/// Parameters of the procedural sky: a vertical gradient plus a sun disk.
+#[derive(Clone, Copy, Debug)]
+pub struct SkyParams {
+    pub zenith: Vec3A,
+    pub horizon: Vec3A,
+    pub ground: Vec3A,
+    /// Unit direction towards the sun.
+    pub sun_direction: Vec3A,
+    pub sun_radiance: Vec3A,
+    /// Angular diameter.
+    pub sun_angle_degrees: f32,
+    pub width: u32,
+}
+
+impl EnvMap {
+    /// Builds the map and its table from texels (row-major, top row first). Non-finite or negative
+    /// texels are set to zero and counted in `warnings`; a map that is then black is an error.
+    pub fn new(
+        width: u32,
+        height: u32,
+        mut texels: Vec<Vec3A>,
+        scale: f32,
+        rotation_degrees: f32,
+        what: &str,
+        warnings: &mut Vec<String>,
+    ) -> Result<EnvMap, String> {
+        if width == 0 || height == 0 || texels.len() != width as usize * height as usize {
+            return Err(format!(
+                "{what}: environment map has a zero dimension ({width}x{height})"
+            ));
+        }
+        if !(scale.is_finite() && scale > 0.0) {
+            return Err(format!(
+                "{what}: scale must be a finite number > 0, got {scale}"
+            ));
+        }
+        if !rotation_degrees.is_finite() {
+            return Err(format!("{what}: rotation must be finite"));
+        }
+        let mut bad = 0usize;
+        let mut first_bad = None;
+        for (i, t) in texels.iter_mut().enumerate() {
+            if !(t.is_finite() && t.min_element() >= 0.0) {
+                bad += 1;
+                first_bad.get_or_insert((i % width as usize, i / width as usize));
+                *t = Vec3A::ZERO;
+            } else {
+                *t *= scale;
+            }
+        }
+        if bad > 0 {
+            let (x, y) = first_bad.unwrap();
+            warnings.push(format!("{what}: {bad} texel(s) were NaN, infinite or negative (first at column {x}, row {y}); set to zero"));
+        }
+        let (w, h) = (width as usize, height as usize);
+        let mut weights = Vec::with_capacity(w * h);
+        let mut integral = 0.0f64;
+        let texel_solid_angle_factor =
+            (2.0 * std::f64::consts::PI / w as f64) * (std::f64::consts::PI / h as f64);
+        for row in 0..h {
+            let sin_theta = ((row as f64 + 0.5) / h as f64 * std::f64::consts::PI).sin();
+            for col in 0..w {
+                let l = luminance(texels[row * w + col]) as f64;
+                weights.push(l * sin_theta);
+                integral += l * sin_theta * texel_solid_angle_factor;
+            }
+        }
+        let table = AliasTable::new(&weights).map_err(|e| {
+            format!("{what}: environment map cannot be sampled: {e} (is it black?)")
+        })?;
+        let r = rotation_degrees.to_radians();
+        Ok(EnvMap {
+            width,
+            height,
+            texels,
+            table,
+            rot_cos: r.cos(),
+            rot_sin: r.sin(),
+            luminance_integral: integral,
+        })
+    }
+
+    /// Loads .exr (first RGB(A) layer) or .hdr.
+    pub fn load(
+        path: &Path,
+        scale: f32,
+        rotation_degrees: f32,
+        what: &str,
+        warnings: &mut Vec<String>,
+    ) -> Result<EnvMap, String> {
+        if !path.is_file() {
+            return Err(format!(
+                "{what}: environment map '{}' does not exist or is not a file",
+                path.display()
+            ));
+        }
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        let (w, h, texels) = match ext.as_deref() {
+            Some("exr") => {
+                let (w, h, px) =
+                    crate::output::read_exr(path).map_err(|e| format!("{what}: {e}"))?;
+                (
+                    w as u32,
+                    h as u32,
+                    px.into_iter().map(Vec3A::from).collect(),
+                )
+            }
+            Some("hdr") => {
+                let img = image::open(path)
+                    .map_err(|e| format!("{what}: cannot read '{}': {e}", path.display()))?
+                    .to_rgb32f();
+                let (w, h) = img.dimensions();
+                (
+                    w,
+                    h,
+                    img.pixels().map(|p| Vec3A::new(p[0], p[1], p[2])).collect(),
+                )
+            }
+            _ => {
+                return Err(format!(
+                    "{what}: '{}' is not an .exr or .hdr environment map",
+                    path.display()
+                ))
+            }
+        };
+        EnvMap::new(
+            w,
+            h,
+            texels,
+            scale,
+            rotation_degrees,
+            &format!("{what} ('{}')", path.display()),
+            warnings,
+        )
+    }
+
+    /// Rasterises the procedural sky (sun disk supersampled 4x4 per texel) at width x width / 2.
+    pub fn sky(
+        p: &SkyParams,
+        scale: f32,
+        rotation_degrees: f32,
+        what: &str,
+        warnings: &mut Vec<String>,
+    ) -> Result<EnvMap, String> {
+        let w = p.width.max(8);
+        let h = w / 2;
+        let sun_cos = (p.sun_angle_degrees.to_radians() * 0.5).cos();
+        let sun = p.sun_direction.normalize();
+        let mut texels = Vec::with_capacity(w as usize * h as usize);
+        for row in 0..h {
+            for col in 0..w {
+                let mut c = Vec3A::ZERO;
+                for sy in 0..4 {
+                    for sx in 0..4 {
+                        let theta = PI * (row as f32 + (sy as f32 + 0.5) / 4.0) / h as f32;
+                        let phi = 2.0 * PI * (col as f32 + (sx as f32 + 0.5) / 4.0) / w as f32;
+                        let d = Vec3A::new(
+                            theta.sin() * phi.sin(),
+                            theta.cos(),
+                            theta.sin() * phi.cos(),
+                        );
+                        let base = if d.y >= 0.0 {
+                            p.horizon.lerp(p.zenith, d.y.sqrt())
+                        } else {
+                            p.ground
+                        };
+                        c += if d.dot(sun) >= sun_cos {
+                            p.sun_radiance
+                        } else {
+                            base
+                        };
+                    }
+                }
+                texels.push(c / 16.0);
+            }
+        }
+        EnvMap::new(w, h, texels, scale, rotation_degrees, what, warnings)
+    }
+
+    /// World direction -> map direction (undo the rotation about +y).
+    #[inline(always)]
+    fn to_map(&self, w: Vec3A) -> Vec3A {
+        Vec3A::new(
+            self.rot_cos * w.x - self.rot_sin * w.z,
+            w.y,
+            self.rot_sin * w.x + self.rot_cos * w.z,
+        )
+    }
+
+    #[inline(always)]
+    fn to_world(&self, m: Vec3A) -> Vec3A {
+        Vec3A::new(
+            self.rot_cos * m.x + self.rot_sin * m.z,
+            m.y,
+            -self.rot_sin * m.x + self.rot_cos * m.z,
+        )
+    }
+
+    /// (column, row, sin theta) of a unit world direction.
+    #[inline(always)]
+    fn texel_of(&self, w: Vec3A) -> (usize, usize, f32) {
+        let m = self.to_map(w);
+        let theta = (m.x.hypot(m.z)).atan2(m.y);
+        let mut phi = m.x.atan2(m.z);
+        if phi < 0.0 {
+            phi += 2.0 * PI;
+        }
+        let col = ((phi / (2.0 * PI) * self.width as f32) as usize).min(self.width as usize - 1);
+        let row = ((theta / PI * self.height as f32) as usize).min(self.height as usize - 1);
+        (col, row, theta.sin())
+    }
+
+    #[inline(always)]
+    pub fn radiance(&self, w: Vec3A) -> Vec3A {
+        let (c, r, _) = self.texel_of(w);
+        self.texels[r * self.width as usize + c]
+    }
+
+    /// Solid-angle density of `sample` at direction `w`.
+    #[inline(always)]
+    pub fn pdf(&self, w: Vec3A) -> f32 {
+        let (c, r, sin_theta) = self.texel_of(w);
+        if sin_theta <= 0.0 {
+            return 0.0;
+        }
+        let p = self.table.pmf(r * self.width as usize + c);
+        p * (self.width as f32 * self.height as f32) / (2.0 * PI * PI * sin_theta)
+    }
+
+    /// A direction by the alias table: (unit world direction, radiance, solid-angle pdf).
+    #[inline(always)]
+    pub fn sample(&self, u_bin: f32, u_keep: f32, u: Vec2) -> Option<(Vec3A, Vec3A, f32)> {
+        let (i, p) = self.table.sample(u_bin, u_keep);
+        let (w, h) = (self.width as usize, self.height as usize);
+        let (row, col) = (i / w, i % w);
+        let theta = PI * (row as f32 + u.y) / h as f32;
+        let phi = 2.0 * PI * (col as f32 + u.x) / w as f32;
+        let sin_theta = theta.sin();
+        if !(sin_theta > 0.0) {
+            return None;
+        }
+        let m = Vec3A::new(sin_theta * phi.sin(), theta.cos(), sin_theta * phi.cos());
+        let pdf = p * (w as f32 * h as f32) / (2.0 * PI * PI * sin_theta);
+        Some((self.to_world(m).normalize(), self.texels[i], pdf))
+    }
+
+    /// Bytes held by the texels and the table.
+    pub fn bytes(&self) -> usize {
+        self.texels.len() * 16 + self.table.bytes()
+    }
+}
+
+impl Environment {
+    #[inline(always)]
+    pub fn radiance(&self, w: Vec3A) -> Vec3A {
+        match self {
+            Environment::Constant(l) => *l,
+            Environment::Map(m) => m.radiance(w),
+        }
+    }
+
+    /// Density of `sample` for `w` under `mode`.
+    #[inline(always)]
+    pub fn pdf(&self, w: Vec3A, mode: EnvSampling) -> f32 {
+        match (self, mode) {
+            (Environment::Map(m), EnvSampling::Alias) => m.pdf(w),
+            _ => warps::UNIFORM_SPHERE_PDF,
+        }
+    }
+
+    /// A direction toward the environment: (unit direction, radiance, solid-angle pdf).
+    #[inline(always)]
+    pub fn sample(
+        &self,
+        u_bin: f32,
+        u_keep: f32,
+        u: Vec2,
+        mode: EnvSampling,
+    ) -> Option<(Vec3A, Vec3A, f32)> {
+        match (self, mode) {
+            (Environment::Map(m), EnvSampling::Alias) => m.sample(u_bin, u_keep, u),
+            _ => {
+                let w = warps::sample_uniform_sphere(u);
+                Some((w, self.radiance(w), warps::UNIFORM_SPHERE_PDF))
+            }
+        }
+    }
+
+    /// Integral of luminance over the sphere.
+    pub fn luminance_integral(&self) -> f64 {
+        match self {
+            Environment::Constant(l) => luminance(*l) as f64 * 4.0 * std::f64::consts::PI,
+            Environment::Map(m) => m.luminance_integral,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn map(w: u32, h: u32, f: impl Fn(u32, u32) -> f32) -> EnvMap {
+        let texels = (0..h)
+            .flat_map(|r| (0..w).map(move |c| (r, c)))
+            .map(|(r, c)| Vec3A::splat(f(c, r)))
+            .collect();
+        EnvMap::new(w, h, texels, 1.0, 0.0, "test", &mut Vec::new()).unwrap()
+    }
+
+    #[test]
+    fn convention_matches_the_assignment() {
+        // Row 0 is +y; column 0 at the horizon is +z; a quarter turn of phi is +x.
+        let m = map(8, 4, |c, r| (r * 8 + c) as f32 + 1.0);
+        assert_eq!(m.texel_of(Vec3A::Y).1, 0);
+        assert_eq!(m.texel_of(-Vec3A::Y).1, 3);
+        assert_eq!(m.texel_of(Vec3A::Z), (0, 2, 1.0));
+        assert_eq!(m.texel_of(Vec3A::X).0, 2);
+        // The assignment's formula u = (atan2(-x, -z) / pi + 1) / 2 for a few directions.
+        for d in [
+            Vec3A::new(0.3, 0.2, -0.9),
+            Vec3A::new(-0.7, -0.1, 0.2),
+            Vec3A::new(0.5, 0.5, 0.5),
+        ] {
+            let d = d.normalize();
+            let u = ((-d.x).atan2(-d.z) / PI + 1.0) / 2.0;
+            assert_eq!(m.texel_of(d).0, (u * 8.0) as usize % 8, "{d}");
+        }
+    }
+
+    #[test]
+    fn rotation_turns_the_map_about_y() {
+        let mut texels = vec![Vec3A::ZERO; 8 * 4];
+        texels[2 * 8] = Vec3A::ONE; // row 2, column 0: just below the horizon at +z
+        let m = EnvMap::new(8, 4, texels, 1.0, 90.0, "t", &mut Vec::new()).unwrap();
+        // +z rotated by 90 degrees about +y is +x.
+        let d = Vec3A::new(1.0, -0.2, -0.1).normalize();
+        assert_eq!(m.radiance(d), Vec3A::ONE);
+        let (dir, l, pdf) = m.sample(0.5, 0.5, Vec2::splat(0.5)).unwrap();
+        assert!(dir.x > 0.8 && l == Vec3A::ONE && (pdf - m.pdf(dir)).abs() < 1e-3 * pdf);
+    }
+
+    #[test]
+    fn bad_maps_are_refused_or_repaired() {
+        let mut warnings = Vec::new();
+        assert!(EnvMap::new(0, 4, vec![], 1.0, 0.0, "t", &mut warnings).is_err());
+        assert!(
+            EnvMap::new(2, 1, vec![Vec3A::ZERO; 2], 1.0, 0.0, "t", &mut warnings)
+                .unwrap_err()
+                .contains("black")
+        );
+        let m = EnvMap::new(
+            2,
+            1,
+            vec![Vec3A::new(f32::NAN, 1.0, 1.0), Vec3A::ONE],
+            1.0,
+            0.0,
+            "t",
+            &mut warnings,
+        )
+        .unwrap();
+        assert_eq!(m.texels[0], Vec3A::ZERO);
+        assert!(warnings
+            .iter()
+            .any(|w| w.contains("1 texel(s)") && w.contains("column 0, row 0")));
+        assert!(EnvMap::new(2, 1, vec![Vec3A::ONE; 2], -1.0, 0.0, "t", &mut warnings).is_err());
+    }
+}
