@@ -15,16 +15,17 @@ fn rendered(src: &str, o: Overrides) -> Film {
     render(&scene(src, &o), &RenderOptions::default()).film
 }
 
-/// Mean luminance of the image and its standard error (from per-pixel sample variances).
+/// Mean of the green channel over the image and its standard error (from per-pixel sample
+/// variances; one channel, so no covariance between channels is needed).
 fn mean_se(f: &Film) -> (f64, f64) {
     let n = f.pixels.len() as f64;
-    let (mut m, mut v) = (0.0, 0.0);
-    for p in &f.pixels {
-        let (mu, var) = (p.mean(), p.variance_of_mean());
-        m += (0.2126 * mu[0] + 0.7152 * mu[1] + 0.0722 * mu[2]) / n;
-        v += (0.2126f64.powi(2) * var[0] + 0.7152f64.powi(2) * var[1] + 0.0722f64.powi(2) * var[2])
-            / (n * n);
-    }
+    let m: f64 = f.pixels.iter().map(|p| p.mean()[1]).sum::<f64>() / n;
+    let v: f64 = f
+        .pixels
+        .iter()
+        .map(|p| p.variance_of_mean()[1])
+        .sum::<f64>()
+        / (n * n);
     (m, v.sqrt())
 }
 

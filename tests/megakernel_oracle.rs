@@ -29,15 +29,16 @@ fn film(scene_file: &str, integrator: Integrator, seed: u64, spp: u32) -> Film {
 
 const SEED_A: u64 = 1;
 const SEED_B: u64 = 2;
-const SCENES: [&str; 3] = [
-    "scenes/cornell-box.toml",
-    "scenes/cornell-spheres.toml",
-    "scenes/material-showcase.toml",
-];
+fn scenes() -> Vec<std::path::PathBuf> {
+    let s = wavepath::bench::shipped_scenes(Path::new("scenes"));
+    assert!(s.len() >= 5, "shipped scenes missing: {s:?}");
+    s
+}
 
 #[test]
 fn identical_images_at_the_same_seed() {
-    for s in SCENES {
+    for s in scenes() {
+        let s = s.to_str().unwrap();
         let a = film(s, Integrator::Wavefront, 3, 4);
         let b = film(s, Integrator::Megakernel, 3, 4);
         assert!(a.pixels == b.pixels, "{s}: wavefront and megakernel differ");
@@ -46,34 +47,30 @@ fn identical_images_at_the_same_seed() {
 
 #[test]
 fn tile_z_test_against_an_independent_render() {
-    // 8x8-pixel tiles; per tile, z = (mean luminance difference) / (standard error estimated from
-    // the per-pixel sample variances). Every tile must have |z| < 4.5: under the normal
-    // approximation the false-failure rate is 64 x 6.8e-6 = 4.4e-4 per scene; the seeds are fixed,
-    // so the outcome is reproducible.
-    for s in SCENES {
+    // 16x16-pixel tiles; per tile, z = (mean difference) / (standard error estimated from the
+    // per-pixel sample variances). Every tile must have |z| < 4.5: under the normal approximation
+    // the false-failure rate is 16 x 6.8e-6 = 1.1e-4 per scene; the seeds are fixed, so the outcome
+    // is reproducible.
+    for s in scenes() {
+        let s = s.to_str().unwrap();
         let a = film(s, Integrator::Wavefront, SEED_A, 32);
         let b = film(s, Integrator::Megakernel, SEED_B, 32);
-        let lum = |p: &wavepath::film::FilmPixel| {
-            let m = p.mean();
-            let v = p.variance_of_mean();
-            (
-                0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2],
-                0.2126f64.powi(2) * v[0] + 0.7152f64.powi(2) * v[1] + 0.0722f64.powi(2) * v[2],
-            )
-        };
+        // One channel (green): its variance is estimated exactly, unlike a luminance that would
+        // need the channels' covariances.
+        let green = |p: &wavepath::film::FilmPixel| (p.mean()[1], p.variance_of_mean()[1]);
         let mut worst: f64 = 0.0;
-        for ty in 0..8 {
-            for tx in 0..8 {
+        for ty in 0..4 {
+            for tx in 0..4 {
                 let (mut ma, mut va, mut mb, mut vb) = (0.0, 0.0, 0.0, 0.0);
-                for y in 0..8 {
-                    for x in 0..8 {
-                        let i = (ty * 8 + y) * 64 + tx * 8 + x;
-                        let (m, v) = lum(&a.pixels[i]);
-                        ma += m / 64.0;
-                        va += v / 4096.0;
-                        let (m, v) = lum(&b.pixels[i]);
-                        mb += m / 64.0;
-                        vb += v / 4096.0;
+                for y in 0..16 {
+                    for x in 0..16 {
+                        let i = (ty * 16 + y) * 64 + tx * 16 + x;
+                        let (m, v) = green(&a.pixels[i]);
+                        ma += m / 256.0;
+                        va += v / 65536.0;
+                        let (m, v) = green(&b.pixels[i]);
+                        mb += m / 256.0;
+                        vb += v / 65536.0;
                     }
                 }
                 let z = (ma - mb) / (va + vb).sqrt().max(1e-12);
