@@ -12,6 +12,7 @@ pub mod geometry;
 pub mod materials;
 pub mod math;
 pub mod megakernel;
+pub mod metrics;
 pub mod output;
 pub mod render;
 pub mod sampling;

@@ -26,6 +26,11 @@ enum Command {
     Render(RenderArgs),
     /// Measure throughput and stage costs (see profiling/README.md).
     Bench(BenchArgs),
+    /// Error of an image against a reference (both EXR): MSE and relMSE per DESIGN.md section 6.
+    Diff {
+        image: PathBuf,
+        reference: PathBuf,
+    },
 }
 
 #[derive(clap::Args)]
@@ -112,6 +117,12 @@ struct RenderArgs {
     /// How direct light is estimated.
     #[arg(long, value_enum)]
     light_strategy: Option<LightStrategy>,
+    /// Render without the scene's emitters (environment only).
+    #[arg(long)]
+    no_area_lights: bool,
+    /// Render without the scene's environment / background.
+    #[arg(long)]
+    no_environment: bool,
     /// How next-event estimation samples the environment.
     #[arg(long, value_enum)]
     env_sampling: Option<wavepath::scene::EnvSampling>,
@@ -155,7 +166,7 @@ fn main() -> ExitCode {
     // The chrome layer sees every stage span (one per stage per wave); the guard flushes on drop.
     let trace_file = match &cli.command {
         Command::Render(a) => a.trace.clone(),
-        Command::Bench(_) => None,
+        _ => None,
     };
     let (chrome, _guard) = match trace_file {
         Some(f) => {
@@ -174,6 +185,26 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Render(args) => run_render(args),
         Command::Bench(args) => run_bench(args),
+        Command::Diff { image, reference } => run_diff(&image, &reference),
+    }
+}
+
+fn run_diff(image: &std::path::Path, reference: &std::path::Path) -> ExitCode {
+    let read = |p: &std::path::Path| wavepath::output::read_exr(p);
+    match (read(image), read(reference)) {
+        (Ok((w, h, a)), Ok((rw, rh, r))) if (w, h) == (rw, rh) => {
+            let e = wavepath::metrics::errors(&a, &r);
+            println!("mse {:.6e} relmse {:.6e} ({}x{})", e.mse, e.rel_mse, w, h);
+            ExitCode::SUCCESS
+        }
+        (Ok((w, h, _)), Ok((rw, rh, _))) => {
+            eprintln!("error: '{}' is {w}x{h} but the reference '{}' is {rw}x{rh}", image.display(), reference.display());
+            ExitCode::FAILURE
+        }
+        (Err(e), _) | (_, Err(e)) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
     }
 }
 
@@ -290,6 +321,8 @@ fn run_render(a: RenderArgs) -> ExitCode {
         light_strategy: a.light_strategy,
         split_by_material: a.no_material_split.then_some(false),
         env_sampling: a.env_sampling,
+        no_area_lights: a.no_area_lights,
+        no_environment: a.no_environment,
     };
     let load_start = std::time::Instant::now();
     let scene = match load_scene(&a.scene, &overrides) {

@@ -215,6 +215,10 @@ pub struct Overrides {
     pub light_strategy: Option<super::LightStrategy>,
     pub split_by_material: Option<bool>,
     pub env_sampling: Option<super::EnvSampling>,
+    /// Drop every emitter's emission (the lab's "environment only" experiments).
+    pub no_area_lights: bool,
+    /// Drop the environment / background.
+    pub no_environment: bool,
 }
 
 /// Loads a scene file from disk.
@@ -390,7 +394,7 @@ pub fn parse_scene(
     };
 
     let mut b = SceneBuilder::new();
-    if let Some(bg) = file.background {
+    if let Some(bg) = file.background.filter(|_| !overrides.no_environment) {
         let ctx = format!("{name}: [background] ({})", at(bg.span()));
         if file.environment.is_some() {
             return Err(SceneError(format!(
@@ -402,7 +406,7 @@ pub fn parse_scene(
             &format!("{ctx}: radiance"),
         )?);
     }
-    if let Some(env) = file.environment {
+    if let Some(env) = file.environment.filter(|_| !overrides.no_environment) {
         let ctx = format!("{name}: [environment] ({})", at(env.span()));
         let positive = |v: f64, key: &str| -> Result<f32, SceneError> {
             if v.is_finite() && v > 0.0 {
@@ -556,9 +560,10 @@ pub fn parse_scene(
             None => Ok(None),
         }
     };
+    let no_area_lights = overrides.no_area_lights;
     let emission_of =
         |e: Option<[f64; 3]>, two_sided: bool, ctx: &str| -> Result<Option<Emission>, SceneError> {
-            e.map(|e| {
+            e.filter(|_| !no_area_lights).map(|e| {
                 radiance(e, &format!("{ctx}: emission")).map(|r| Emission {
                     radiance: r,
                     two_sided,
@@ -589,6 +594,7 @@ pub fn parse_scene(
                     material,
                     emission,
                     two_sided: *two_sided,
+                    no_emission: no_area_lights,
                 };
                 load_obj(&mut b, &base.join(mesh_file), &opts)?;
             }
@@ -601,9 +607,10 @@ pub fn parse_scene(
                 two_sided,
             } => {
                 let ctx = format!("{name}: shapes[{i}] (quad, {line})");
+                let emission_declared = emission.is_some();
                 let emission = emission_of(*emission, *two_sided, &ctx)?;
                 let material =
-                    lookup(material, emission.is_some(), &ctx, &mut b)?.ok_or_else(|| {
+                    lookup(material, emission_declared, &ctx, &mut b)?.ok_or_else(|| {
                         SceneError(format!("{ctx}: needs a material (or an emission)"))
                     })?;
                 let (c, e1, e2) = (
@@ -621,9 +628,10 @@ pub fn parse_scene(
                 two_sided,
             } => {
                 let ctx = format!("{name}: shapes[{i}] (sphere, {line})");
+                let emission_declared = emission.is_some();
                 let emission = emission_of(*emission, *two_sided, &ctx)?;
                 let material =
-                    lookup(material, emission.is_some(), &ctx, &mut b)?.ok_or_else(|| {
+                    lookup(material, emission_declared, &ctx, &mut b)?.ok_or_else(|| {
                         SceneError(format!("{ctx}: needs a material (or an emission)"))
                     })?;
                 b.add_sphere(&ctx, finite3(*center, &ctx)?, *radius, material, emission)?;

@@ -17,6 +17,8 @@ pub struct ObjOptions<'a> {
     /// Overrides the MTL emission when set.
     pub emission: Option<Emission>,
     pub two_sided: bool,
+    /// Ignore MTL Ke (no emitters from this mesh).
+    pub no_emission: bool,
 }
 
 /// Loads `path` into `builder`; returns the number of triangles kept.
@@ -63,7 +65,7 @@ pub fn load_obj(
             Some(ke) => checked_rgb(ke, &format!("{ctx}: MTL material '{}' Ke", m.name))?,
             None => Vec3A::ZERO,
         };
-        mtl_emission.push((ke.max_element() > 0.0).then_some(Emission {
+        mtl_emission.push((ke.max_element() > 0.0 && !opts.no_emission).then_some(Emission {
             radiance: ke,
             two_sided: opts.two_sided,
         }));
