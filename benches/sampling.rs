@@ -29,14 +29,27 @@ fn env(c: &mut Criterion) {
     g.sample_size(10);
     g.throughput(Throughput::Elements((w * h) as u64));
     g.bench_function("alias table build 4096x2048", |b| {
-        b.iter(|| black_box(EnvMap::new(w, h, texels.clone(), 1.0, 0.0, "bench", &mut Vec::new()).unwrap().width))
+        b.iter(|| {
+            black_box(
+                EnvMap::new(w, h, texels.clone(), 1.0, 0.0, "bench", &mut Vec::new())
+                    .unwrap()
+                    .width,
+            )
+        })
     });
     let map = EnvMap::new(w, h, texels.clone(), 1.0, 0.0, "bench", &mut Vec::new()).unwrap();
     let n = 1 << 16;
-    let us: Vec<[f32; 4]> = (0..n).map(|i| {
-        let k = path_key(1, i, 0);
-        [sample_1d(k, 0, 0), sample_1d(k, 0, 1), sample_1d(k, 0, 2), sample_1d(k, 0, 3)]
-    }).collect();
+    let us: Vec<[f32; 4]> = (0..n)
+        .map(|i| {
+            let k = path_key(1, i, 0);
+            [
+                sample_1d(k, 0, 0),
+                sample_1d(k, 0, 1),
+                sample_1d(k, 0, 2),
+                sample_1d(k, 0, 3),
+            ]
+        })
+        .collect();
     g.throughput(Throughput::Elements(n as u64));
     g.bench_function("sample direction (alias)", |b| {
         b.iter(|| {

@@ -27,10 +27,7 @@ enum Command {
     /// Measure throughput and stage costs (see profiling/README.md).
     Bench(BenchArgs),
     /// Error of an image against a reference (both EXR): MSE and relMSE per DESIGN.md section 6.
-    Diff {
-        image: PathBuf,
-        reference: PathBuf,
-    },
+    Diff { image: PathBuf, reference: PathBuf },
 }
 
 #[derive(clap::Args)]
@@ -198,7 +195,11 @@ fn run_diff(image: &std::path::Path, reference: &std::path::Path) -> ExitCode {
             ExitCode::SUCCESS
         }
         (Ok((w, h, _)), Ok((rw, rh, _))) => {
-            eprintln!("error: '{}' is {w}x{h} but the reference '{}' is {rw}x{rh}", image.display(), reference.display());
+            eprintln!(
+                "error: '{}' is {w}x{h} but the reference '{}' is {rw}x{rh}",
+                image.display(),
+                reference.display()
+            );
             ExitCode::FAILURE
         }
         (Err(e), _) | (_, Err(e)) => {

@@ -20,7 +20,10 @@ pub fn errors(image: &[[f32; 3]], reference: &[[f32; 3]]) -> Errors {
         }
     }
     let n = (3 * image.len()).max(1) as f64;
-    Errors { mse: mse / n, rel_mse: rel / n }
+    Errors {
+        mse: mse / n,
+        rel_mse: rel / n,
+    }
 }
 
 #[cfg(test)]
@@ -30,7 +33,13 @@ mod tests {
     #[test]
     fn known_answers() {
         let r = vec![[1.0f32, 0.0, 0.5]; 4];
-        assert_eq!(errors(&r, &r), Errors { mse: 0.0, rel_mse: 0.0 });
+        assert_eq!(
+            errors(&r, &r),
+            Errors {
+                mse: 0.0,
+                rel_mse: 0.0
+            }
+        );
         let a = vec![[2.0f32, 0.1, 0.5]; 4];
         let e = errors(&a, &r);
         assert!((e.mse - (1.0 + 0.01) / 3.0).abs() < 1e-7);

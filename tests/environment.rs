@@ -216,3 +216,54 @@ fn alias_sampling_beats_uniform_by_ten_times_on_the_sun_scene() {
     println!("sun-sky 160x90, 16 spp, max_depth 1 (direct light): relMSE alias {alias:.5}, uniform {uniform:.5}, ratio {:.1}", uniform / alias);
     assert!(uniform > 10.0 * alias, "uniform {uniform} vs alias {alias}");
 }
+
+#[test]
+fn hdr_and_exr_maps_load_with_scale_and_errors_name_the_file() {
+    let dir = std::env::temp_dir().join(format!("wavepath-maps-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // A 4x2 Radiance HDR (RGBE keeps ~1% precision) and the same as EXR.
+    let px: Vec<image::Rgb<f32>> = (0..8)
+        .map(|i| image::Rgb([0.5 + i as f32, 2.0, 0.25]))
+        .collect();
+    let f = std::fs::File::create(dir.join("m.hdr")).unwrap();
+    image::codecs::hdr::HdrEncoder::new(f)
+        .encode(&px, 4, 2)
+        .unwrap();
+    exr::prelude::write_rgb_file(dir.join("m.exr"), 4, 2, |x, y| {
+        let p = px[y * 4 + x];
+        (p[0], p[1], p[2])
+    })
+    .unwrap();
+    let mut warnings = Vec::new();
+    for file in ["m.hdr", "m.exr"] {
+        let m = EnvMap::load(&dir.join(file), 2.0, 0.0, "test", &mut warnings).unwrap();
+        assert_eq!((m.width, m.height), (4, 2));
+        for (t, p) in m.texels.iter().zip(&px) {
+            assert!(
+                (t.x - 2.0 * p[0]).abs() < 0.02 * 2.0 * p[0] && (t.y - 4.0).abs() < 0.04,
+                "{file}: {t} vs {p:?}"
+            );
+        }
+    }
+    assert!(warnings.is_empty());
+    let e = EnvMap::load(
+        &dir.join("missing.hdr"),
+        1.0,
+        0.0,
+        "scene.toml: [environment]",
+        &mut warnings,
+    )
+    .unwrap_err();
+    assert!(
+        e.contains("missing.hdr") && e.contains("[environment]"),
+        "{e}"
+    );
+    std::fs::write(dir.join("bad.exr"), b"not an exr").unwrap();
+    let e = EnvMap::load(&dir.join("bad.exr"), 1.0, 0.0, "ctx", &mut warnings).unwrap_err();
+    assert!(e.contains("bad.exr"), "{e}");
+    exr::prelude::write_rgb_file(dir.join("black.exr"), 4, 2, |_, _| (0.0f32, 0.0f32, 0.0f32))
+        .unwrap();
+    let e = EnvMap::load(&dir.join("black.exr"), 1.0, 0.0, "ctx", &mut warnings).unwrap_err();
+    assert!(e.contains("black"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -563,13 +563,14 @@ pub fn parse_scene(
     let no_area_lights = overrides.no_area_lights;
     let emission_of =
         |e: Option<[f64; 3]>, two_sided: bool, ctx: &str| -> Result<Option<Emission>, SceneError> {
-            e.filter(|_| !no_area_lights).map(|e| {
-                radiance(e, &format!("{ctx}: emission")).map(|r| Emission {
-                    radiance: r,
-                    two_sided,
+            e.filter(|_| !no_area_lights)
+                .map(|e| {
+                    radiance(e, &format!("{ctx}: emission")).map(|r| Emission {
+                        radiance: r,
+                        two_sided,
+                    })
                 })
-            })
-            .transpose()
+                .transpose()
         };
     for (i, shape) in file.shapes.iter().enumerate() {
         let line = at(shape.span());

@@ -65,10 +65,12 @@ pub fn load_obj(
             Some(ke) => checked_rgb(ke, &format!("{ctx}: MTL material '{}' Ke", m.name))?,
             None => Vec3A::ZERO,
         };
-        mtl_emission.push((ke.max_element() > 0.0 && !opts.no_emission).then_some(Emission {
-            radiance: ke,
-            two_sided: opts.two_sided,
-        }));
+        mtl_emission.push(
+            (ke.max_element() > 0.0 && !opts.no_emission).then_some(Emission {
+                radiance: ke,
+                two_sided: opts.two_sided,
+            }),
+        );
     }
     let default_material = builder.add_material(Material::Diffuse {
         albedo: Vec3A::splat(0.8),
