@@ -66,6 +66,57 @@ fn spawned_rays_never_rehit_their_triangle() {
     assert_eq!(self_hits(100_000, -4.0, 4.0, 1), 0);
 }
 
+#[test]
+fn spawned_rays_never_rehit_their_triangle_from_1e_minus_8_to_1e8() {
+    // pbrt-v4's Triangle.Reintersect range, 10^6 rays, zero allowed.
+    assert_eq!(self_hits(1_000_000, -8.0, 8.0, 2), 0);
+}
+
+#[test]
+fn grazing_rays_hit_a_plane_and_leave_it_cleanly() {
+    // A 2-triangle plane at y = 0 spanning [-1e3, 1e3]; rays at 1e-4 rad from it.
+    let q = [
+        Vec3A::new(-1e3, 0.0, -1e3),
+        Vec3A::new(1e3, 0.0, -1e3),
+        Vec3A::new(1e3, 0.0, 1e3),
+        Vec3A::new(-1e3, 0.0, 1e3),
+    ];
+    let prims = vec![
+        BvhPrimitive::Triangle([q[0], q[1], q[2]]),
+        BvhPrimitive::Triangle([q[0], q[2], q[3]]),
+    ];
+    let accel = Accel::build(&prims);
+    let mut rng = Rng(5);
+    let angle = 1e-4f32;
+    let (mut missed, mut rehit) = (0, 0);
+    for _ in 0..100_000 {
+        let phi = rng.f() * std::f32::consts::TAU;
+        let horizontal = Vec3A::new(phi.cos(), 0.0, phi.sin());
+        // Incoming: from 0.01 above, descending at 1e-4 rad: must hit at distance 100.
+        let down = (horizontal * angle.cos() - Vec3A::Y * angle.sin()).normalize();
+        let o = Vec3A::new(rng.f() * 200.0 - 100.0, 0.01, rng.f() * 200.0 - 100.0);
+        match accel.closest(o, down, f32::INFINITY) {
+            Some(h) => {
+                // Spawn off the hit, leaving at 1e-4 rad: must not re-hit the plane.
+                let sp = triangle_surface(&[q[0], q[1], q[2]], &[Vec3A::Y; 3], h.b1, h.b2);
+                let p = o + down * h.t;
+                let up = (horizontal * angle.cos() + Vec3A::Y * angle.sin()).normalize();
+                let origin = offset_ray_origin(
+                    p,
+                    sp.p_error.max(p.abs() * 4.0 * f32::EPSILON),
+                    Vec3A::Y,
+                    up,
+                );
+                if accel.closest(origin, up, f32::INFINITY).is_some() {
+                    rehit += 1;
+                }
+            }
+            None => missed += 1,
+        }
+    }
+    assert_eq!((missed, rehit), (0, 0));
+}
+
 /// An icosphere of radius 1 subdivided `levels` times (closed, shared vertices).
 pub fn icosphere(levels: u32) -> (Vec<Vec3A>, Vec<[u32; 3]>) {
     let t = (1.0 + 5f32.sqrt()) / 2.0;
@@ -161,4 +212,10 @@ pub fn escapes(levels: u32, n: usize, seed: u64) -> usize {
 #[test]
 fn no_ray_escapes_a_closed_mesh_through_vertices_or_edges() {
     assert_eq!(escapes(4, 1_000_000, 2), 0);
+}
+
+#[test]
+fn no_ray_escapes_in_ten_million() {
+    // The robustness suite's count (Embree's verify fails above 0.002% escapes; we allow none).
+    assert_eq!(escapes(3, 10_000_000, 3), 0);
 }

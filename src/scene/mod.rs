@@ -246,14 +246,14 @@ impl SceneBuilder {
                 non_finite += 1;
                 continue;
             }
+            // Degenerate = zero area or collinear, relative to the triangle's own size: its
+            // position does not matter, since it is moved to the normalised frame in f64 first.
             let area2 = (v[1] - v[0]).cross(v[2] - v[0]).length();
-            let scale = v
-                .iter()
-                .map(|p| p.abs().max_element())
-                .fold(0.0, f64::max)
-                .max(1e-300);
-            // f32 cannot resolve an area below its precision at this magnitude: skip it.
-            if !(area2 > scale * scale * 1e-12) {
+            let longest2 = (v[1] - v[0])
+                .length_squared()
+                .max((v[2] - v[1]).length_squared())
+                .max((v[0] - v[2]).length_squared());
+            if !(area2 > longest2 * 1e-12) {
                 degenerate += 1;
                 continue;
             }

@@ -1,10 +1,17 @@
 //! Stage `roulette_and_compact`: Russian roulette on the surviving paths (survival probability =
-//! the largest throughput component, capped at 1, divided out), then stable compaction of the queue.
+//! the largest component of beta x eta_scale, capped at 1, and at 0.95 from depth 32; divided
+//! out), then stable compaction of the queue.
 //! Reads and writes `PathQueue` (beta, alive); returns the number of paths still alive.
 
 use super::queues::PathQueue;
 use crate::sampling::{rng::bounce_stream, sample_1d, Dim};
 use glam::Vec3A;
+
+/// From this depth on, survival is capped at `RR_MAX_SURVIVAL`, so every path ends even where no
+/// energy is lost (a closed white mirror box, clear glass): at most 20 more bounces on average.
+/// Still unbiased: survivors are divided by the survival probability.
+pub const RR_CAP_DEPTH: u32 = 32;
+pub const RR_MAX_SURVIVAL: f32 = 0.95;
 
 /// Russian roulette for a path that has just scattered at bounce `depth` (so it has scattered
 /// depth + 1 times). Returns the new throughput, or `None` when the path is ended.
@@ -19,7 +26,10 @@ pub fn russian_roulette(
     if depth + 1 < rr_start_depth {
         return Some(beta);
     }
-    let q = (beta * eta_scale).max_element().min(1.0);
+    let mut q = (beta * eta_scale).max_element().min(1.0);
+    if depth >= RR_CAP_DEPTH {
+        q = q.min(RR_MAX_SURVIVAL);
+    }
     if q >= 1.0 {
         return Some(beta);
     }

@@ -275,7 +275,7 @@ pub fn shade_surface<B: FromHit>(
     let next = bsdf.sample(wo_local, u_lobe, u).and_then(|s| {
         let wi = frame.to_world(s.wi);
         let same_side = (wi.dot(n_geom) > 0.0) == (s.wi.z > 0.0);
-        (same_side && s.wi.z != 0.0 && s.weight.is_finite() && !(s.pdf <= 0.0) && wi.is_finite())
+        (same_side && s.wi.z != 0.0 && s.weight.is_finite() && s.pdf > 0.0 && wi.is_finite())
             .then_some((wi, s))
     });
     match next {

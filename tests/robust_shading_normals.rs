@@ -1,0 +1,155 @@
+//! Shading normals far from the geometric ones, and flipped ones: no NaN, no black speckles, no
+//! energy gain (furnace), no light through a wall.
+
+use std::path::Path;
+use wavepath::{parse_scene, render, Overrides, RenderOptions};
+
+/// An icosahedron (20 faces) with vertex normals = position (smooth, up to 37 degrees from the
+/// faces), optionally flipped inward.
+fn low_poly_sphere(flip: bool) -> String {
+    let t = (1.0 + 5f64.sqrt()) / 2.0;
+    let v = [
+        (-1.0, t, 0.0),
+        (1.0, t, 0.0),
+        (-1.0, -t, 0.0),
+        (1.0, -t, 0.0),
+        (0.0, -1.0, t),
+        (0.0, 1.0, t),
+        (0.0, -1.0, -t),
+        (0.0, 1.0, -t),
+        (t, 0.0, -1.0),
+        (t, 0.0, 1.0),
+        (-t, 0.0, -1.0),
+        (-t, 0.0, 1.0),
+    ];
+    let f = [
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    let s = if flip { -1.0 } else { 1.0 };
+    let mut obj = String::new();
+    for (x, y, z) in v {
+        let n = (x * x + y * y + z * z as f64).sqrt();
+        obj += &format!("v {} {} {}\n", x / n, y / n, z / n);
+        obj += &format!("vn {} {} {}\n", s * x / n, s * y / n, s * z / n);
+    }
+    for [a, b, c] in f {
+        obj += &format!("f {0}//{0} {1}//{1} {2}//{2}\n", a + 1, b + 1, c + 1);
+    }
+    obj
+}
+
+#[test]
+fn smooth_and_flipped_normals_in_a_furnace() {
+    let dir = std::env::temp_dir().join(format!("wavepath-sn-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for flip in [false, true] {
+        std::fs::write(dir.join("ico.obj"), low_poly_sphere(flip)).unwrap();
+        let src = r#"
+[camera]
+position = [0, 0, -4]
+look_at = [0, 0, 0]
+fov = 12
+resolution = [24, 24]
+
+[render]
+spp = 64
+max_depth = -1
+
+[background]
+radiance = [1, 1, 1]
+
+[materials.white]
+type = "diffuse"
+albedo = [1, 1, 1]
+
+[[shapes]]
+type = "obj"
+file = "ico.obj"
+material = "white"
+"#;
+        let scene = parse_scene(src, "ico.toml", &dir, &Overrides::default()).unwrap();
+        let out = render(&scene, &RenderOptions::default());
+        assert_eq!(out.film.nonfinite(), 0);
+        // Energy: a white object under a white sky returns at most the sky (1), per pixel within
+        // 6 standard errors; and no pixel goes black (a speckle would be a mean below 0.5).
+        for p in &out.film.pixels {
+            let (m, v) = (p.mean()[1], p.variance_of_mean()[1]);
+            assert!(
+                m <= 1.0 + 6.0 * v.sqrt() + 1e-6,
+                "flip {flip}: pixel {m} (se {})",
+                v.sqrt()
+            );
+            assert!(m > 0.5, "flip {flip}: black speckle {m}");
+        }
+        println!(
+            "flip {flip}: failed BSDF samples {} of {} camera rays",
+            out.stats.failed_samples, out.stats.camera_rays
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn no_light_through_a_wall_with_tilted_normals() {
+    // A wall (quad) whose vertex normals lean 80 degrees toward a light behind it. The camera side
+    // must stay exactly black: light may only arrive through the wall if shading normals leak.
+    let dir = std::env::temp_dir().join(format!("wavepath-wall-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (s, c) = (80f32.to_radians().sin(), 80f32.to_radians().cos());
+    // Face normal -z (toward the camera); vertex normals tilted toward +z (the light's side).
+    std::fs::write(dir.join("wall.obj"), format!("v -5 -5 0\nv -5 5 0\nv 5 5 0\nv 5 -5 0\nvn 0 {s} {c}\nvn {s} 0 {c}\nvn 0 -{s} {c}\nvn -{s} 0 {c}\nf 1//1 2//2 3//3 4//4\n")).unwrap();
+    let src = r#"
+[camera]
+position = [0, 0, -3]
+look_at = [0, 0, 0]
+fov = 40
+resolution = [16, 16]
+
+[render]
+spp = 32
+max_depth = 5
+
+[materials.white]
+type = "diffuse"
+albedo = [0.9, 0.9, 0.9]
+
+[[shapes]]
+type = "obj"
+file = "wall.obj"
+material = "white"
+
+[[shapes]]
+type = "quad"
+corner = [-1, -1, 1]
+edge1 = [2, 0, 0]
+edge2 = [0, 2, 0]
+emission = [100, 100, 100]
+two_sided = true
+"#;
+    let scene = parse_scene(src, "wall.toml", &dir, &Overrides::default()).unwrap();
+    let out = render(&scene, &RenderOptions::default());
+    assert_eq!(out.film.nonfinite(), 0);
+    for p in &out.film.pixels {
+        assert_eq!(p.mean(), [0.0; 3], "light leaked through the wall");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
