@@ -263,12 +263,19 @@ fn finite3(v: [f64; 3], what: &str) -> Result<DVec3, SceneError> {
     }
 }
 
+/// Largest radiance (or reflectance) value accepted in a scene file.
+pub const MAX_RADIANCE: f64 = 1e30;
+
 fn radiance(v: [f64; 3], what: &str) -> Result<Vec3A, SceneError> {
-    if v.iter().all(|x| x.is_finite() && *x >= 0.0) {
+    // Finite in f64 is not enough: the renderer works in f32 (max 3.4e38), and a radiance must
+    // leave room for the products of shading (throughput / pdf), hence the 1e30 bound.
+    if v.iter()
+        .all(|x| x.is_finite() && *x >= 0.0 && *x <= MAX_RADIANCE)
+    {
         Ok(Vec3A::new(v[0] as f32, v[1] as f32, v[2] as f32))
     } else {
         Err(SceneError(format!(
-            "{what} must be finite and >= 0, got {v:?}"
+            "{what} must be finite, >= 0 and at most 1e30, got {v:?}"
         )))
     }
 }
@@ -409,7 +416,7 @@ pub fn parse_scene(
     if let Some(env) = file.environment.filter(|_| !overrides.no_environment) {
         let ctx = format!("{name}: [environment] ({})", at(env.span()));
         let positive = |v: f64, key: &str| -> Result<f32, SceneError> {
-            if v.is_finite() && v > 0.0 {
+            if v.is_finite() && v > 0.0 && v <= f32::MAX as f64 {
                 Ok(v as f32)
             } else {
                 Err(SceneError(format!(
