@@ -191,3 +191,29 @@ fn bad_numbers_and_absurd_parameters_are_refused_by_name() {
             .contains("camera")
     );
 }
+
+#[test]
+fn malformed_mtl_found_by_fuzzing_is_an_error_not_a_panic() {
+    // tests/fuzz obj_mtl crash: `Ke 1 ` (one number) made tobj panic.
+    let dir = std::env::temp_dir().join(format!("wavepath-mtl-fuzz-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("f.obj"),
+        "mtllib f.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("f.mtl"),
+        "newmtl a\nKd 0.5 0.5 0.5\nKe 1 \nNi 1.5\n",
+    )
+    .unwrap();
+    let src = format!("{HEAD}\n[[shapes]]\ntype = \"obj\"\nfile = \"f.obj\"\n");
+    let e = parse_scene(&src, "fuzz.toml", &dir, &Overrides::default())
+        .unwrap_err()
+        .0;
+    assert!(
+        e.contains("fuzz.toml") && e.contains("f.obj") && e.contains("malformed"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -40,7 +40,15 @@ pub fn load_obj(
         ignore_points: true,
         ignore_lines: true,
     };
-    let (models, materials) = tobj::load_obj(path, &load)
+    // tobj 4.0.5 panics on some malformed MTL lines (an `Ke` with one number, found by fuzzing);
+    // a bad file must be an error, not a crash.
+    let loaded = std::panic::catch_unwind(|| tobj::load_obj(path, &load)).map_err(|_| {
+        SceneError(format!(
+            "{ctx}: mesh '{}' or its MTL is malformed (the OBJ reader gave up on it)",
+            path.display()
+        ))
+    })?;
+    let (models, materials) = loaded
         .map_err(|e| SceneError(format!("{ctx}: cannot load mesh '{}': {e}", path.display())))?;
     let mtl = match materials {
         Ok(m) => m,

@@ -1,0 +1,222 @@
+#!/usr/bin/env python3
+"""Peer comparison, kept outside CI: render wavepath's shipped scenes in Mitsuba 3 and in wavepath,
+measured in one run on the same machine, and print samples/s side by side plus the relMSE between
+the two converged images.
+
+Setup:  pip install mitsuba numpy
+        # the vectorised llvm_ad_rgb variant also needs LLVM 19:
+        apt-get install libllvm19 && export DRJIT_LIBLLVM_PATH=/usr/lib/llvm-19/lib/libLLVM.so.1
+Usage:  profiling/compare_mitsuba.py [--variant llvm_ad_rgb] [--threads 2] [--spp 8]
+            [--ref-spp 256] [--resolution 512x512] [--max-depth 7] [scenes/*.toml ...]
+
+Scene translation (TOML -> Mitsuba dict): camera -> perspective sensor (fov_axis y, look_at),
+box pixel filter; diffuse -> diffuse; mirror -> conductor 'none' with the tint; dielectric ->
+dielectric(int_ior, ext_ior 1); metallic_roughness -> principled (base_color, roughness,
+metallic; an approximation: Mitsuba's principled has a clearcoat-free Disney lobe, not this exact
+GGX + (1-F)(1-F) diffuse); quads -> rectangle; spheres -> sphere; OBJ -> one temporary OBJ per
+material group (Mitsuba's OBJ loader ignores MTL); emission -> area emitter (Mitsuba's are
+one-sided, like wavepath's default); [background]/constant -> constant emitter. Environment maps and
+the procedural sky are not translated (the script says so and skips the scene). Depth: Mitsuba's
+max_depth = wavepath's + 1; rr_depth = wavepath's rr_start_depth.
+"""
+import argparse, json, os, pathlib, subprocess, sys, tempfile, time, tomllib
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+
+def parse_args():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("scenes", nargs="*")
+    p.add_argument("--variant", default="llvm_ad_rgb")
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--spp", type=int, default=8)
+    p.add_argument("--ref-spp", type=int, default=256)
+    p.add_argument("--resolution", default="512x512")
+    p.add_argument("--max-depth", type=int, default=7)
+    p.add_argument("--reps", type=int, default=3)
+    return p.parse_args()
+
+
+def load_obj_groups(path):
+    """Our OBJ reader: positions and faces grouped by `usemtl`, plus the MTL's Kd/Ke."""
+    verts, groups, cur, mtllib = [], {}, "default", None
+    for line in open(path):
+        t = line.split()
+        if not t:
+            continue
+        if t[0] == "v":
+            verts.append([float(x) for x in t[1:4]])
+        elif t[0] == "usemtl":
+            cur = t[1]
+        elif t[0] == "mtllib":
+            mtllib = path.parent / t[1]
+        elif t[0] == "f":
+            idx = [int(x.split("/")[0]) - 1 for x in t[1:]]
+            for k in range(1, len(idx) - 1):
+                groups.setdefault(cur, []).append((idx[0], idx[k], idx[k + 1]))
+    mats = {}
+    if mtllib and mtllib.exists():
+        name = None
+        for line in open(mtllib):
+            t = line.split()
+            if not t:
+                continue
+            if t[0] == "newmtl":
+                name = t[1]
+                mats[name] = {}
+            elif name and t[0] in ("Kd", "Ke"):
+                mats[name][t[0]] = [float(x) for x in t[1:4]]
+    return verts, groups, mats
+
+
+def rgb(v):
+    return {"type": "rgb", "value": [float(x) for x in v]}
+
+
+def bsdf_of(m):
+    t = m["type"]
+    if t == "diffuse":
+        return {"type": "diffuse", "reflectance": rgb(m.get("albedo", [0.8] * 3))}
+    if t == "mirror":
+        return {"type": "conductor", "material": "none", "specular_reflectance": rgb(m.get("tint", [1, 1, 1]))}
+    if t == "dielectric":
+        return {"type": "dielectric", "int_ior": float(m["ior"]), "ext_ior": 1.0}
+    if t == "metallic_roughness":
+        return {"type": "principled", "base_color": rgb(m["albedo"]), "roughness": float(m["roughness"]), "metallic": float(m["metalness"])}
+    raise ValueError(f"material type {t}")
+
+
+def translate(scene_path, res, tmp):
+    import mitsuba as mi
+    T = mi.ScalarTransform4f
+    s = tomllib.loads(scene_path.read_text())
+    if "environment" in s:
+        return None, "environment maps / sky are not translated"
+    cam, render = s["camera"], s.get("render", {})
+    d = {
+        "type": "scene",
+        "sensor": {
+            "type": "perspective", "fov": float(cam["fov"]), "fov_axis": "y",
+            "to_world": T().look_at(origin=cam["position"], target=cam["look_at"], up=cam.get("up", [0, 1, 0])),
+            "film": {"type": "hdrfilm", "width": res[0], "height": res[1], "rfilter": {"type": "box"}, "pixel_format": "rgb"},
+            "sampler": {"type": "independent"},
+        },
+    }
+    if "background" in s:
+        d["background"] = {"type": "constant", "radiance": rgb(s["background"]["radiance"])}
+    mats = s.get("materials", {})
+    black = {"type": "diffuse", "reflectance": rgb([0, 0, 0])}
+    for i, sh in enumerate(s.get("shapes", [])):
+        em = sh.get("emission")
+        bsdf = bsdf_of(mats[sh["material"]]) if "material" in sh else black
+        emitter = {"type": "area", "radiance": rgb(em)} if em else None
+        if sh["type"] == "quad":
+            c, e1, e2 = (np.array(sh[k], float) for k in ("corner", "edge1", "edge2"))
+            n = np.cross(e1, e2)
+            n /= np.linalg.norm(n)
+            m = np.eye(4)
+            m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = e1 / 2, e2 / 2, n, c + (e1 + e2) / 2
+            shape = {"type": "rectangle", "to_world": T(m.tolist()), "bsdf": bsdf}
+            if emitter:
+                shape["emitter"] = emitter
+            d[f"shape{i}"] = shape
+        elif sh["type"] == "sphere":
+            shape = {"type": "sphere", "center": sh["center"], "radius": float(sh["radius"]), "bsdf": bsdf}
+            if emitter:
+                shape["emitter"] = emitter
+            d[f"shape{i}"] = shape
+        elif sh["type"] == "obj":
+            if "transform" in sh and set(sh["transform"]) - {"scale", "translate"}:
+                return None, "OBJ rotations are not translated"
+            verts, groups, mtl = load_obj_groups(scene_path.parent / sh["file"])
+            tr = sh.get("transform", {})
+            sc = np.array(tr.get("scale", 1.0), float) * np.ones(3)
+            off = np.array(tr.get("translate", [0, 0, 0]), float)
+            for g, faces in groups.items():
+                f = tmp / f"s{i}_{g}.obj"
+                with open(f, "w") as out:
+                    for v in verts:
+                        p = np.array(v) * sc + off
+                        out.write(f"v {p[0]} {p[1]} {p[2]}\n")
+                    for a, b, c in faces:
+                        out.write(f"f {a+1} {b+1} {c+1}\n")
+                kd = mtl.get(g, {}).get("Kd", [0.8] * 3)
+                ke = sh.get("emission") or mtl.get(g, {}).get("Ke")
+                shape = {"type": "obj", "filename": str(f), "face_normals": True,
+                         "bsdf": bsdf if "material" in sh else {"type": "diffuse", "reflectance": rgb(kd)}}
+                if ke and max(ke) > 0:
+                    shape["emitter"] = {"type": "area", "radiance": rgb(ke)}
+                d[f"shape{i}_{g}"] = shape
+    return d, None
+
+
+def wavepath_render(scene, res, spp, threads, max_depth, out):
+    exe = ROOT / "target" / "release" / "wavepath"
+    cmd = [str(exe), "render", str(scene), "--quiet", "--resolution", f"{res[0]}x{res[1]}", "--spp", str(spp),
+           "--threads", str(threads), "--max-depth", str(max_depth), "-o", str(out)]
+    t = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True)
+    return time.perf_counter() - t
+
+
+def read_exr(path):
+    import mitsuba as mi
+    return np.array(mi.Bitmap(str(path)).convert(mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.Float32))
+
+
+def rel_mse(a, ref):
+    return float(np.mean((a - ref) ** 2 / (ref ** 2 + 1e-2)))
+
+
+def main():
+    a = parse_args()
+    import drjit as dr
+    import mitsuba as mi
+    mi.set_variant(a.variant)
+    if a.variant.startswith("llvm"):
+        dr.set_thread_count(a.threads)
+    res = [int(x) for x in a.resolution.lower().split("x")]
+    scenes = [pathlib.Path(s) for s in a.scenes] or sorted((ROOT / "scenes").glob("*.toml"))
+    subprocess.run(["cargo", "build", "--release"], cwd=ROOT, check=True, capture_output=True)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmpd:
+        tmp = pathlib.Path(tmpd)
+        for path in scenes:
+            d, why = translate(path, res, tmp)
+            if d is None:
+                print(f"{path.name}: skipped ({why})")
+                continue
+            d["integrator"] = {"type": "path", "max_depth": a.max_depth + 1, "rr_depth": 5}
+            scene = mi.load_dict(d)
+            n = res[0] * res[1] * a.spp
+            img = mi.render(scene, spp=a.spp)  # warm-up (JIT compilation for llvm)
+            dr.eval(img)
+            times = []
+            for _ in range(a.reps):
+                t = time.perf_counter()
+                img = mi.render(scene, spp=a.spp, seed=len(times) + 1)
+                dr.eval(img)
+                dr.sync_thread()
+                times.append(time.perf_counter() - t)
+            mitsuba_sps = n / sorted(times)[len(times) // 2]
+            wp_times = [wavepath_render(path, res, a.spp, a.threads, a.max_depth, tmp / "wp.exr") for _ in range(a.reps)]
+            # wavepath's own summary is the fairer number (excludes process start and scene load):
+            out = subprocess.run([str(ROOT / "target/release/wavepath"), "render", str(path), "--quiet", "--resolution",
+                                  f"{res[0]}x{res[1]}", "--spp", str(a.spp), "--threads", str(a.threads), "--max-depth",
+                                  str(a.max_depth), "-o", str(tmp / "wp.exr")], check=True, capture_output=True, text=True).stdout
+            wp_sps = float(out.split("M samples/s")[0].split()[-1]) * 1e6
+            ref_m = np.array(mi.render(scene, spp=a.ref_spp))
+            wavepath_render(path, res, a.ref_spp, a.threads, a.max_depth, tmp / "wp_ref.exr")
+            ref_w = read_exr(tmp / "wp_ref.exr")
+            err = rel_mse(ref_w, ref_m)
+            rows.append((path.name, wp_sps, mitsuba_sps, err))
+            print(f"{path.name}: wavepath {wp_sps/1e6:.3f} M samples/s, Mitsuba {a.variant} {mitsuba_sps/1e6:.3f} M samples/s, "
+                  f"ratio {wp_sps/mitsuba_sps:.2f}; relMSE of the {a.ref_spp}-spp images {err:.4f} "
+                  f"(wavepath process wall times {', '.join(f'{t:.2f}s' for t in wp_times)})")
+    print(json.dumps([{"scene": r[0], "wavepath_samples_per_s": r[1], "mitsuba_samples_per_s": r[2], "relmse": r[3]} for r in rows], indent=1))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
