@@ -212,7 +212,9 @@ fn malformed_mtl_found_by_fuzzing_is_an_error_not_a_panic() {
         .unwrap_err()
         .0;
     assert!(
-        e.contains("fuzz.toml") && e.contains("f.obj") && e.contains("malformed"),
+        e.contains("fuzz.toml")
+            && e.contains("f.mtl line 3")
+            && e.contains("Ke needs three numbers"),
         "{e}"
     );
     std::fs::remove_dir_all(&dir).ok();

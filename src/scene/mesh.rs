@@ -40,8 +40,9 @@ pub fn load_obj(
         ignore_points: true,
         ignore_lines: true,
     };
+    check_mtl_colours(path, ctx)?;
     // tobj 4.0.5 panics on some malformed MTL lines (an `Ke` with one number, found by fuzzing);
-    // a bad file must be an error, not a crash.
+    // `check_mtl_colours` refuses the known ones with a line number, this catches the rest.
     let loaded = std::panic::catch_unwind(|| tobj::load_obj(path, &load)).map_err(|_| {
         SceneError(format!(
             "{ctx}: mesh '{}' or its MTL is malformed (the OBJ reader gave up on it)",
@@ -253,4 +254,41 @@ fn mtl_material(
         albedo: kd,
         texture,
     })
+}
+
+/// tobj unwraps colour triples it cannot read: refuse, by file and line, any MTL colour key
+/// (Ka, Kd, Ks, Ke, Kt, Tf) of the OBJ's `mtllib`s that does not hold three numbers.
+fn check_mtl_colours(obj: &Path, ctx: &str) -> Result<(), SceneError> {
+    let Ok(text) = std::fs::read(obj) else {
+        return Ok(());
+    };
+    let text = String::from_utf8_lossy(&text);
+    let dir = obj.parent().unwrap_or(Path::new("."));
+    for line in text.lines() {
+        let mut words = line.split_whitespace();
+        if words.next() != Some("mtllib") {
+            continue;
+        }
+        for name in words {
+            let mtl = dir.join(name);
+            let Ok(bytes) = std::fs::read(&mtl) else {
+                continue;
+            };
+            for (n, l) in String::from_utf8_lossy(&bytes).lines().enumerate() {
+                let mut w = l.split_whitespace();
+                if let Some(key @ ("Ka" | "Kd" | "Ks" | "Ke" | "Kt" | "Tf")) = w.next() {
+                    let numbers = w.take(3).filter(|x| x.parse::<f32>().is_ok()).count();
+                    if numbers != 3 {
+                        return Err(SceneError(format!(
+                            "{ctx}: {} line {}: {key} needs three numbers, got '{}'",
+                            mtl.display(),
+                            n + 1,
+                            l.trim()
+                        )));
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
 }
