@@ -253,14 +253,16 @@ impl EnvMap {
     #[inline(always)]
     fn texel_of(&self, w: Vec3A) -> (usize, usize, f32) {
         let m = self.to_map(w);
-        let theta = (m.x.hypot(m.z)).atan2(m.y);
+        // w is unit length: sin(theta) is the length of its x-z part (no sin(atan2(..)) needed).
+        let sin_theta = (m.x * m.x + m.z * m.z).sqrt();
+        let theta = sin_theta.atan2(m.y);
         let mut phi = m.x.atan2(m.z);
         if phi < 0.0 {
             phi += 2.0 * PI;
         }
         let col = ((phi / (2.0 * PI) * self.width as f32) as usize).min(self.width as usize - 1);
         let row = ((theta / PI * self.height as f32) as usize).min(self.height as usize - 1);
-        (col, row, theta.sin())
+        (col, row, sin_theta)
     }
 
     #[inline(always)]
@@ -278,6 +280,20 @@ impl EnvMap {
         }
         let p = self.table.pmf(r * self.width as usize + c);
         p * (self.width as f32 * self.height as f32) / (2.0 * PI * PI * sin_theta)
+    }
+
+    /// Radiance and `pdf` at `w` with one texel lookup (what an escaped ray needs).
+    #[inline(always)]
+    pub fn radiance_pdf(&self, w: Vec3A) -> (Vec3A, f32) {
+        let (c, r, sin_theta) = self.texel_of(w);
+        let i = r * self.width as usize + c;
+        let pdf = if sin_theta > 0.0 {
+            self.table.pmf(i) * (self.width as f32 * self.height as f32)
+                / (2.0 * PI * PI * sin_theta)
+        } else {
+            0.0
+        };
+        (self.texels[i], pdf)
     }
 
     /// A direction by the alias table: (unit world direction, radiance, solid-angle pdf).
@@ -309,6 +325,15 @@ impl Environment {
         match self {
             Environment::Constant(l) => *l,
             Environment::Map(m) => m.radiance(w),
+        }
+    }
+
+    /// Radiance toward `w` and the density with which `sample` picks `w` under `mode`.
+    #[inline(always)]
+    pub fn radiance_pdf(&self, w: Vec3A, mode: EnvSampling) -> (Vec3A, f32) {
+        match (self, mode) {
+            (Environment::Map(m), EnvSampling::Alias) => m.radiance_pdf(w),
+            _ => (self.radiance(w), warps::UNIFORM_SPHERE_PDF),
         }
     }
 

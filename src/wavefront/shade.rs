@@ -123,15 +123,14 @@ pub fn shade_miss(
 ) -> VertexResult {
     if plan.escaped {
         if let Some(env) = &scene.environment {
-            let le = env.radiance(path.dir);
+            let (le, env_pdf) = env.radiance_pdf(path.dir, plan.env_sampling);
             let weight = match (plan.light_strategy, scene.lights.environment_index()) {
                 _ if !plan.nee || path.prev_pdf == f32::INFINITY => 1.0,
                 (LightStrategy::BsdfOnly, _) | (_, None) => 1.0,
                 (LightStrategy::LightOnly, _) => 0.0,
-                (LightStrategy::Mis, Some(i)) => power_heuristic(
-                    path.prev_pdf,
-                    scene.lights.pick_pmf(i) * env.pdf(path.dir, plan.env_sampling),
-                ),
+                (LightStrategy::Mis, Some(i)) => {
+                    power_heuristic(path.prev_pdf, scene.lights.pick_pmf(i) * env_pdf)
+                }
             };
             add(radiance, path.beta * le * weight);
         }
