@@ -7,6 +7,7 @@
 pub mod bench;
 pub mod bvh;
 pub mod charts;
+pub mod converge;
 pub mod film;
 pub mod geometry;
 pub mod materials;

@@ -26,8 +26,34 @@ enum Command {
     Render(RenderArgs),
     /// Measure throughput and stage costs (see profiling/README.md).
     Bench(BenchArgs),
+    /// Error against a reference as spp doubles (MSE, relMSE, efficiency per step).
+    Converge(ConvergeArgs),
     /// Error of an image against a reference (both EXR): MSE and relMSE per DESIGN.md section 6.
     Diff { image: PathBuf, reference: PathBuf },
+}
+
+#[derive(clap::Args)]
+struct ConvergeArgs {
+    scene: PathBuf,
+    /// Reference EXR; without it one is rendered at --ref-spp (independent seed) and cached.
+    #[arg(long)]
+    reference: Option<PathBuf>,
+    #[arg(long, default_value_t = 1024)]
+    ref_spp: u32,
+    #[arg(long, default_value_t = 1)]
+    start_spp: u32,
+    #[arg(long, default_value_t = 256)]
+    max_spp: u32,
+    #[arg(long, value_parser = parse_resolution)]
+    resolution: Option<(u32, u32)>,
+    #[arg(long, allow_hyphen_values = true)]
+    max_depth: Option<i64>,
+    #[arg(long)]
+    threads: Option<usize>,
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    #[arg(long)]
+    json: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -183,7 +209,110 @@ fn main() -> ExitCode {
         Command::Render(args) => run_render(args),
         Command::Bench(args) => run_bench(args),
         Command::Diff { image, reference } => run_diff(&image, &reference),
+        Command::Converge(args) => run_converge(args),
     }
+}
+
+fn run_converge(a: ConvergeArgs) -> ExitCode {
+    let o = Overrides {
+        width: a.resolution.map(|r| r.0),
+        height: a.resolution.map(|r| r.1),
+        max_depth: a.max_depth,
+        threads: a.threads,
+        ..Default::default()
+    };
+    let reference = match &a.reference {
+        Some(p) => match wavepath::output::read_exr(p) {
+            Ok((_, _, px)) => {
+                eprintln!("reference: {}", p.display());
+                px
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::FAILURE;
+            }
+        },
+        None => {
+            let stem = a
+                .scene
+                .file_stem()
+                .map_or("scene".into(), |s| s.to_string_lossy().to_string());
+            let res = a
+                .resolution
+                .map_or("file".into(), |r| format!("{}x{}", r.0, r.1));
+            let depth = a.max_depth.map_or("file".into(), |d| d.to_string());
+            let cache = PathBuf::from("target/wavepath-references")
+                .join(format!("{stem}-{res}-d{depth}-{}spp.exr", a.ref_spp));
+            match wavepath::output::read_exr(&cache) {
+                Ok((_, _, px)) => {
+                    eprintln!("reference: cached {}", cache.display());
+                    px
+                }
+                Err(_) => {
+                    eprintln!(
+                        "reference: rendering {} spp (independent seed), caching it as {}",
+                        a.ref_spp,
+                        cache.display()
+                    );
+                    let o = Overrides {
+                        spp: Some(a.ref_spp),
+                        seed: Some(0x5eed_0f_5eed),
+                        ..o.clone()
+                    };
+                    let scene = match load_scene(&a.scene, &o) {
+                        Ok(s) => s,
+                        Err(e) => {
+                            eprintln!("error: {e}");
+                            return ExitCode::FAILURE;
+                        }
+                    };
+                    let out = render(
+                        &scene,
+                        &RenderOptions {
+                            progress: true,
+                            ..Default::default()
+                        },
+                    );
+                    let _ = std::fs::create_dir_all(cache.parent().unwrap());
+                    if let Err(e) = write_image(&cache, &out.film, 0.0, ToneMap::Clamp) {
+                        eprintln!("warning: reference not cached: {e}");
+                    }
+                    out.film.to_rgb()
+                }
+            }
+        }
+    };
+    let steps = match wavepath::converge::run(&a.scene, &o, &reference, a.start_spp, a.max_spp, 1) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    print!("{}", wavepath::converge::to_csv(&steps));
+    let pts: Vec<(f64, f64)> = steps.iter().map(|s| (s.spp as f64, s.mse)).collect();
+    if pts.len() > 1 {
+        eprintln!(
+            "slope of log MSE against log spp: {:.3} (independent samples: -1)",
+            wavepath::converge::log_log_slope(&pts)
+        );
+    }
+    if let Some(p) = &a.csv {
+        if let Err(e) = std::fs::write(p, wavepath::converge::to_csv(&steps)) {
+            eprintln!("error: cannot write '{}': {e}", p.display());
+            return ExitCode::FAILURE;
+        }
+    }
+    if let Some(p) = &a.json {
+        if let Err(e) = std::fs::write(
+            p,
+            serde_json::to_string_pretty(&steps).expect("steps serialise"),
+        ) {
+            eprintln!("error: cannot write '{}': {e}", p.display());
+            return ExitCode::FAILURE;
+        }
+    }
+    ExitCode::SUCCESS
 }
 
 fn run_diff(image: &std::path::Path, reference: &std::path::Path) -> ExitCode {

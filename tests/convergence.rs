@@ -1,0 +1,79 @@
+//! Convergence: with independent random numbers the Cornell box's MSE against a converged
+//! reference falls as 1/spp, and max_depth leaves exactly its analytic truncation bias.
+
+use std::path::Path;
+use wavepath::converge::{log_log_slope, render_image, run};
+use wavepath::{parse_scene, render, Overrides, RenderOptions};
+
+#[test]
+fn mse_falls_as_one_over_spp() {
+    // 64x64, reference 2048 spp (independent seed); steps 4..256 spp. The fitted slope of log MSE
+    // against log spp must be -1 +- 0.15. Seeds are fixed, so the outcome is reproducible; the
+    // reference's own error (1/8 of the 256-spp step's) flattens the slope by < 0.03.
+    let scene = Path::new("scenes/cornell-box.toml");
+    let o = Overrides {
+        width: Some(64),
+        height: Some(64),
+        ..Default::default()
+    };
+    let (reference, _) = render_image(scene, &o, 2048, 0xfeed).unwrap();
+    let steps = run(scene, &o, &reference, 4, 256, 1).unwrap();
+    let mse: Vec<(f64, f64)> = steps.iter().map(|s| (s.spp as f64, s.mse)).collect();
+    let slope = log_log_slope(&mse);
+    let rel: Vec<(f64, f64)> = steps.iter().map(|s| (s.spp as f64, s.rel_mse)).collect();
+    println!(
+        "MSE slope {slope:.3}, relMSE slope {:.3}; steps {steps:?}",
+        log_log_slope(&rel)
+    );
+    assert!((slope + 1.0).abs() < 0.15, "slope {slope}");
+    assert!(
+        steps.windows(2).all(|w| w[1].rel_mse < w[0].rel_mse * 1.2),
+        "relMSE must fall"
+    );
+}
+
+#[test]
+fn max_depth_bias_is_the_analytic_truncation_error() {
+    // Closed emitting sphere, albedo a = 0.5, Le = 1: the unlimited image is Le / (1 - a) = 2, and
+    // max_depth = D leaves the bias -Le a^(D+1) / (1 - a). Measured bias within 5 combined
+    // standard errors of the analytic value (false-failure rate < 1e-6 per case).
+    let src = |d: i64| {
+        format!(
+            "[camera]\nposition = [0, 0, 0]\nlook_at = [0, 0, 1]\nfov = 60\nresolution = [32, 32]\n\
+             [render]\nspp = 64\nmax_depth = {d}\nrr_start_depth = 3\nseed = 5\n\
+             [materials.g]\ntype = \"diffuse\"\nalbedo = [0.5, 0.5, 0.5]\n\
+             [[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"g\"\nemission = [1, 1, 1]\ntwo_sided = true\n"
+        )
+    };
+    let mean_se = |d: i64| {
+        let s = parse_scene(
+            &src(d),
+            "furnace.toml",
+            Path::new("."),
+            &Overrides::default(),
+        )
+        .unwrap();
+        let f = render(&s, &RenderOptions::default()).film;
+        let n = f.pixels.len() as f64;
+        let m = f.pixels.iter().map(|p| p.mean()[1]).sum::<f64>() / n;
+        let v = f
+            .pixels
+            .iter()
+            .map(|p| p.variance_of_mean()[1])
+            .sum::<f64>()
+            / (n * n);
+        (m, v.sqrt())
+    };
+    let (unlimited, se_u) = mean_se(-1);
+    for d in [1, 2, 4] {
+        let (m, se) = mean_se(d);
+        let bias = m - unlimited;
+        let expect = -(0.5f64.powi(d as i32 + 1)) / 0.5;
+        let tol = 5.0 * (se * se + se_u * se_u).sqrt();
+        println!("max_depth {d}: bias {bias:.5} (analytic {expect:.5}, 5 se = {tol:.5})");
+        assert!(
+            (bias - expect).abs() < tol,
+            "max_depth {d}: bias {bias} vs {expect}"
+        );
+    }
+}
