@@ -25,7 +25,15 @@ struct Captured {
 
 fn capture(scene: &Scene, plan: &RenderPlan) -> Captured {
     let mut camera = PathQueue::with_capacity(WAVE as usize);
-    generate::generate_camera_rays(&scene.camera, 0, 0, 100_000, WAVE, &mut camera);
+    generate::generate_camera_rays(
+        &scene.camera,
+        0,
+        Default::default(),
+        0,
+        100_000,
+        WAVE,
+        &mut camera,
+    );
     let mut camera_hits = HitQueue::with_capacity(WAVE as usize);
     intersect::intersect_closest(&scene.accel, &camera, &mut camera_hits);
     let mut bounce = camera.clone();
@@ -74,6 +82,7 @@ fn stages(c: &mut Criterion) {
                 generate::generate_camera_rays(
                     &scene.camera,
                     0,
+                    Default::default(),
                     1,
                     100_000,
                     WAVE,

@@ -50,6 +50,9 @@ struct ConvergeArgs {
     max_depth: Option<i64>,
     #[arg(long)]
     threads: Option<usize>,
+    /// Random numbers of the measured renders (the reference always uses independent ones).
+    #[arg(long, value_enum)]
+    sampler: Option<wavepath::sampling::SamplerKind>,
     #[arg(long)]
     csv: Option<PathBuf>,
     #[arg(long)]
@@ -146,6 +149,9 @@ struct RenderArgs {
     /// Render without the scene's environment / background.
     #[arg(long)]
     no_environment: bool,
+    /// Random numbers: independent, or Owen-scrambled Sobol.
+    #[arg(long, value_enum)]
+    sampler: Option<wavepath::sampling::SamplerKind>,
     /// How next-event estimation samples the environment.
     #[arg(long, value_enum)]
     env_sampling: Option<wavepath::scene::EnvSampling>,
@@ -281,6 +287,10 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
                 }
             }
         }
+    };
+    let o = Overrides {
+        sampler: a.sampler,
+        ..o
     };
     let steps = match wavepath::converge::run(&a.scene, &o, &reference, a.start_spp, a.max_spp, 1) {
         Ok(s) => s,
@@ -451,6 +461,7 @@ fn run_render(a: RenderArgs) -> ExitCode {
         light_strategy: a.light_strategy,
         split_by_material: a.no_material_split.then_some(false),
         env_sampling: a.env_sampling,
+        sampler: a.sampler,
         no_area_lights: a.no_area_lights,
         no_environment: a.no_environment,
     };

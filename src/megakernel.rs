@@ -25,7 +25,13 @@ pub fn render_chunk(
     let start = Instant::now();
     let (mut extension, mut shadow, mut failed, mut kills) = (0u64, 0u64, 0u64, 0u64);
     for (slot, px) in film.iter_mut().enumerate() {
-        let (key, dir) = camera_ray(&scene.camera, plan.seed, sample, first_pixel + slot as u32);
+        let (key, dir) = camera_ray(
+            &scene.camera,
+            plan.seed,
+            plan.sampler,
+            sample,
+            first_pixel + slot as u32,
+        );
         let mut path = PathState {
             key,
             origin: scene.camera.origin,

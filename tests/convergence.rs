@@ -77,3 +77,41 @@ fn max_depth_bias_is_the_analytic_truncation_error() {
         );
     }
 }
+
+#[test]
+fn sobol_has_lower_error_than_independent_numbers_at_equal_spp() {
+    use wavepath::sampling::SamplerKind;
+    // Same reference for both; at 16 and 64 spp the Owen-scrambled Sobol image must have lower
+    // MSE and relMSE. Measured margins are printed (typically 2x in relMSE, more in MSE).
+    let scene = Path::new("scenes/cornell-box.toml");
+    let o = Overrides {
+        width: Some(48),
+        height: Some(48),
+        ..Default::default()
+    };
+    let (reference, _) = render_image(scene, &o, 2048, 0xbeef).unwrap();
+    for spp in [16, 64] {
+        let err = |s| {
+            let (img, _) = render_image(
+                scene,
+                &Overrides {
+                    sampler: Some(s),
+                    ..o.clone()
+                },
+                spp,
+                3,
+            )
+            .unwrap();
+            wavepath::metrics::errors(&img, &reference)
+        };
+        let (ind, sob) = (err(SamplerKind::Independent), err(SamplerKind::Sobol));
+        println!(
+            "{spp} spp: independent MSE {:.3e} relMSE {:.3e}; sobol MSE {:.3e} relMSE {:.3e}",
+            ind.mse, ind.rel_mse, sob.mse, sob.rel_mse
+        );
+        assert!(
+            sob.mse < ind.mse && sob.rel_mse < ind.rel_mse,
+            "{spp} spp: {sob:?} vs {ind:?}"
+        );
+    }
+}

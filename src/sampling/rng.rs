@@ -43,17 +43,54 @@ pub fn mix64(mut x: u64) -> u64 {
     x
 }
 
-/// The key of one path: hashes the seed, the pixel index and the sample index.
+/// Where the random numbers of a path come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SamplerKind {
+    /// Independent uniform numbers (a hash of the key and the dimension).
+    #[default]
+    Independent,
+    /// Owen-scrambled Sobol (Burley 2020, the sobol_burley crate), one sequence per pixel: sample
+    /// index = the pixel's sample index, dimension = stream x 16 + dim. Dimensions beyond the
+    /// crate's 256 (bounce 15 and deeper) and sample indices beyond 2^16 fall back to independent.
+    Sobol,
+}
+
+/// Marks a Sobol key: bit 63 set, bits 32..63 the pixel's scramble seed, bits 0..32 the sample.
+const SOBOL_FLAG: u64 = 1 << 63;
+
+/// The key of one path: hashes the seed, the pixel index and the sample index (independent
+/// numbers; bit 63 is always clear).
 #[inline(always)]
 pub fn path_key(seed: u64, pixel: u32, sample: u32) -> u64 {
     let a = mix64(seed ^ 0x6a09_e667_f3bc_c909);
-    mix64(a ^ (((pixel as u64) << 32) | sample as u64))
+    mix64(a ^ (((pixel as u64) << 32) | sample as u64)) & !SOBOL_FLAG
+}
+
+/// The key of one path for `kind`.
+#[inline(always)]
+pub fn path_key_for(kind: SamplerKind, seed: u64, pixel: u32, sample: u32) -> u64 {
+    match kind {
+        SamplerKind::Independent => path_key(seed, pixel, sample),
+        SamplerKind::Sobol => {
+            let scramble = (mix64(mix64(seed ^ 0x3c6e_f372_fe94_f82b) ^ pixel as u64) >> 33) as u64;
+            SOBOL_FLAG | (scramble << 32) | sample as u64
+        }
+    }
 }
 
 /// A uniform number in [0, 1 - 2^-24] for one (path key, stream, dimension).
 #[inline(always)]
 pub fn sample_1d(key: u64, stream: u32, dim: u32) -> f32 {
     let index = stream as u64 * Dim::PER_STREAM + dim as u64;
+    if key & SOBOL_FLAG != 0 {
+        let sample = key as u32;
+        if index < sobol_burley::NUM_DIMENSIONS as u64 && sample < (1 << 16) {
+            // [0, 1) in f32 steps of 2^-24 at most, like the independent numbers.
+            return sobol_burley::sample(sample, index as u32, (key >> 32) as u32 & 0x7fff_ffff)
+                .min(1.0 - 1.0 / (1u64 << 24) as f32);
+        }
+    }
     let h = mix64(key ^ index.wrapping_mul(0x9e37_79b9_7f4a_7c15));
     (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
 }

@@ -215,6 +215,7 @@ pub struct Overrides {
     pub light_strategy: Option<super::LightStrategy>,
     pub split_by_material: Option<bool>,
     pub env_sampling: Option<super::EnvSampling>,
+    pub sampler: Option<crate::sampling::SamplerKind>,
     /// Drop every emitter's emission (the lab's "environment only" experiments).
     pub no_area_lights: bool,
     /// Drop the environment / background.
@@ -390,6 +391,7 @@ pub fn parse_scene(
     s.light_strategy = o.light_strategy.unwrap_or(s.light_strategy);
     s.split_by_material = o.split_by_material.unwrap_or(s.split_by_material);
     s.env_sampling = o.env_sampling.unwrap_or(s.env_sampling);
+    s.sampler = o.sampler.unwrap_or(s.sampler);
     s.validate()
         .map_err(|e| SceneError(format!("{name}: {e}")))?;
 

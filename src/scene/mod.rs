@@ -38,6 +38,7 @@ pub struct RenderSettings {
     pub threads: usize,
     pub light_strategy: LightStrategy,
     pub env_sampling: EnvSampling,
+    pub sampler: crate::sampling::SamplerKind,
     /// Group hits by material kind in the shade stage (the default; off for measuring what it buys).
     pub split_by_material: bool,
 }
@@ -68,6 +69,7 @@ impl Default for RenderSettings {
             threads: 0,
             light_strategy: LightStrategy::Mis,
             env_sampling: EnvSampling::Alias,
+            sampler: crate::sampling::SamplerKind::Independent,
             split_by_material: true,
         }
     }

@@ -2,14 +2,20 @@
 //! Reads the camera, the wave's pixel range and sample index; writes a fresh `PathQueue`.
 
 use super::queues::{PathItem, PathQueue};
-use crate::sampling::{path_key, sample_1d, Dim};
+use crate::sampling::{path_key_for, sample_1d, Dim, SamplerKind};
 use crate::scene::Camera;
 use glam::{Vec2, Vec3A};
 
 /// The primary ray of (pixel, sample): its random-number key and unit direction.
 #[inline(always)]
-pub fn camera_ray(camera: &Camera, seed: u64, sample: u32, pixel: u32) -> (u64, Vec3A) {
-    let key = path_key(seed, pixel, sample);
+pub fn camera_ray(
+    camera: &Camera,
+    seed: u64,
+    sampler: SamplerKind,
+    sample: u32,
+    pixel: u32,
+) -> (u64, Vec3A) {
+    let key = path_key_for(sampler, seed, pixel, sample);
     let (x, y) = (pixel % camera.width, pixel / camera.width);
     let film = Vec2::new(
         x as f32 + sample_1d(key, 0, Dim::FILM_X),
@@ -22,6 +28,7 @@ pub fn camera_ray(camera: &Camera, seed: u64, sample: u32, pixel: u32) -> (u64, 
 pub fn generate_camera_rays(
     camera: &Camera,
     seed: u64,
+    sampler: SamplerKind,
     sample: u32,
     first_pixel: u32,
     count: u32,
@@ -30,7 +37,7 @@ pub fn generate_camera_rays(
     paths.clear();
     let o = camera.origin;
     for slot in 0..count {
-        let (key, d) = camera_ray(camera, seed, sample, first_pixel + slot);
+        let (key, d) = camera_ray(camera, seed, sampler, sample, first_pixel + slot);
         paths.push(PathItem {
             slot,
             key,

@@ -29,6 +29,7 @@ pub struct RenderPlan {
     pub max_depth: u32,
     pub rr_start_depth: u32,
     pub seed: u64,
+    pub sampler: crate::sampling::SamplerKind,
     /// How light sampling and BSDF-sampled emitter hits combine.
     pub light_strategy: LightStrategy,
     /// Shade grouped by material kind (one kernel per kind) rather than per path in queue order.
@@ -44,6 +45,7 @@ impl RenderPlan {
             max_depth: scene.settings.depth_limit(),
             rr_start_depth: scene.settings.rr_start_depth,
             seed: scene.settings.seed,
+            sampler: scene.settings.sampler,
             light_strategy: scene.settings.light_strategy,
             // A scene with one material kind gains nothing from grouping.
             split_by_material: scene.settings.split_by_material && scene.material_kinds().len() > 1,
@@ -120,6 +122,7 @@ pub fn render_wave(
         generate::generate_camera_rays(
             &scene.camera,
             plan.seed,
+            plan.sampler,
             sample,
             first_pixel,
             count as u32,
