@@ -88,6 +88,95 @@ pub fn log_log_slope(points: &[(f64, f64)]) -> f64 {
     (n * sxy - sx * sy) / (n * sxx - sx * sx)
 }
 
+/// One setting to sweep: `key=v1,v2,...` with key one of sampler, light_strategy, env_sampling,
+/// rr_start_depth, max_depth, wave_size, threads. Returns (label, overrides) per value.
+pub fn sweep(spec: &str, base: &Overrides) -> Result<Vec<(String, Overrides)>, String> {
+    use clap::ValueEnum;
+    let (key, values) = spec
+        .split_once('=')
+        .ok_or_else(|| format!("--sweep '{spec}': expected KEY=V1,V2,..."))?;
+    let mut out = Vec::new();
+    for v in values.split(',').map(str::trim).filter(|v| !v.is_empty()) {
+        let bad = |e: String| format!("--sweep {key}: bad value '{v}': {e}");
+        let mut o = base.clone();
+        match key.trim() {
+            "sampler" => o.sampler = Some(crate::sampling::SamplerKind::from_str(v, true).map_err(bad)?),
+            "light_strategy" => o.light_strategy = Some(crate::scene::LightStrategy::from_str(v, true).map_err(bad)?),
+            "env_sampling" => o.env_sampling = Some(crate::scene::EnvSampling::from_str(v, true).map_err(bad)?),
+            "rr_start_depth" => o.rr_start_depth = Some(v.parse().map_err(|e| bad(format!("{e}")))?),
+            "max_depth" => o.max_depth = Some(v.parse().map_err(|e| bad(format!("{e}")))?),
+            "wave_size" => o.wave_size = Some(v.parse().map_err(|e| bad(format!("{e}")))?),
+            "threads" => o.threads = Some(v.parse().map_err(|e| bad(format!("{e}")))?),
+            k => return Err(format!("--sweep: unknown setting '{k}' (sampler, light_strategy, env_sampling, rr_start_depth, max_depth, wave_size, threads)")),
+        }
+        out.push((format!("{}={v}", key.trim()), o));
+    }
+    if out.is_empty() {
+        return Err(format!("--sweep '{spec}': no values"));
+    }
+    Ok(out)
+}
+
+/// Error against time, log-log, one curve per setting.
+pub fn plot_svg(curves: &[(String, Vec<Step>)], title: &str, path: &Path) -> Result<(), String> {
+    use plotters::prelude::*;
+    let pts = curves
+        .iter()
+        .flat_map(|(_, s)| s.iter())
+        .filter(|s| s.rel_mse > 0.0 && s.seconds > 0.0);
+    let (mut t0, mut t1, mut e0, mut e1) = (f64::MAX, 0.0f64, f64::MAX, 0.0f64);
+    for s in pts {
+        t0 = t0.min(s.seconds);
+        t1 = t1.max(s.seconds);
+        e0 = e0.min(s.rel_mse);
+        e1 = e1.max(s.rel_mse);
+    }
+    if t1 <= 0.0 {
+        return Ok(());
+    }
+    let root = SVGBackend::new(path, (800, 520)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(
+            (t0 * 0.8..t1 * 1.25).log_scale(),
+            (e0 * 0.8..e1 * 1.25).log_scale(),
+        )
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc("seconds")
+        .y_desc("relMSE")
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (i, (label, steps)) in curves.iter().enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        let line: Vec<(f64, f64)> = steps
+            .iter()
+            .filter(|s| s.rel_mse > 0.0)
+            .map(|s| (s.seconds, s.rel_mse))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(line.clone(), color.stroke_width(2)))
+            .map_err(|e| e.to_string())?
+            .label(label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+        chart
+            .draw_series(line.into_iter().map(|p| Circle::new(p, 3, color.filled())))
+            .map_err(|e| e.to_string())?;
+    }
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.9))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    root.present().map_err(|e| e.to_string())
+}
+
 pub fn to_csv(steps: &[Step]) -> String {
     let mut s = String::from("spp,seconds,mse,relmse,efficiency\n");
     for st in steps {

@@ -53,6 +53,13 @@ struct ConvergeArgs {
     /// Random numbers of the measured renders (the reference always uses independent ones).
     #[arg(long, value_enum)]
     sampler: Option<wavepath::sampling::SamplerKind>,
+    /// Compare settings on one plot: KEY=V1,V2,... (sampler, light_strategy, env_sampling,
+    /// rr_start_depth, max_depth, wave_size, threads).
+    #[arg(long)]
+    sweep: Option<String>,
+    /// Error-vs-time plot (log-log SVG), one curve per setting.
+    #[arg(long)]
+    plot: Option<PathBuf>,
     #[arg(long)]
     csv: Option<PathBuf>,
     #[arg(long)]
@@ -292,14 +299,43 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
         sampler: a.sampler,
         ..o
     };
-    let steps = match wavepath::converge::run(&a.scene, &o, &reference, a.start_spp, a.max_spp, 1) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
+    let settings = match &a.sweep {
+        Some(spec) => match wavepath::converge::sweep(spec, &o) {
+            Ok(v) => v,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::FAILURE;
+            }
+        },
+        None => vec![("default".to_string(), o.clone())],
+    };
+    let mut curves = Vec::new();
+    for (label, o) in &settings {
+        match wavepath::converge::run(&a.scene, o, &reference, a.start_spp, a.max_spp, 1) {
+            Ok(steps) => curves.push((label.clone(), steps)),
+            Err(e) => {
+                eprintln!("error: {label}: {e}");
+                return ExitCode::FAILURE;
+            }
+        }
+    }
+    let mut table = String::from("setting,spp,seconds,mse,relmse,efficiency\n");
+    for (label, steps) in &curves {
+        for line in wavepath::converge::to_csv(steps).lines().skip(1) {
+            table += &format!("{label},{line}\n");
+        }
+    }
+    print!("{table}");
+    if let Some(p) = &a.plot {
+        let title = format!("{}: relMSE against time", a.scene.display());
+        if let Err(e) = wavepath::converge::plot_svg(&curves, &title, p) {
+            eprintln!("error: plot: {e}");
             return ExitCode::FAILURE;
         }
-    };
-    print!("{}", wavepath::converge::to_csv(&steps));
+        eprintln!("wrote {}", p.display());
+    }
+    let steps = curves.last().map(|c| c.1.clone()).unwrap_or_default();
+    // The slope below is of the last setting's curve.
     let pts: Vec<(f64, f64)> = steps.iter().map(|s| (s.spp as f64, s.mse)).collect();
     if pts.len() > 1 {
         eprintln!(
@@ -308,7 +344,7 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
         );
     }
     if let Some(p) = &a.csv {
-        if let Err(e) = std::fs::write(p, wavepath::converge::to_csv(&steps)) {
+        if let Err(e) = std::fs::write(p, &table) {
             eprintln!("error: cannot write '{}': {e}", p.display());
             return ExitCode::FAILURE;
         }
@@ -316,7 +352,7 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
     if let Some(p) = &a.json {
         if let Err(e) = std::fs::write(
             p,
-            serde_json::to_string_pretty(&steps).expect("steps serialise"),
+            serde_json::to_string_pretty(&curves).expect("steps serialise"),
         ) {
             eprintln!("error: cannot write '{}': {e}", p.display());
             return ExitCode::FAILURE;
