@@ -3,7 +3,7 @@
 
 use glam::{Vec2, Vec3A};
 use wavepath::materials::specular::{fresnel_dielectric, sample_dielectric, sample_mirror};
-use wavepath::materials::{Bsdf, MetallicRoughness};
+use wavepath::materials::MetallicRoughness;
 use wavepath::sampling::chi2::{chi2_test_sphere, sidak_alpha};
 use wavepath::sampling::rng::mix64;
 

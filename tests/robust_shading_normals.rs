@@ -1,7 +1,6 @@
 //! Shading normals far from the geometric ones, and flipped ones: no NaN, no black speckles, no
 //! energy gain (furnace), no light through a wall.
 
-use std::path::Path;
 use wavepath::{parse_scene, render, Overrides, RenderOptions};
 
 /// An icosahedron (20 faces) with vertex normals = position (smooth, up to 37 degrees from the
