@@ -1,6 +1,8 @@
 //! Environment light: chi-square of the alias-table direction sampling against its pdf, the
 //! irradiance a map delivers to a plane, and what importance sampling buys on a sun.
 
+mod common;
+
 use glam::{Vec2, Vec3A};
 use std::path::Path;
 use wavepath::sampling::chi2::{chi2_test_sphere, sidak_alpha};
@@ -85,24 +87,7 @@ fn alias_sampling_passes_chi2_on_sun_smooth_and_pole_maps() {
     }
 }
 
-/// Irradiance on an upward plane from a piecewise-constant map: per texel, L x the exact integral
-/// of cos(theta) over it, dphi x (sin^2 theta1 - sin^2 theta0) / 2, for rows above the horizon.
-fn plane_irradiance(m: &EnvMap) -> f64 {
-    let (w, h) = (m.width as usize, m.height as usize);
-    let mut e = 0.0;
-    for r in 0..h / 2 {
-        let (t0, t1) = (
-            std::f64::consts::PI * r as f64 / h as f64,
-            std::f64::consts::PI * (r + 1) as f64 / h as f64,
-        );
-        let band =
-            (t1.sin().powi(2) - t0.sin().powi(2)) * 0.5 * 2.0 * std::f64::consts::PI / w as f64;
-        for c in 0..w {
-            e += m.texels[r * w + c].y as f64 * band;
-        }
-    }
-    e
-}
+use common::plane_irradiance;
 
 #[test]
 fn irradiance_on_a_plane_matches_the_integrated_map() {

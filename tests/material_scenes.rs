@@ -1,6 +1,8 @@
 //! Materials in whole renders: MIS is unbiased and beats either strategy alone, glass and mirrors
 //! conserve energy, textures and MTL keys map as documented, shading normals never add energy.
 
+mod common;
+
 use std::path::Path;
 use wavepath::film::Film;
 use wavepath::materials::{Material, MaterialKind};
@@ -15,19 +17,7 @@ fn rendered(src: &str, o: Overrides) -> Film {
     render(&scene(src, &o), &RenderOptions::default()).film
 }
 
-/// Mean of the green channel over the image and its standard error (from per-pixel sample
-/// variances; one channel, so no covariance between channels is needed).
-fn mean_se(f: &Film) -> (f64, f64) {
-    let n = f.pixels.len() as f64;
-    let m: f64 = f.pixels.iter().map(|p| p.mean()[1]).sum::<f64>() / n;
-    let v: f64 = f
-        .pixels
-        .iter()
-        .map(|p| p.variance_of_mean()[1])
-        .sum::<f64>()
-        / (n * n);
-    (m, v.sqrt())
-}
+use common::green_mean_se as mean_se;
 
 fn rel_mse(f: &Film, reference: &Film) -> f64 {
     let mut s = 0.0;

@@ -2,6 +2,8 @@
 //! offset spawned origins never re-hit their own triangle, and no ray escapes a closed mesh through
 //! its vertices or edges.
 
+mod common;
+
 use glam::{Vec2, Vec3A};
 use wavepath::bvh::{Accel, BvhPrimitive};
 use wavepath::geometry::{intersect_triangle, triangle_surface, ShearedRay};
@@ -119,46 +121,12 @@ fn grazing_rays_hit_a_plane_and_leave_it_cleanly() {
 
 /// An icosphere of radius 1 subdivided `levels` times (closed, shared vertices).
 pub fn icosphere(levels: u32) -> (Vec<Vec3A>, Vec<[u32; 3]>) {
-    let t = (1.0 + 5f32.sqrt()) / 2.0;
-    let mut v: Vec<Vec3A> = [
-        (-1.0, t, 0.0),
-        (1.0, t, 0.0),
-        (-1.0, -t, 0.0),
-        (1.0, -t, 0.0),
-        (0.0, -1.0, t),
-        (0.0, 1.0, t),
-        (0.0, -1.0, -t),
-        (0.0, 1.0, -t),
-        (t, 0.0, -1.0),
-        (t, 0.0, 1.0),
-        (-t, 0.0, -1.0),
-        (-t, 0.0, 1.0),
-    ]
-    .iter()
-    .map(|&(x, y, z)| Vec3A::new(x, y, z).normalize())
-    .collect();
-    let mut f: Vec<[u32; 3]> = vec![
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
+    let (v0, f0) = common::icosahedron();
+    let mut v: Vec<Vec3A> = v0
+        .iter()
+        .map(|p| Vec3A::new(p[0] as f32, p[1] as f32, p[2] as f32).normalize())
+        .collect();
+    let mut f = f0;
     for _ in 0..levels {
         let mut mid = std::collections::HashMap::new();
         let mut midpoint = |a: u32, b: u32, v: &mut Vec<Vec3A>| {

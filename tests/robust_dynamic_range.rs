@@ -2,6 +2,8 @@
 //! sun of radiance 1e5. All output is finite, and the light reaching a white diffuse plane matches
 //! the analytic irradiance.
 
+mod common;
+
 use std::path::Path;
 use wavepath::scene::Environment;
 use wavepath::{parse_scene, render, Overrides, RenderOptions};
@@ -110,17 +112,7 @@ width = 1024
     let Some(Environment::Map(m)) = &scene.environment else {
         panic!()
     };
-    let (w, h) = (m.width as usize, m.height as usize);
-    let mut e = 0.0;
-    for r in 0..h / 2 {
-        let (t0, t1) = (
-            std::f64::consts::PI * r as f64 / h as f64,
-            std::f64::consts::PI * (r + 1) as f64 / h as f64,
-        );
-        let band =
-            (t1.sin().powi(2) - t0.sin().powi(2)) * 0.5 * 2.0 * std::f64::consts::PI / w as f64;
-        e += (0..w).map(|c| m.texels[r * w + c].y as f64).sum::<f64>() * band;
-    }
+    let e = common::plane_irradiance(m);
     let expect = e / std::f64::consts::PI;
     let (mean, se, nonfinite) = plane_radiance(&src);
     println!("sun 1e5: plane radiance {mean} (se {se:.1e}) vs {expect}");

@@ -1,51 +1,17 @@
 //! Shading normals far from the geometric ones, and flipped ones: no NaN, no black speckles, no
 //! energy gain (furnace), no light through a wall.
 
+mod common;
+
 use wavepath::{parse_scene, render, Overrides, RenderOptions};
 
 /// An icosahedron (20 faces) with vertex normals = position (smooth, up to 37 degrees from the
 /// faces), optionally flipped inward.
 fn low_poly_sphere(flip: bool) -> String {
-    let t = (1.0 + 5f64.sqrt()) / 2.0;
-    let v = [
-        (-1.0, t, 0.0),
-        (1.0, t, 0.0),
-        (-1.0, -t, 0.0),
-        (1.0, -t, 0.0),
-        (0.0, -1.0, t),
-        (0.0, 1.0, t),
-        (0.0, -1.0, -t),
-        (0.0, 1.0, -t),
-        (t, 0.0, -1.0),
-        (t, 0.0, 1.0),
-        (-t, 0.0, -1.0),
-        (-t, 0.0, 1.0),
-    ];
-    let f = [
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
+    let (v, f) = common::icosahedron();
     let s = if flip { -1.0 } else { 1.0 };
     let mut obj = String::new();
-    for (x, y, z) in v {
+    for [x, y, z] in v {
         let n = (x * x + y * y + z * z as f64).sqrt();
         obj += &format!("v {} {} {}\n", x / n, y / n, z / n);
         obj += &format!("vn {} {} {}\n", s * x / n, s * y / n, s * z / n);
