@@ -20,7 +20,7 @@ md="$out/README.md"
 } > "$md"
 for scene in cornell-box cornell-spheres sun-sky; do
   echo -e "\n## $scene\n" >> "$md"
-  for sweep in sampler=independent,sobol light_strategy=mis,light-only,bsdf-only env_sampling=alias,uniform max_depth=1,3,7; do
+  for sweep in sampler=independent,sobol light_strategy=mis,light-only,bsdf-only env_sampling=alias,uniform max_depth=1,3,7 rr_survival=throughput,0.8,0.5 clamp=none,10,1; do
     key=${sweep%%=*}
     if [ "$key" = env_sampling ] && [ "$scene" != sun-sky ]; then continue; fi
     csv="$out/$scene-$key.csv"

@@ -89,7 +89,8 @@ pub fn log_log_slope(points: &[(f64, f64)]) -> f64 {
 }
 
 /// One setting to sweep: `key=v1,v2,...` with key one of sampler, light_strategy, env_sampling,
-/// rr_start_depth, max_depth, wave_size, threads. Returns (label, overrides) per value.
+/// rr_start_depth, rr_survival (a probability or `throughput`), clamp (a luminance or `none`),
+/// max_depth, wave_size, threads. Returns (label, overrides) per value.
 pub fn sweep(spec: &str, base: &Overrides) -> Result<Vec<(String, Overrides)>, String> {
     use clap::ValueEnum;
     let (key, values) = spec
@@ -107,7 +108,9 @@ pub fn sweep(spec: &str, base: &Overrides) -> Result<Vec<(String, Overrides)>, S
             "max_depth" => o.max_depth = Some(v.parse().map_err(|e| bad(format!("{e}")))?),
             "wave_size" => o.wave_size = Some(v.parse().map_err(|e| bad(format!("{e}")))?),
             "threads" => o.threads = Some(v.parse().map_err(|e| bad(format!("{e}")))?),
-            k => return Err(format!("--sweep: unknown setting '{k}' (sampler, light_strategy, env_sampling, rr_start_depth, max_depth, wave_size, threads)")),
+            "rr_survival" => o.rr_survival = Some(if v == "throughput" { None } else { Some(v.parse().map_err(|e| bad(format!("{e}")))?) }),
+            "clamp" => o.clamp = if v == "none" { None } else { Some(v.parse().map_err(|e| bad(format!("{e}")))?) },
+            k => return Err(format!("--sweep: unknown setting '{k}' (sampler, light_strategy, env_sampling, rr_start_depth, rr_survival, clamp, max_depth, wave_size, threads)")),
         }
         out.push((format!("{}={v}", key.trim()), o));
     }

@@ -100,6 +100,19 @@ pub fn accumulate_wave(pixels: &mut [FilmPixel], radiance: &[[f32; 3]]) {
     }
 }
 
+/// Scales a sample down so its luminance is at most `c` (radiance clamping: removes fireflies at the
+/// price of bias). Non-finite samples pass through to be counted.
+#[inline(always)]
+pub fn clamp_luminance(l: [f32; 3], c: f32) -> [f32; 3] {
+    let lum = 0.2126 * l[0] + 0.7152 * l[1] + 0.0722 * l[2];
+    if lum > c && lum.is_finite() {
+        let s = c / lum;
+        [l[0] * s, l[1] * s, l[2] * s]
+    } else {
+        l
+    }
+}
+
 /// Adds one sample; a non-finite one is counted and contributes zero.
 #[inline(always)]
 pub fn accumulate_sample(px: &mut FilmPixel, l: &[f32; 3]) {

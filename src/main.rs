@@ -156,6 +156,12 @@ struct RenderArgs {
     /// Render without the scene's environment / background.
     #[arg(long)]
     no_environment: bool,
+    /// Fixed Russian-roulette survival probability (default: the throughput rule).
+    #[arg(long)]
+    rr_survival: Option<f32>,
+    /// Clamp each sample's luminance (biased: trades fireflies for energy).
+    #[arg(long)]
+    clamp: Option<f32>,
     /// Random numbers: independent, or Owen-scrambled Sobol.
     #[arg(long, value_enum)]
     sampler: Option<wavepath::sampling::SamplerKind>,
@@ -498,6 +504,8 @@ fn run_render(a: RenderArgs) -> ExitCode {
         split_by_material: a.no_material_split.then_some(false),
         env_sampling: a.env_sampling,
         sampler: a.sampler,
+        rr_survival: a.rr_survival.map(Some),
+        clamp: a.clamp,
         no_area_lights: a.no_area_lights,
         no_environment: a.no_environment,
     };

@@ -57,7 +57,14 @@ pub fn render_chunk(
             if !r.alive {
                 break;
             }
-            match russian_roulette(path.beta, path.eta_scale, key, depth, plan.rr_start_depth) {
+            match russian_roulette(
+                path.beta,
+                path.eta_scale,
+                key,
+                depth,
+                plan.rr_start_depth,
+                plan.rr_survival,
+            ) {
                 Some(b) => path.beta = b,
                 None => {
                     kills += 1;
@@ -65,6 +72,9 @@ pub fn render_chunk(
                 }
             }
             depth += 1;
+        }
+        if let Some(c) = plan.clamp {
+            radiance = crate::film::clamp_luminance(radiance, c);
         }
         accumulate_sample(px, &radiance);
     }

@@ -115,3 +115,64 @@ fn sobol_has_lower_error_than_independent_numbers_at_equal_spp() {
         );
     }
 }
+
+#[test]
+fn fixed_roulette_survival_is_unbiased_and_clamping_is_bounded() {
+    // The closed emitting sphere without a depth limit shows 2 (a = 0.5, Le = 1) under either
+    // roulette rule (5 standard errors); clamping each sample's luminance at 1 caps every pixel
+    // at 1 and so loses energy (the bias the accuracy report shows).
+    let src = "[camera]\nposition = [0, 0, 0]\nlook_at = [0, 0, 1]\nfov = 60\nresolution = [32, 32]\n\
+               [render]\nspp = 64\nmax_depth = -1\nrr_start_depth = 1\nseed = 9\n\
+               [materials.g]\ntype = \"diffuse\"\nalbedo = [0.5, 0.5, 0.5]\n\
+               [[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"g\"\nemission = [1, 1, 1]\ntwo_sided = true\n";
+    for survival in [Some(0.8f32), Some(0.5)] {
+        let o = Overrides {
+            rr_survival: Some(survival),
+            ..Default::default()
+        };
+        let s = parse_scene(src, "rr.toml", Path::new("."), &o).unwrap();
+        let f = render(&s, &RenderOptions::default()).film;
+        let n = f.pixels.len() as f64;
+        let m = f.pixels.iter().map(|p| p.mean()[1]).sum::<f64>() / n;
+        let se = (f
+            .pixels
+            .iter()
+            .map(|p| p.variance_of_mean()[1])
+            .sum::<f64>()
+            / (n * n))
+            .sqrt();
+        println!("rr_survival {survival:?}: mean {m} (se {se:.1e})");
+        assert!((m - 2.0).abs() < 5.0 * se, "rr_survival {survival:?}: {m}");
+    }
+    let o = Overrides {
+        clamp: Some(1.0),
+        ..Default::default()
+    };
+    let s = parse_scene(src, "clamp.toml", Path::new("."), &o).unwrap();
+    let f = render(&s, &RenderOptions::default()).film;
+    assert!(f.pixels.iter().all(|p| p.mean()[1] <= 1.0 + 1e-6));
+    let bad = parse_scene(
+        src,
+        "clamp.toml",
+        Path::new("."),
+        &Overrides {
+            clamp: Some(-1.0),
+            ..Default::default()
+        },
+    )
+    .unwrap_err()
+    .0;
+    assert!(bad.contains("clamp"), "{bad}");
+    let bad = parse_scene(
+        src,
+        "rr.toml",
+        Path::new("."),
+        &Overrides {
+            rr_survival: Some(Some(1.5)),
+            ..Default::default()
+        },
+    )
+    .unwrap_err()
+    .0;
+    assert!(bad.contains("rr_survival"), "{bad}");
+}

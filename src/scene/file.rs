@@ -52,6 +52,10 @@ struct RenderSection {
     max_depth: Option<i64>,
     seed: Option<u64>,
     rr_start_depth: Option<u32>,
+    /// Fixed survival probability for Russian roulette (default: the throughput rule).
+    rr_survival: Option<f64>,
+    /// Luminance clamp per sample (default: none).
+    clamp: Option<f64>,
     wave_size: Option<usize>,
 }
 
@@ -216,6 +220,9 @@ pub struct Overrides {
     pub split_by_material: Option<bool>,
     pub env_sampling: Option<super::EnvSampling>,
     pub sampler: Option<crate::sampling::SamplerKind>,
+    /// `Some(None)` switches a file's fixed survival back to the throughput rule.
+    pub rr_survival: Option<Option<f32>>,
+    pub clamp: Option<f32>,
     /// Drop every emitter's emission (the lab's "environment only" experiments).
     pub no_area_lights: bool,
     /// Drop the environment / background.
@@ -374,6 +381,12 @@ pub fn parse_scene(
     if let Some(v) = r.rr_start_depth {
         s.rr_start_depth = v;
     }
+    if let Some(v) = r.rr_survival {
+        s.rr_survival = Some(v as f32);
+    }
+    if let Some(v) = r.clamp {
+        s.clamp = Some(v as f32);
+    }
     if let Some(v) = r.wave_size {
         s.wave_size = v;
     }
@@ -392,6 +405,8 @@ pub fn parse_scene(
     s.split_by_material = o.split_by_material.unwrap_or(s.split_by_material);
     s.env_sampling = o.env_sampling.unwrap_or(s.env_sampling);
     s.sampler = o.sampler.unwrap_or(s.sampler);
+    s.rr_survival = o.rr_survival.unwrap_or(s.rr_survival);
+    s.clamp = o.clamp.or(s.clamp);
     s.validate()
         .map_err(|e| SceneError(format!("{name}: {e}")))?;
 

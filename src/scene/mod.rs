@@ -31,6 +31,10 @@ pub struct RenderSettings {
     pub max_depth: Option<u32>,
     /// First depth at which Russian roulette may end a path.
     pub rr_start_depth: u32,
+    /// Fixed Russian-roulette survival probability in (0, 1]; `None` = the throughput rule.
+    pub rr_survival: Option<f32>,
+    /// Luminance clamp per sample (> 0); `None` = no clamping.
+    pub clamp: Option<f32>,
     pub seed: u64,
     /// Paths per wave (per worker task).
     pub wave_size: usize,
@@ -64,6 +68,8 @@ impl Default for RenderSettings {
             spp: 16,
             max_depth: Some(7),
             rr_start_depth: 5,
+            rr_survival: None,
+            clamp: None,
             seed: 0,
             wave_size: 4096,
             threads: 0,
@@ -107,6 +113,16 @@ impl RenderSettings {
                 return Err(format!(
                     "max_depth {d} exceeds the limit {DEPTH_HARD_LIMIT} (use -1 for unlimited)"
                 ));
+            }
+        }
+        if let Some(p) = self.rr_survival {
+            if !(p > 0.0 && p <= 1.0) {
+                return Err(format!("rr_survival {p} must be in (0, 1]"));
+            }
+        }
+        if let Some(c) = self.clamp {
+            if !(c > 0.0 && c.is_finite()) {
+                return Err(format!("clamp {c} must be a finite number > 0"));
             }
         }
         if self.wave_size == 0 || self.wave_size > (1 << 24) {

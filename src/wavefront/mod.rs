@@ -28,6 +28,10 @@ pub struct RenderPlan {
     pub env_sampling: crate::scene::EnvSampling,
     pub max_depth: u32,
     pub rr_start_depth: u32,
+    /// A fixed Russian-roulette survival probability instead of the throughput rule.
+    pub rr_survival: Option<f32>,
+    /// Clamp each sample's luminance to this (biased; off by default).
+    pub clamp: Option<f32>,
     pub seed: u64,
     pub sampler: crate::sampling::SamplerKind,
     /// How light sampling and BSDF-sampled emitter hits combine.
@@ -44,6 +48,8 @@ impl RenderPlan {
             env_sampling: scene.settings.env_sampling,
             max_depth: scene.settings.depth_limit(),
             rr_start_depth: scene.settings.rr_start_depth,
+            rr_survival: scene.settings.rr_survival,
+            clamp: scene.settings.clamp,
             seed: scene.settings.seed,
             sampler: scene.settings.sampler,
             light_strategy: scene.settings.light_strategy,
@@ -171,10 +177,16 @@ pub fn render_wave(
                 paths,
                 depth,
                 plan.rr_start_depth,
+                plan.rr_survival,
                 &mut stats.roulette_kills
             )
         );
         depth += 1;
+    }
+    if let Some(c) = plan.clamp {
+        radiance
+            .iter_mut()
+            .for_each(|l| *l = crate::film::clamp_luminance(*l, c));
     }
     timed!(stats, Stage::Film, accumulate_wave(film, radiance));
 }

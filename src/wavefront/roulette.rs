@@ -22,11 +22,17 @@ pub fn russian_roulette(
     key: u64,
     depth: u32,
     rr_start_depth: u32,
+    fixed_survival: Option<f32>,
 ) -> Option<Vec3A> {
     if depth + 1 < rr_start_depth {
         return Some(beta);
     }
-    let mut q = (beta * eta_scale).max_element().min(1.0);
+    // The survival rule: the throughput's largest component (pbrt), or a fixed probability (the
+    // original assignment's students used 0.8 or 0.5).
+    let mut q = match fixed_survival {
+        Some(p) => p,
+        None => (beta * eta_scale).max_element().min(1.0),
+    };
     if depth >= RR_CAP_DEPTH {
         q = q.min(RR_MAX_SURVIVAL);
     }
@@ -44,6 +50,7 @@ pub fn roulette_and_compact(
     paths: &mut PathQueue,
     depth: u32,
     rr_start_depth: u32,
+    fixed_survival: Option<f32>,
     kills: &mut u64,
 ) -> usize {
     if depth + 1 >= rr_start_depth {
@@ -58,6 +65,7 @@ pub fn roulette_and_compact(
                 paths.key[i],
                 depth,
                 rr_start_depth,
+                fixed_survival,
             ) {
                 Some(b) => {
                     paths.beta_r[i] = b.x;
