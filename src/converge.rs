@@ -6,6 +6,7 @@
 use crate::metrics::{errors, Errors};
 use crate::render::{render, RenderOptions};
 use crate::scene::file::{load_scene, Overrides};
+use crate::scene::Scene;
 use serde::Serialize;
 use std::path::Path;
 
@@ -26,13 +27,17 @@ pub fn render_image(
     spp: u32,
     seed: u64,
 ) -> Result<(Vec<[f32; 3]>, f64), String> {
-    let o = Overrides {
-        spp: Some(spp),
-        seed: Some(seed),
-        ..o.clone()
-    };
-    let s = load_scene(scene, &o).map_err(|e| e.0)?;
-    let out = render(&s, &RenderOptions::default());
+    let mut s = load_scene(scene, o).map_err(|e| e.0)?;
+    render_loaded(&mut s, spp, seed)
+}
+
+/// Renders an already loaded scene at `spp` with `seed` (only the settings change between steps,
+/// so the scene file, meshes, maps and BVH are loaded once).
+fn render_loaded(s: &mut Scene, spp: u32, seed: u64) -> Result<(Vec<[f32; 3]>, f64), String> {
+    s.settings.spp = spp;
+    s.settings.seed = seed;
+    s.settings.validate()?;
+    let out = render(s, &RenderOptions::default());
     if let Some(e) = out.error {
         return Err(e);
     }
@@ -48,11 +53,12 @@ pub fn run(
     max: u32,
     seed: u64,
 ) -> Result<Vec<Step>, String> {
+    let mut loaded = load_scene(scene, o).map_err(|e| e.0)?;
     let mut steps = Vec::new();
     let mut spp = start.max(1);
     let mut k = 0u64;
     while spp <= max {
-        let (img, seconds) = render_image(scene, o, spp, seed.wrapping_add(k))?;
+        let (img, seconds) = render_loaded(&mut loaded, spp, seed.wrapping_add(k))?;
         if img.len() != reference.len() {
             return Err(format!(
                 "the reference has {} pixels, the render {}",

@@ -1,6 +1,8 @@
 //! Convergence: with independent random numbers the Cornell box's MSE against a converged
 //! reference falls as 1/spp, and max_depth leaves exactly its analytic truncation bias.
 
+mod common;
+
 use std::path::Path;
 use wavepath::converge::{log_log_slope, render_image, run};
 use wavepath::{parse_scene, render, Overrides, RenderOptions};
@@ -54,15 +56,7 @@ fn max_depth_bias_is_the_analytic_truncation_error() {
         )
         .unwrap();
         let f = render(&s, &RenderOptions::default()).film;
-        let n = f.pixels.len() as f64;
-        let m = f.pixels.iter().map(|p| p.mean()[1]).sum::<f64>() / n;
-        let v = f
-            .pixels
-            .iter()
-            .map(|p| p.variance_of_mean()[1])
-            .sum::<f64>()
-            / (n * n);
-        (m, v.sqrt())
+        common::green_mean_se(&f)
     };
     let (unlimited, se_u) = mean_se(-1);
     for d in [1, 2, 4] {
@@ -132,15 +126,7 @@ fn fixed_roulette_survival_is_unbiased_and_clamping_is_bounded() {
         };
         let s = parse_scene(src, "rr.toml", Path::new("."), &o).unwrap();
         let f = render(&s, &RenderOptions::default()).film;
-        let n = f.pixels.len() as f64;
-        let m = f.pixels.iter().map(|p| p.mean()[1]).sum::<f64>() / n;
-        let se = (f
-            .pixels
-            .iter()
-            .map(|p| p.variance_of_mean()[1])
-            .sum::<f64>()
-            / (n * n))
-            .sqrt();
+        let (m, se) = common::green_mean_se(&f);
         println!("rr_survival {survival:?}: mean {m} (se {se:.1e})");
         assert!((m - 2.0).abs() < 5.0 * se, "rr_survival {survival:?}: {m}");
     }

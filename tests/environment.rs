@@ -151,15 +151,7 @@ material = "white"
     };
     let expected = plane_irradiance(m) / std::f64::consts::PI;
     let film = render(&scene, &RenderOptions::default()).film;
-    let n = film.pixels.len() as f64;
-    let mean: f64 = film.pixels.iter().map(|p| p.mean()[1]).sum::<f64>() / n;
-    let se = (film
-        .pixels
-        .iter()
-        .map(|p| p.variance_of_mean()[1])
-        .sum::<f64>()
-        / (n * n))
-        .sqrt();
+    let (mean, se) = common::green_mean_se(&film);
     println!("plane radiance {mean} (se {se}) vs E/pi {expected}");
     assert!(se < 0.002 * expected);
     assert!(

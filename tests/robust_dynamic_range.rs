@@ -11,15 +11,7 @@ use wavepath::{parse_scene, render, Overrides, RenderOptions};
 fn plane_radiance(src: &str) -> (f64, f64, u64) {
     let scene = parse_scene(src, "range.toml", Path::new("."), &Overrides::default()).unwrap();
     let film = render(&scene, &RenderOptions::default()).film;
-    let n = film.pixels.len() as f64;
-    let mean = film.pixels.iter().map(|p| p.mean()[1]).sum::<f64>() / n;
-    let se = (film
-        .pixels
-        .iter()
-        .map(|p| p.variance_of_mean()[1])
-        .sum::<f64>()
-        / (n * n))
-        .sqrt();
+    let (mean, se) = common::green_mean_se(&film);
     assert!(film
         .pixels
         .iter()

@@ -60,6 +60,31 @@ const DEAD: VertexResult = VertexResult {
     failed_sample: false,
 };
 
+/// Evaluates `$body` with the type `$B` bound to the BSDF of material kind `$kind`: the one place
+/// that maps kinds to kernels (the megakernel's per-path dispatch and the grouped stage use it).
+macro_rules! with_bsdf {
+    ($kind:expr, $B:ident => $body:expr) => {
+        match $kind {
+            MaterialKind::Diffuse => {
+                type $B = DiffuseBsdf;
+                $body
+            }
+            MaterialKind::MetallicRoughness => {
+                type $B = MetallicRoughness;
+                $body
+            }
+            MaterialKind::Mirror => {
+                type $B = MirrorBsdf;
+                $body
+            }
+            MaterialKind::Dielectric => {
+                type $B = DielectricBsdf;
+                $body
+            }
+        }
+    };
+}
+
 /// Builds a kind's BSDF at a hit. `front`: the ray arrived on the side the geometric normal faces.
 pub trait FromHit: Bsdf {
     fn from_hit(scene: &Scene, m: &Material, hit: &Hit, front: bool) -> Self;
@@ -311,20 +336,7 @@ pub fn shade_vertex(
     let Some(hit) = hit else {
         return shade_miss(scene, plan, path, radiance);
     };
-    match scene.prim_kind(hit.prim) {
-        MaterialKind::Diffuse => {
-            shade_surface::<DiffuseBsdf>(scene, plan, depth, path, hit, radiance)
-        }
-        MaterialKind::MetallicRoughness => {
-            shade_surface::<MetallicRoughness>(scene, plan, depth, path, hit, radiance)
-        }
-        MaterialKind::Mirror => {
-            shade_surface::<MirrorBsdf>(scene, plan, depth, path, hit, radiance)
-        }
-        MaterialKind::Dielectric => {
-            shade_surface::<DielectricBsdf>(scene, plan, depth, path, hit, radiance)
-        }
-    }
+    with_bsdf!(scene.prim_kind(hit.prim), B => shade_surface::<B>(scene, plan, depth, path, hit, radiance))
 }
 
 #[inline(always)]
@@ -484,52 +496,17 @@ pub fn shade_hits(
         if idx.is_empty() {
             continue;
         }
-        match kind {
-            MaterialKind::Diffuse => shade_group::<DiffuseBsdf>(
-                scene,
-                plan,
-                depth,
-                idx,
-                paths,
-                hits,
-                radiance,
-                shadows,
-                failed_samples,
-            ),
-            MaterialKind::MetallicRoughness => shade_group::<MetallicRoughness>(
-                scene,
-                plan,
-                depth,
-                idx,
-                paths,
-                hits,
-                radiance,
-                shadows,
-                failed_samples,
-            ),
-            MaterialKind::Mirror => shade_group::<MirrorBsdf>(
-                scene,
-                plan,
-                depth,
-                idx,
-                paths,
-                hits,
-                radiance,
-                shadows,
-                failed_samples,
-            ),
-            MaterialKind::Dielectric => shade_group::<DielectricBsdf>(
-                scene,
-                plan,
-                depth,
-                idx,
-                paths,
-                hits,
-                radiance,
-                shadows,
-                failed_samples,
-            ),
-        }
+        with_bsdf!(kind, B => shade_group::<B>(
+            scene,
+            plan,
+            depth,
+            idx,
+            paths,
+            hits,
+            radiance,
+            shadows,
+            failed_samples,
+        ));
     }
 }
 
