@@ -166,7 +166,7 @@ fn stages(c: &mut Criterion) {
                 },
                 |q| {
                     let mut kills = 0;
-                    roulette::roulette_and_compact(q, 5, 5, &mut kills)
+                    roulette::roulette_and_compact(q, 5, 5, None, &mut kills)
                 },
                 BatchSize::SmallInput,
             )

@@ -43,7 +43,6 @@ pub struct RenderOutput {
     pub error: Option<String>,
     /// Queue bytes of one worker's workspace.
     pub queue_bytes_per_worker: usize,
-    pub workers: usize,
 }
 
 impl RenderOutput {
@@ -168,6 +167,5 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> RenderOutput {
         threads,
         error,
         queue_bytes_per_worker,
-        workers: ws.len(),
     }
 }

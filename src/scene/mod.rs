@@ -433,7 +433,6 @@ impl SceneBuilder {
                 dropped_after_rounding += 1;
                 continue;
             }
-            let id = tri_verts.len() as u32;
             let n_face = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
             tri_verts.push(v);
             tri_normals.push(self.tri_normals[i].unwrap_or([n_face; 3]));
@@ -446,7 +445,6 @@ impl SceneBuilder {
                 EmitterShape::Triangle(v),
                 self.tri_emission[i],
             ));
-            let _ = id;
         }
         if dropped_after_rounding > 0 {
             self.warnings.push(format!(
@@ -542,7 +540,6 @@ impl SceneBuilder {
         );
         Ok(Scene {
             camera: cam,
-            camera_desc: camera,
             settings,
             materials: self.materials,
             tri_verts,
@@ -618,7 +615,6 @@ pub const NO_EMITTER: u32 = u32::MAX;
 
 pub struct Scene {
     pub camera: Camera,
-    pub camera_desc: CameraDesc,
     pub settings: RenderSettings,
     pub materials: Vec<Material>,
     /// Triangle vertices and vertex normals in the normalised frame; primitive id = index.
