@@ -112,28 +112,58 @@ impl PathQueue {
         self.alive.push(true);
     }
 
+    /// The first `len()` entries of every column as slices of one common length, so loops over
+    /// `0..len()` index them without bounds checks.
+    #[inline(always)]
+    pub fn columns(&mut self) -> PathColumns<'_> {
+        let n = self.len();
+        PathColumns {
+            slot: &self.slot[..n],
+            key: &self.key[..n],
+            origin_x: &mut self.origin_x[..n],
+            origin_y: &mut self.origin_y[..n],
+            origin_z: &mut self.origin_z[..n],
+            dir_x: &mut self.dir_x[..n],
+            dir_y: &mut self.dir_y[..n],
+            dir_z: &mut self.dir_z[..n],
+            beta_r: &mut self.beta_r[..n],
+            beta_g: &mut self.beta_g[..n],
+            beta_b: &mut self.beta_b[..n],
+            eta_scale: &mut self.eta_scale[..n],
+            prev_pdf: &mut self.prev_pdf[..n],
+            alive: &mut self.alive[..n],
+        }
+    }
+
     /// Drops every path whose `alive` flag is false, keeping the survivors' order; returns the
     /// number kept. In place: the write index never passes the read index.
     pub fn compact(&mut self) -> usize {
         let n = self.len();
+        let (slot, key) = (&mut self.slot[..n], &mut self.key[..n]);
+        let mut c = [
+            &mut self.origin_x[..n],
+            &mut self.origin_y[..n],
+            &mut self.origin_z[..n],
+            &mut self.dir_x[..n],
+            &mut self.dir_y[..n],
+            &mut self.dir_z[..n],
+            &mut self.beta_r[..n],
+            &mut self.beta_g[..n],
+            &mut self.beta_b[..n],
+            &mut self.eta_scale[..n],
+            &mut self.prev_pdf[..n],
+        ];
+        let alive = &mut self.alive[..n];
         let mut w = 0;
         for r in 0..n {
-            if self.alive[r] {
+            if alive[r] {
                 if w != r {
-                    self.slot[w] = self.slot[r];
-                    self.key[w] = self.key[r];
-                    self.origin_x[w] = self.origin_x[r];
-                    self.origin_y[w] = self.origin_y[r];
-                    self.origin_z[w] = self.origin_z[r];
-                    self.dir_x[w] = self.dir_x[r];
-                    self.dir_y[w] = self.dir_y[r];
-                    self.dir_z[w] = self.dir_z[r];
-                    self.beta_r[w] = self.beta_r[r];
-                    self.beta_g[w] = self.beta_g[r];
-                    self.beta_b[w] = self.beta_b[r];
-                    self.eta_scale[w] = self.eta_scale[r];
-                    self.prev_pdf[w] = self.prev_pdf[r];
-                    self.alive[w] = true;
+                    slot[w] = slot[r];
+                    key[w] = key[r];
+                    for col in c.iter_mut() {
+                        col[w] = col[r];
+                    }
+                    alive[w] = true;
                 }
                 w += 1;
             }
@@ -154,6 +184,24 @@ impl PathQueue {
             + self.origin_x.capacity() * 4 * 11
             + self.alive.capacity()
     }
+}
+
+/// Slices of a `PathQueue`'s live entries (see `PathQueue::columns`).
+pub struct PathColumns<'a> {
+    pub slot: &'a [u32],
+    pub key: &'a [u64],
+    pub origin_x: &'a mut [f32],
+    pub origin_y: &'a mut [f32],
+    pub origin_z: &'a mut [f32],
+    pub dir_x: &'a mut [f32],
+    pub dir_y: &'a mut [f32],
+    pub dir_z: &'a mut [f32],
+    pub beta_r: &'a mut [f32],
+    pub beta_g: &'a mut [f32],
+    pub beta_b: &'a mut [f32],
+    pub eta_scale: &'a mut [f32],
+    pub prev_pdf: &'a mut [f32],
+    pub alive: &'a mut [bool],
 }
 
 /// Closest hits, index-aligned with a `PathQueue`.

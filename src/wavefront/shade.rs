@@ -11,7 +11,9 @@
 //! work (`shade_surface`, `shade_miss`, and `shade_vertex` which dispatches between them) is
 //! shared with the megakernel integrator: both run the same arithmetic on the same random numbers.
 
-use super::queues::{HitQueue, PathQueue, ShadowItem, ShadowQueue, NO_HIT, SHADOW_TMAX};
+use super::queues::{
+    HitQueue, PathColumns, PathQueue, ShadowItem, ShadowQueue, NO_HIT, SHADOW_TMAX,
+};
 use super::{LightStrategy, RenderPlan};
 use crate::bvh::Hit;
 use crate::materials::{
@@ -340,7 +342,7 @@ pub fn shade_vertex(
 }
 
 #[inline(always)]
-fn load(paths: &PathQueue, i: usize) -> PathState {
+fn load(paths: &PathColumns, i: usize) -> PathState {
     PathState {
         key: paths.key[i],
         origin: Vec3A::new(paths.origin_x[i], paths.origin_y[i], paths.origin_z[i]),
@@ -353,7 +355,7 @@ fn load(paths: &PathQueue, i: usize) -> PathState {
 
 #[inline(always)]
 fn store(
-    paths: &mut PathQueue,
+    paths: &mut PathColumns,
     i: usize,
     path: &PathState,
     r: &VertexResult,
@@ -410,9 +412,10 @@ fn shade_group<B: FromHit>(
     shadows: &mut ShadowQueue,
     failed: &mut u64,
 ) {
+    let mut paths = paths.columns();
     for &i in idx {
         let i = i as usize;
-        let mut path = load(paths, i);
+        let mut path = load(&paths, i);
         let r = shade_surface::<B>(
             scene,
             plan,
@@ -421,7 +424,7 @@ fn shade_group<B: FromHit>(
             hit_at(hits, i),
             &mut radiance[paths.slot[i] as usize],
         );
-        store(paths, i, &path, &r, shadows, failed);
+        store(&mut paths, i, &path, &r, shadows, failed);
     }
 }
 
@@ -441,9 +444,11 @@ pub fn shade_hits(
     shadows.clear();
     let n = paths.len();
     if !plan.split_by_material {
+        let mut paths = paths.columns();
+        let hits_prim = &hits.prim[..n];
         for i in 0..n {
-            let mut path = load(paths, i);
-            let prim = hits.prim[i];
+            let mut path = load(&paths, i);
+            let prim = hits_prim[i];
             let hit = (prim != NO_HIT).then(|| hit_at(hits, i));
             let r = shade_vertex(
                 scene,
@@ -453,7 +458,7 @@ pub fn shade_hits(
                 hit,
                 &mut radiance[paths.slot[i] as usize],
             );
-            store(paths, i, &path, &r, shadows, failed_samples);
+            store(&mut paths, i, &path, &r, shadows, failed_samples);
         }
         return;
     }
@@ -485,11 +490,14 @@ pub fn shade_hits(
         fill[g as usize] += 1;
     }
     let range = |g: usize| &order[start[g]..start[g + 1]];
-    for &i in range(0) {
-        let i = i as usize;
-        let path = load(paths, i);
-        let r = shade_miss(scene, plan, &path, &mut radiance[paths.slot[i] as usize]);
-        store(paths, i, &path, &r, shadows, failed_samples);
+    {
+        let mut paths = paths.columns();
+        for &i in range(0) {
+            let i = i as usize;
+            let path = load(&paths, i);
+            let r = shade_miss(scene, plan, &path, &mut radiance[paths.slot[i] as usize]);
+            store(&mut paths, i, &path, &r, shadows, failed_samples);
+        }
     }
     for kind in MaterialKind::ALL {
         let idx = range(1 + kind as usize);
