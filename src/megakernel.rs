@@ -25,7 +25,7 @@ pub fn render_chunk(
     let start = Instant::now();
     let (mut extension, mut shadow, mut failed, mut kills) = (0u64, 0u64, 0u64, 0u64);
     for (slot, px) in film.iter_mut().enumerate() {
-        let (key, dir) = camera_ray(
+        let (key, origin, dir) = camera_ray(
             &scene.camera,
             plan.seed,
             plan.sampler,
@@ -34,7 +34,7 @@ pub fn render_chunk(
         );
         let mut path = PathState {
             key,
-            origin: scene.camera.origin,
+            origin,
             dir,
             beta: glam::Vec3A::ONE,
             eta_scale: 1.0,

@@ -12,7 +12,7 @@
 
 use crate::math::luminance;
 use crate::sampling::{warps, AliasTable};
-use glam::{Vec2, Vec3A};
+use glam::{Mat3A, Vec2, Vec3A};
 use std::f32::consts::PI;
 use std::path::Path;
 
@@ -24,9 +24,10 @@ pub struct EnvMap {
     /// Linear RGB radiance (already scaled), row-major from the top row.
     pub texels: Vec<Vec3A>,
     table: AliasTable,
-    /// cos and sin of the rotation about +y.
-    rot_cos: f32,
-    rot_sin: f32,
+    /// World direction -> map direction (an orthogonal matrix: the rotation about +y, or a
+    /// Mitsuba `to_world`'s inverse composed with Mitsuba's mirrored convention), and its inverse.
+    map_from_world: Mat3A,
+    world_from_map: Mat3A,
     /// Integral of luminance over the sphere (for light selection by power).
     pub luminance_integral: f64,
 }
@@ -119,13 +120,16 @@ impl EnvMap {
             format!("{what}: environment map cannot be sampled: {e} (is it black?)")
         })?;
         let r = rotation_degrees.to_radians();
+        let (c, s) = (r.cos(), r.sin());
+        let map_from_world =
+            Mat3A::from_cols(Vec3A::new(c, 0.0, s), Vec3A::Y, Vec3A::new(-s, 0.0, c));
         Ok(EnvMap {
             width,
             height,
             texels,
             table,
-            rot_cos: r.cos(),
-            rot_sin: r.sin(),
+            map_from_world,
+            world_from_map: map_from_world.transpose(),
             luminance_integral: integral,
         })
     }
@@ -230,23 +234,21 @@ impl EnvMap {
         EnvMap::new(w, h, texels, scale, rotation_degrees, what, warnings)
     }
 
-    /// World direction -> map direction (undo the rotation about +y).
+    /// Replaces the rotation with any orthogonal world-to-map matrix (reflections allowed).
+    pub fn set_frame(&mut self, map_from_world: Mat3A) {
+        self.map_from_world = map_from_world;
+        self.world_from_map = map_from_world.transpose();
+    }
+
+    /// World direction -> map direction.
     #[inline(always)]
     fn to_map(&self, w: Vec3A) -> Vec3A {
-        Vec3A::new(
-            self.rot_cos * w.x - self.rot_sin * w.z,
-            w.y,
-            self.rot_sin * w.x + self.rot_cos * w.z,
-        )
+        self.map_from_world * w
     }
 
     #[inline(always)]
     fn to_world(&self, m: Vec3A) -> Vec3A {
-        Vec3A::new(
-            self.rot_cos * m.x + self.rot_sin * m.z,
-            m.y,
-            -self.rot_sin * m.x + self.rot_cos * m.z,
-        )
+        self.world_from_map * m
     }
 
     /// (column, row, sin theta) of a unit world direction.

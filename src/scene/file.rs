@@ -38,6 +38,12 @@ struct CameraSection {
     /// Vertical field of view in degrees.
     fov: f64,
     resolution: [u32; 2],
+    /// Thin lens (0 = pinhole); needs `focus_distance`.
+    #[serde(default)]
+    aperture_radius: f64,
+    focus_distance: Option<f64>,
+    #[serde(default)]
+    near_clip: f64,
 }
 
 fn default_up() -> [f64; 3] {
@@ -229,8 +235,14 @@ pub struct Overrides {
     pub no_environment: bool,
 }
 
-/// Loads a scene file from disk.
+/// Loads a scene file from disk: Mitsuba 3 XML when the name ends in `.xml`, else wavepath TOML.
 pub fn load_scene(path: &Path, overrides: &Overrides) -> Result<Scene, SceneError> {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("xml"))
+    {
+        return super::mitsuba::load_mitsuba(path, overrides);
+    }
     let src = std::fs::read_to_string(path).map_err(|e| {
         SceneError(format!(
             "{}: cannot read the scene file: {e}",
@@ -252,7 +264,7 @@ fn line_of(src: &str, offset: usize) -> usize {
         + 1
 }
 
-fn depth_from(v: i64, ctx: &str) -> Result<Option<u32>, SceneError> {
+pub(crate) fn depth_from(v: i64, ctx: &str) -> Result<Option<u32>, SceneError> {
     match v {
         -1 => Ok(None),
         d if d >= 0 && d <= super::DEPTH_HARD_LIMIT as i64 => Ok(Some(d as u32)),
@@ -274,7 +286,7 @@ fn finite3(v: [f64; 3], what: &str) -> Result<DVec3, SceneError> {
 /// Largest radiance (or reflectance) value accepted in a scene file.
 pub const MAX_RADIANCE: f64 = 1e30;
 
-fn radiance(v: [f64; 3], what: &str) -> Result<Vec3A, SceneError> {
+pub(crate) fn radiance(v: [f64; 3], what: &str) -> Result<Vec3A, SceneError> {
     // Finite in f64 is not enough: the renderer works in f32 (max 3.4e38), and a radiance must
     // leave room for the products of shading (throughput / pdf), hence the 1e30 bound.
     if v.iter()
@@ -339,6 +351,31 @@ fn transform_matrix(t: &TransformSection, ctx: &str) -> Result<DMat4, SceneError
     ))
 }
 
+/// Applies the command line's values to settings read from a scene file, then validates them.
+pub fn apply_overrides(
+    s: &mut RenderSettings,
+    o: &Overrides,
+    name: &str,
+) -> Result<(), SceneError> {
+    s.spp = o.spp.unwrap_or(s.spp);
+    if let Some(d) = o.max_depth {
+        s.max_depth = depth_from(d, "--max-depth")?;
+    }
+    s.width = o.width.unwrap_or(s.width);
+    s.height = o.height.unwrap_or(s.height);
+    s.seed = o.seed.unwrap_or(s.seed);
+    s.rr_start_depth = o.rr_start_depth.unwrap_or(s.rr_start_depth);
+    s.wave_size = o.wave_size.unwrap_or(s.wave_size);
+    s.threads = o.threads.unwrap_or(s.threads);
+    s.light_strategy = o.light_strategy.unwrap_or(s.light_strategy);
+    s.split_by_material = o.split_by_material.unwrap_or(s.split_by_material);
+    s.env_sampling = o.env_sampling.unwrap_or(s.env_sampling);
+    s.sampler = o.sampler.unwrap_or(s.sampler);
+    s.rr_survival = o.rr_survival.unwrap_or(s.rr_survival);
+    s.clamp = o.clamp.or(s.clamp);
+    s.validate().map_err(|e| SceneError(format!("{name}: {e}")))
+}
+
 /// Parses a scene from TOML text. `name` names the file in messages, `base` resolves mesh paths.
 pub fn parse_scene(
     src: &str,
@@ -390,32 +427,24 @@ pub fn parse_scene(
     if let Some(v) = r.wave_size {
         s.wave_size = v;
     }
-    let o = overrides;
-    s.spp = o.spp.unwrap_or(s.spp);
-    if let Some(d) = o.max_depth {
-        s.max_depth = depth_from(d, "--max-depth")?;
-    }
-    s.width = o.width.unwrap_or(s.width);
-    s.height = o.height.unwrap_or(s.height);
-    s.seed = o.seed.unwrap_or(s.seed);
-    s.rr_start_depth = o.rr_start_depth.unwrap_or(s.rr_start_depth);
-    s.wave_size = o.wave_size.unwrap_or(s.wave_size);
-    s.threads = o.threads.unwrap_or(s.threads);
-    s.light_strategy = o.light_strategy.unwrap_or(s.light_strategy);
-    s.split_by_material = o.split_by_material.unwrap_or(s.split_by_material);
-    s.env_sampling = o.env_sampling.unwrap_or(s.env_sampling);
-    s.sampler = o.sampler.unwrap_or(s.sampler);
-    s.rr_survival = o.rr_survival.unwrap_or(s.rr_survival);
-    s.clamp = o.clamp.or(s.clamp);
-    s.validate()
-        .map_err(|e| SceneError(format!("{name}: {e}")))?;
+    apply_overrides(&mut s, overrides, name)?;
 
     let camera = CameraDesc {
-        position: finite3(cam.position, &format!("{cam_ctx}: position"))?,
-        look_at: finite3(cam.look_at, &format!("{cam_ctx}: look_at"))?,
-        up: finite3(cam.up, &format!("{cam_ctx}: up"))?,
-        fov_y_degrees: cam.fov,
+        aperture_radius: cam.aperture_radius,
+        focus_distance: cam.focus_distance.unwrap_or(1.0),
+        near_clip: cam.near_clip,
+        ..CameraDesc::pinhole(
+            finite3(cam.position, &format!("{cam_ctx}: position"))?,
+            finite3(cam.look_at, &format!("{cam_ctx}: look_at"))?,
+            finite3(cam.up, &format!("{cam_ctx}: up"))?,
+            cam.fov,
+        )
     };
+    if camera.aperture_radius > 0.0 && cam.focus_distance.is_none() {
+        return Err(SceneError(format!(
+            "{cam_ctx}: aperture_radius > 0 needs a focus_distance"
+        )));
+    }
 
     let mut b = SceneBuilder::new();
     if let Some(bg) = file.background.filter(|_| !overrides.no_environment) {
@@ -620,6 +649,8 @@ pub fn parse_scene(
                     emission,
                     two_sided: *two_sided,
                     no_emission: no_area_lights,
+                    face_normals: false,
+                    flip_winding: false,
                 };
                 load_obj(&mut b, &base.join(mesh_file), &opts)?;
             }

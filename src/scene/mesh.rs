@@ -19,6 +19,10 @@ pub struct ObjOptions<'a> {
     pub two_sided: bool,
     /// Ignore MTL Ke (no emitters from this mesh).
     pub no_emission: bool,
+    /// Drop the file's vertex normals (flat shading).
+    pub face_normals: bool,
+    /// Reverse every triangle's winding (turns the face normals around).
+    pub flip_winding: bool,
 }
 
 /// Loads `path` into `builder`; returns the number of triangles kept.
@@ -133,10 +137,22 @@ pub fn load_obj(
                 .and_then(|id| mtl_emission.get(id).copied().flatten());
         }
         let source = format!("{ctx}: '{}' object '{}'", path.display(), model.name);
+        let flipped: Vec<u32>;
+        let indices = if opts.flip_winding {
+            flipped = mesh
+                .indices
+                .chunks_exact(3)
+                .flat_map(|t| [t[0], t[2], t[1]])
+                .collect();
+            &flipped
+        } else {
+            &mesh.indices
+        };
+        let normals = normals.filter(|_| !opts.face_normals);
         kept += builder.add_mesh(
             &source,
             &positions,
-            &mesh.indices,
+            indices,
             normals.as_deref(),
             uvs.as_deref(),
             material,

@@ -9,6 +9,8 @@ pub mod environment;
 pub mod file;
 pub mod lights;
 pub mod mesh;
+pub mod mitsuba;
+pub mod ply;
 
 use crate::bvh::{Accel, BvhPrimitive, Hit};
 use crate::geometry::{sphere_surface, triangle_double_area, triangle_surface, SurfacePoint};
@@ -165,6 +167,30 @@ pub struct CameraDesc {
     pub look_at: DVec3,
     pub up: DVec3,
     pub fov_y_degrees: f64,
+    /// Thin lens: radius of the aperture (0 = pinhole) and the distance of the plane in focus,
+    /// both in world units along the view direction.
+    pub aperture_radius: f64,
+    pub focus_distance: f64,
+    /// Camera rays start this far in front of the eye (measured along the view direction).
+    pub near_clip: f64,
+    /// Mirror the image left-right (a camera transform with a negative determinant).
+    pub flip_x: bool,
+}
+
+impl CameraDesc {
+    /// A pinhole camera with no near clip.
+    pub fn pinhole(position: DVec3, look_at: DVec3, up: DVec3, fov_y_degrees: f64) -> CameraDesc {
+        CameraDesc {
+            position,
+            look_at,
+            up,
+            fov_y_degrees,
+            aperture_radius: 0.0,
+            focus_distance: 1.0,
+            near_clip: 0.0,
+            flip_x: false,
+        }
+    }
 }
 
 /// A scene error: what is wrong and where (file, element, line where known).
@@ -530,13 +556,19 @@ impl SceneBuilder {
             self.warnings.push("the scene has no light (no emitter and a black background): the image will be black".into());
         }
         let accel = Accel::build(&prims);
-        let cam = Camera::look_at(
+        let mut cam = Camera::look_at(
             to_local(camera.position),
             to_local(camera.position) + to_f32(camera.look_at - camera.position).normalize(),
             to_f32(camera.up),
             camera.fov_y_degrees as f32,
             settings.width,
             settings.height,
+        );
+        cam.set_lens(
+            (camera.aperture_radius * scale) as f32,
+            (camera.focus_distance * scale) as f32,
+            (camera.near_clip * scale) as f32,
+            camera.flip_x,
         );
         Ok(Scene {
             camera: cam,
@@ -601,6 +633,24 @@ fn validate_camera(c: &CameraDesc) -> Result<(), SceneError> {
         return Err(SceneError(
             "camera: up is zero or parallel to the view direction".into(),
         ));
+    }
+    if !(c.aperture_radius.is_finite() && c.aperture_radius >= 0.0) {
+        return Err(SceneError(format!(
+            "camera: aperture_radius must be a finite number >= 0, got {}",
+            c.aperture_radius
+        )));
+    }
+    if c.aperture_radius > 0.0 && !(c.focus_distance.is_finite() && c.focus_distance > 0.0) {
+        return Err(SceneError(format!(
+            "camera: focus_distance must be a finite number > 0, got {}",
+            c.focus_distance
+        )));
+    }
+    if !(c.near_clip.is_finite() && c.near_clip >= 0.0) {
+        return Err(SceneError(format!(
+            "camera: near_clip must be a finite number >= 0, got {}",
+            c.near_clip
+        )));
     }
     if !(c.fov_y_degrees > 0.0 && c.fov_y_degrees < 180.0) {
         return Err(SceneError(format!(

@@ -6,7 +6,7 @@ use crate::sampling::{path_key_for, sample_1d, Dim, SamplerKind};
 use crate::scene::Camera;
 use glam::{Vec2, Vec3A};
 
-/// The primary ray of (pixel, sample): its random-number key and unit direction.
+/// The primary ray of (pixel, sample): its random-number key, origin and unit direction.
 #[inline(always)]
 pub fn camera_ray(
     camera: &Camera,
@@ -14,14 +14,22 @@ pub fn camera_ray(
     sampler: SamplerKind,
     sample: u32,
     pixel: u32,
-) -> (u64, Vec3A) {
+) -> (u64, Vec3A, Vec3A) {
     let key = path_key_for(sampler, seed, pixel, sample);
     let (x, y) = (pixel % camera.width, pixel / camera.width);
     let film = Vec2::new(
         x as f32 + sample_1d(key, 0, Dim::FILM_X),
         y as f32 + sample_1d(key, 0, Dim::FILM_Y),
     );
-    (key, camera.direction(film))
+    if camera.is_pinhole() {
+        return (key, camera.origin, camera.direction(film));
+    }
+    let lens = Vec2::new(
+        sample_1d(key, 0, Dim::LENS_U),
+        sample_1d(key, 0, Dim::LENS_V),
+    );
+    let (o, d) = camera.ray(film, lens);
+    (key, o, d)
 }
 
 #[inline(never)]
@@ -35,9 +43,8 @@ pub fn generate_camera_rays(
     paths: &mut PathQueue,
 ) {
     paths.clear();
-    let o = camera.origin;
     for slot in 0..count {
-        let (key, d) = camera_ray(camera, seed, sampler, sample, first_pixel + slot);
+        let (key, o, d) = camera_ray(camera, seed, sampler, sample, first_pixel + slot);
         paths.push(PathItem {
             slot,
             key,
