@@ -29,7 +29,13 @@ enum Command {
     /// Error against a reference as spp doubles (MSE, relMSE, efficiency per step).
     Converge(ConvergeArgs),
     /// Error of an image against a reference (both EXR): MSE and relMSE per DESIGN.md section 6.
-    Diff { image: PathBuf, reference: PathBuf },
+    Diff {
+        image: PathBuf,
+        reference: PathBuf,
+        /// Block size of the block-mean comparison (pixels).
+        #[arg(long, default_value_t = 16)]
+        block: u32,
+    },
 }
 
 #[derive(clap::Args)]
@@ -227,7 +233,11 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Render(args) => run_render(args),
         Command::Bench(args) => run_bench(args),
-        Command::Diff { image, reference } => run_diff(&image, &reference),
+        Command::Diff {
+            image,
+            reference,
+            block,
+        } => run_diff(&image, &reference, block),
         Command::Converge(args) => run_converge(args),
     }
 }
@@ -367,12 +377,30 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
     ExitCode::SUCCESS
 }
 
-fn run_diff(image: &std::path::Path, reference: &std::path::Path) -> ExitCode {
+fn run_diff(image: &std::path::Path, reference: &std::path::Path, block: u32) -> ExitCode {
     let read = |p: &std::path::Path| wavepath::output::read_exr(p);
+    if block == 0 {
+        eprintln!("error: --block must be >= 1");
+        return ExitCode::FAILURE;
+    }
     match (read(image), read(reference)) {
         (Ok((w, h, a)), Ok((rw, rh, r))) if (w, h) == (rw, rh) => {
             let e = wavepath::metrics::errors(&a, &r);
-            println!("mse {:.6e} relmse {:.6e} ({}x{})", e.mse, e.rel_mse, w, h);
+            let f = wavepath::metrics::flip(&a, &r, w as u32, h as u32);
+            let b = wavepath::metrics::block_difference(&a, &r, w as u32, h as u32, block);
+            println!(
+                "mse {:.6e} relmse {:.6e} flip {:.4} block{block} mean {:.4} max {:.4} mean-ratio r {:.4} g {:.4} b {:.4} ({}x{})",
+                e.mse,
+                e.rel_mse,
+                f,
+                b.mean_relative,
+                b.max_relative,
+                b.mean_ratio[0],
+                b.mean_ratio[1],
+                b.mean_ratio[2],
+                w,
+                h
+            );
             ExitCode::SUCCESS
         }
         (Ok((w, h, _)), Ok((rw, rh, _))) => {

@@ -1101,14 +1101,15 @@ fn sensor(e: &Elem, s: &mut RenderSettings, warnings: &mut Vec<String>) -> Resul
     let t = (fov.to_radians() * 0.5).tan();
     let (w, h) = (width as f64, height as f64);
     let axis = p.string("fov_axis")?.unwrap_or_else(|| "x".into());
-    let tan_half_y = match axis.as_str() {
-        "x" => t * h / w,
-        "y" => t,
-        "diagonal" => t * h / (w * w + h * h).sqrt(),
-        "smaller" if w < h => t * h / w,
-        "smaller" => t,
-        "larger" if w > h => t * h / w,
-        "larger" => t,
+    // The vertical field of view; given directly when fov already measures y.
+    let fov_y = match axis.as_str() {
+        "x" => 2.0 * (t * h / w).atan().to_degrees(),
+        "y" => fov,
+        "diagonal" => 2.0 * (t * h / (w * w + h * h).sqrt()).atan().to_degrees(),
+        "smaller" if w < h => 2.0 * (t * h / w).atan().to_degrees(),
+        "smaller" => fov,
+        "larger" if w > h => 2.0 * (t * h / w).atan().to_degrees(),
+        "larger" => fov,
         a => {
             return e.err(format!(
                 "fov_axis '{a}' is not one of x, y, diagonal, smaller, larger"
@@ -1143,12 +1144,7 @@ fn sensor(e: &Elem, s: &mut RenderSettings, warnings: &mut Vec<String>) -> Resul
         focus_distance,
         near_clip,
         flip_x,
-        ..CameraDesc::pinhole(
-            origin,
-            origin + forward,
-            up,
-            2.0 * tan_half_y.atan().to_degrees(),
-        )
+        ..CameraDesc::pinhole(origin, origin + forward, up, fov_y)
     })
 }
 

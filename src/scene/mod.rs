@@ -342,7 +342,7 @@ impl SceneBuilder {
     }
 
     /// A parallelogram corner, corner + edge1, corner + edge1 + edge2, corner + edge2; its normal is
-    /// edge1 x edge2 (the side a one-sided emitter lights).
+    /// edge1 x edge2 (the side a one-sided emitter lights). UVs run 0 -> 1 along edge1 and edge2.
     pub fn add_quad(
         &mut self,
         source: &str,
@@ -368,12 +368,18 @@ impl SceneBuilder {
                 "{source}: edge1 and edge2 are parallel or zero: the quad has no area"
             )));
         }
+        let uv = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(1.0, 1.0),
+            Vec2::new(0.0, 1.0),
+        ];
         let kept = self.add_mesh(
             source,
             &p,
             &[0, 1, 2, 0, 2, 3],
             None,
-            None,
+            Some(&uv),
             material,
             emission,
         )?;

@@ -1,0 +1,398 @@
+//! The Mitsuba 3 XML importer: a Cornell box written as TOML and as XML renders to the identical
+//! image; every supported element loads (tests/xml/every-element.xml); the envmap follows
+//! Mitsuba's convention; every unsupported element and malformed file gives the documented
+//! warning or error, naming file, line and element.
+
+use glam::Vec3A;
+use std::path::{Path, PathBuf};
+use wavepath::materials::{Material, MaterialKind};
+use wavepath::scene::Environment;
+use wavepath::{load_scene, render, Overrides, RenderOptions, Scene};
+
+fn film_bits(scene: &Scene) -> Vec<u64> {
+    let out = render(scene, &RenderOptions::default());
+    assert!(out.complete(scene));
+    out.film
+        .pixels
+        .iter()
+        .flat_map(|p| p.sum.iter().chain(&p.sum_sq).map(|x| x.to_bits()))
+        .collect()
+}
+
+#[test]
+fn toml_and_xml_twins_render_the_identical_image() {
+    let toml = load_scene(Path::new("tests/xml/cornell.toml"), &Overrides::default()).unwrap();
+    let xml = load_scene(Path::new("tests/xml/cornell.xml"), &Overrides::default()).unwrap();
+    assert!(xml.warnings.is_empty(), "{:?}", xml.warnings);
+    assert_eq!(toml.settings, xml.settings);
+    assert_eq!(toml.primitive_count(), xml.primitive_count());
+    assert_eq!(toml.tri_verts, xml.tri_verts);
+    assert_eq!(toml.spheres, xml.spheres);
+    let a = film_bits(&toml);
+    assert!(a.iter().any(|&b| f64::from_bits(b) > 0.0));
+    assert_eq!(a, film_bits(&xml), "the two files render differently");
+    // The comparison can fail: one changed number in the XML changes the image.
+    let o = Overrides {
+        seed: Some(8),
+        ..Default::default()
+    };
+    let other = load_scene(Path::new("tests/xml/cornell.xml"), &o).unwrap();
+    assert_ne!(a, film_bits(&other));
+}
+
+#[test]
+fn every_supported_element_loads() {
+    let s = load_scene(
+        Path::new("tests/xml/every-element.xml"),
+        &Overrides::default(),
+    )
+    .unwrap();
+    let w = s.warnings.join("\n");
+    // Outside the subset but image-preserving: one warning each, with line and element.
+    for expect in [
+        "(line 20): <sampler type=\"stratified\">",
+        "(line 27): <rfilter type=\"gaussian\">",
+        "<bsdf type=\"roughconductor\" id=\"copper\">: the Beckmann distribution",
+    ] {
+        assert!(w.contains(expect), "missing warning {expect:?} in\n{w}");
+    }
+    assert_eq!(s.warnings.len(), 3, "{w}");
+    // $res substituted, film and sampler read.
+    assert_eq!(
+        (s.settings.width, s.settings.height, s.settings.spp),
+        (32, 24, 2)
+    );
+    assert_eq!(s.settings.max_depth, None);
+    // rectangle 2 + cube 12 + sphere 1 + disk 256 + OBJ blocks 20 + PLY quad 2 + PLY tetrahedron 4.
+    assert_eq!(s.primitive_count(), 297);
+    assert_eq!(s.spheres.len(), 1);
+    let kinds = s.material_kinds();
+    for k in MaterialKind::ALL {
+        assert!(kinds.contains(&k), "{k:?} missing from {kinds:?}");
+    }
+    assert_eq!(s.textures.len(), 1);
+    assert!(s.features.textures);
+    assert!(matches!(s.environment, Some(Environment::Map(_))));
+    // The disk (256 triangles) emits through the included, referenced area emitter.
+    assert_eq!(s.lights.emitters.len(), 256);
+    assert!(s.lights.environment_index().is_some());
+    // Conductor preset Au: F0 from (eta, k) = (0.143, 3.983) in red.
+    let gold = s
+        .materials
+        .iter()
+        .find_map(|m| match m {
+            Material::Mirror { tint } => Some(*tint),
+            _ => None,
+        })
+        .unwrap();
+    let f0 =
+        ((0.143f32 - 1.0).powi(2) + 3.983f32.powi(2)) / ((1.143f32).powi(2) + 3.983f32.powi(2));
+    assert!((gold.x - f0).abs() < 1e-4, "{gold}");
+    // bk7 in air.
+    assert!(s.materials.iter().any(
+        |m| matches!(m, Material::Dielectric { ior } if (ior - 1.5046 / 1.000277).abs() < 1e-5)
+    ));
+    let o = Overrides {
+        width: Some(16),
+        height: Some(12),
+        ..Default::default()
+    };
+    let small = load_scene(Path::new("tests/xml/every-element.xml"), &o).unwrap();
+    let out = render(&small, &RenderOptions::default());
+    assert_eq!(out.film.nonfinite(), 0);
+    assert!(out.film.pixels.iter().any(|p| p.sum[1] > 0.0));
+}
+
+/// A scratch folder for XML files written by the tests below.
+fn scratch() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("wavepath-xml-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write(name: &str, text: &str) -> PathBuf {
+    let p = scratch().join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// A flat (not run-length encoded) Radiance HDR; width must be below 8.
+fn write_hdr(name: &str, w: usize, h: usize, px: impl Fn(usize, usize) -> f32) -> PathBuf {
+    let mut bytes = format!("#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y {h} +X {w}\n").into_bytes();
+    for y in 0..h {
+        for x in 0..w {
+            // Powers of two only: mantissa 128 and an exponent.
+            let v = px(x, y);
+            let e = v.log2().round() as i32 + 1;
+            bytes.extend([128, 128, 128, (e + 128) as u8]);
+        }
+    }
+    let p = scratch().join(name);
+    std::fs::write(&p, bytes).unwrap();
+    p
+}
+
+const CAMERA: &str = r#"<sensor type="perspective"><float name="fov" value="40"/>
+    <transform name="to_world"><lookat origin="0, 0, -5" target="0, 0, 0" up="0, 1, 0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/></film></sensor>"#;
+
+fn scene_with(name: &str, body: &str) -> PathBuf {
+    write(
+        name,
+        &format!("<scene version=\"3.0.0\">\n{CAMERA}\n{body}\n</scene>\n"),
+    )
+}
+
+#[test]
+fn envmap_follows_mitsubas_lookup_convention() {
+    // 4 x 4 map, one bright texel at column 1, row 1.
+    write_hdr("bright.hdr", 4, 4, |x, y| {
+        if (x, y) == (1, 1) {
+            64.0
+        } else {
+            1.0
+        }
+    });
+    let path = scene_with(
+        "envmap.xml",
+        r#"<emitter type="envmap"><string name="filename" value="bright.hdr"/>
+           <transform name="to_world"><rotate y="1" angle="90"/></transform></emitter>
+           <shape type="sphere"><float name="radius" value="0.1"/></shape>"#,
+    );
+    let s = load_scene(&path, &Overrides::default()).unwrap();
+    let env = s.environment.as_ref().unwrap();
+    // Mitsuba 3: local (u, v) = (atan2(x, -z) / 2pi, acos(y) / pi), then to_world.
+    let (theta, phi) = (
+        std::f32::consts::PI * 1.5 / 4.0,
+        std::f32::consts::TAU * 1.5 / 4.0,
+    );
+    let local = Vec3A::new(
+        theta.sin() * phi.sin(),
+        theta.cos(),
+        -theta.sin() * phi.cos(),
+    );
+    let rot = glam::Mat3A::from_rotation_y(90f32.to_radians());
+    let bright = env.radiance(rot * local);
+    assert!(bright.x > 30.0, "{bright}");
+    // wavepath's own convention (atan2(x, z)) would land elsewhere, as would ignoring to_world.
+    let ours = Vec3A::new(local.x, local.y, -local.z);
+    assert!(env.radiance(rot * ours).x < 2.0);
+    assert!(env.radiance(local).x < 2.0);
+}
+
+/// Loads `body` in a scene and returns the error message.
+fn error_of(name: &str, body: &str) -> String {
+    let p = scene_with(name, body);
+    match load_scene(&p, &Overrides::default()) {
+        Ok(_) => panic!("{name} loaded, but should have been refused"),
+        Err(e) => e.0,
+    }
+}
+
+#[test]
+fn malformed_files_and_unsupported_elements_are_errors_with_file_and_line() {
+    let cases: &[(&str, &str, &str)] = &[
+        (
+            "missing-mesh.xml",
+            r#"<shape type="obj"><string name="filename" value="nope.obj"/></shape>"#,
+            "nope.obj",
+        ),
+        (
+            "unknown-ref.xml",
+            r#"<shape type="sphere"><ref id="chalk"/></shape>"#,
+            "unknown id 'chalk'",
+        ),
+        (
+            "bad-number.xml",
+            r#"<shape type="sphere"><float name="radius" value="1.5x"/></shape>"#,
+            "'1.5x' is not a list of finite numbers",
+        ),
+        (
+            "nan-colour.xml",
+            r#"<bsdf type="diffuse" id="d"><rgb name="reflectance" value="0.5, nan, 0.5"/></bsdf><shape type="sphere"><ref id="d"/></shape>"#,
+            "not a list of finite numbers",
+        ),
+        (
+            "too-bright.xml",
+            r#"<shape type="sphere"><bsdf type="diffuse"><rgb name="reflectance" value="1.2, 0.5, 0.5"/></bsdf></shape>"#,
+            "must be <= 1",
+        ),
+        (
+            "negative-radiance.xml",
+            r#"<shape type="sphere"><emitter type="area"><rgb name="radiance" value="-1"/></emitter></shape>"#,
+            ">= 0",
+        ),
+        (
+            "bsdf.xml",
+            r#"<shape type="sphere"><bsdf type="principled"/></shape>"#,
+            "BSDF type 'principled' is not supported",
+        ),
+        (
+            "rough-glass.xml",
+            r#"<shape type="sphere"><bsdf type="roughdielectric"/></shape>"#,
+            "BSDF type 'roughdielectric' is not supported",
+        ),
+        (
+            "point.xml",
+            r#"<emitter type="point"/>"#,
+            "emitter type 'point' is not supported",
+        ),
+        (
+            "medium.xml",
+            r#"<medium type="homogeneous"/>"#,
+            "participating media",
+        ),
+        (
+            "shape.xml",
+            r#"<shape type="instance"/>"#,
+            "shape type 'instance' is not supported",
+        ),
+        (
+            "param.xml",
+            r#"<shape type="sphere"><float name="radius" value="$size"/></shape>"#,
+            "no <default> defines",
+        ),
+        (
+            "two-sides.xml",
+            r#"<shape type="sphere"><bsdf type="twosided"><bsdf type="diffuse"/><bsdf type="diffuse"/></bsdf></shape>"#,
+            "exactly one nested",
+        ),
+        (
+            "transform.xml",
+            r#"<shape type="sphere"><transform name="to_world"><scale x="1" y="2"/></transform></shape>"#,
+            "similarity",
+        ),
+        (
+            "hidden.xml",
+            r#"<integrator type="path"><boolean name="hide_emitters" value="true"/></integrator>"#,
+            "hide_emitters",
+        ),
+        (
+            "depth.xml",
+            r#"<integrator type="path"><integer name="max_depth" value="0"/></integrator>"#,
+            "max_depth 0",
+        ),
+        (
+            "spectral.xml",
+            r#"<shape type="sphere"><bsdf type="diffuse"><spectrum name="reflectance" value="400:0.1, 700:0.5"/></bsdf></shape>"#,
+            "wavelength:value",
+        ),
+        (
+            "plastic.xml",
+            r#"<shape type="sphere"><bsdf type="plastic"><float name="int_ior" value="2.4"/></bsdf></shape>"#,
+            "only indices in [1.4, 1.6]",
+        ),
+        (
+            "texture.xml",
+            r#"<shape type="sphere"><bsdf type="diffuse"><texture type="checkerboard" name="reflectance"/></bsdf></shape>"#,
+            "bitmap",
+        ),
+        (
+            "bad-ply.xml",
+            r#"<shape type="ply"><string name="filename" value="bad.ply"/></shape>"#,
+            "bad.ply",
+        ),
+    ];
+    write(
+        "bad.ply",
+        "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\nzz\n",
+    );
+    for (name, body, expect) in cases {
+        let e = error_of(name, body);
+        assert!(
+            e.contains(name) && e.contains("(line ") && e.contains(expect),
+            "{name}: expected file, line and {expect:?} in: {e}"
+        );
+    }
+}
+
+#[test]
+fn malformed_xml_and_scene_level_problems() {
+    let p = write(
+        "broken.xml",
+        "<scene version=\"3.0.0\">\n<shape type=\"obj\">\n</scene>\n",
+    );
+    let e = load_scene(&p, &Overrides::default()).unwrap_err().0;
+    assert!(
+        e.contains("broken.xml") && e.contains("malformed XML") && e.contains("3:"),
+        "{e}"
+    );
+
+    let p = write("v2.xml", "<scene version=\"2.1.0\"/>");
+    let e = load_scene(&p, &Overrides::default()).unwrap_err().0;
+    assert!(
+        e.contains("v2.xml (line 1)") && e.contains("version \"2.1.0\""),
+        "{e}"
+    );
+
+    let p = write(
+        "nosensor.xml",
+        "<scene version=\"3.0.0\"><shape type=\"sphere\"/></scene>",
+    );
+    let e = load_scene(&p, &Overrides::default()).unwrap_err().0;
+    assert!(e.contains("no <sensor>"), "{e}");
+
+    let p = write(
+        "loop.xml",
+        "<scene version=\"3.0.0\"><include filename=\"loop.xml\"/></scene>",
+    );
+    let e = load_scene(&p, &Overrides::default()).unwrap_err().0;
+    assert!(e.contains("deeper than 16"), "{e}");
+}
+
+#[test]
+fn ignorable_extras_are_warned_once_by_element() {
+    let p = scene_with(
+        "extras.xml",
+        r#"<shape type="sphere"><float name="wobble" value="3"/>
+           <bsdf type="diffuse"/></shape>
+           <spline type="none"/>
+           <bsdf type="diffuse"/>
+           <emitter type="area"><rgb name="radiance" value="1"/></emitter>"#,
+    );
+    let s = load_scene(&p, &Overrides::default()).unwrap();
+    let w = s.warnings.join("\n");
+    for expect in [
+        "(line 5): <float name=\"wobble\">: parameter 'wobble' of ",
+        "extras.xml (line 5): <shape type=\"sphere\"> is not supported and was ignored",
+        "(line 7): <spline type=\"none\">: <spline> is not supported",
+        "(line 8): <bsdf type=\"diffuse\">: has no id",
+        "(line 9): <emitter type=\"area\">: an area emitter outside a shape",
+    ] {
+        assert!(w.contains(expect), "missing {expect:?} in\n{w}");
+    }
+}
+
+#[test]
+fn thin_lens_parameters_are_checked_in_both_formats() {
+    let p = write(
+        "lens.xml",
+        r#"<scene version="3.0.0"><sensor type="thinlens"><float name="fov" value="40"/><float name="aperture_radius" value="0.1"/></sensor></scene>"#,
+    );
+    let e = load_scene(&p, &Overrides::default()).unwrap_err().0;
+    assert!(e.contains("focus_distance"), "{e}");
+    let toml = std::fs::read_to_string("tests/xml/cornell.toml").unwrap();
+    let no_focus = toml.replace("focus_distance = 900\n", "");
+    let e = wavepath::parse_scene(
+        &no_focus,
+        "t.toml",
+        Path::new("tests/xml"),
+        &Overrides::default(),
+    )
+    .unwrap_err()
+    .0;
+    assert!(
+        e.contains("[camera]") && e.contains("focus_distance"),
+        "{e}"
+    );
+    let negative = toml.replace("aperture_radius = 4", "aperture_radius = -4");
+    let e = wavepath::parse_scene(
+        &negative,
+        "t.toml",
+        Path::new("tests/xml"),
+        &Overrides::default(),
+    )
+    .unwrap_err()
+    .0;
+    assert!(e.contains("aperture_radius"), "{e}");
+}
