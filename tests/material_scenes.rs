@@ -145,6 +145,7 @@ fn glass_and_mirror_spheres_are_invisible_in_energy() {
     // cut share is far below the 1% tolerance. The same holds for a white mirror after one bounce.
     for (m, depth) in [
         ("type = \"dielectric\"\nior = 1.5", 64),
+        ("type = \"thin_dielectric\"\nior = 1.5", 64),
         ("type = \"mirror\"", 1),
     ] {
         let f = rendered(&furnace(m, depth), Overrides::default());
@@ -211,7 +212,8 @@ file = "m.obj"
         s.features.textures && s.features.delta && s.features.glossy && s.features.transmission
     );
     let kinds: Vec<MaterialKind> = s.material_kinds();
-    assert_eq!(kinds, MaterialKind::ALL.to_vec());
+    // Every kind an MTL can name (a thin sheet has no MTL spelling).
+    assert_eq!(kinds, MaterialKind::ALL[..4].to_vec());
     assert!(s.materials.contains(&Material::Mirror {
         tint: glam::Vec3A::splat(0.9)
     }));

@@ -2,7 +2,10 @@
 //! the exact behaviour of the delta lobes, and MTL / TOML mapping.
 
 use glam::{Vec2, Vec3A};
-use wavepath::materials::specular::{fresnel_dielectric, sample_dielectric, sample_mirror};
+use wavepath::materials::specular::{
+    fresnel_dielectric, sample_dielectric, sample_mirror, sample_thin_dielectric,
+    thin_dielectric_reflectance,
+};
 use wavepath::materials::MetallicRoughness;
 use wavepath::sampling::chi2::{chi2_test_sphere, sidak_alpha};
 use wavepath::sampling::rng::mix64;
@@ -200,6 +203,36 @@ fn white_mirror_and_glass_conserve_energy_exactly() {
             .z
             > 0.0
     );
+}
+
+#[test]
+fn thin_sheet_reflects_2r_over_1_plus_r_and_passes_the_rest_straight_through() {
+    // A sheet reflects more than one surface (the inner bounces add up) but never more than 1,
+    // and at normal incidence of glass: R = 0.04, 2R / (1 + R) = 0.0769.
+    let r0 = thin_dielectric_reflectance(1.0, 1.5);
+    assert!((r0 - 0.08 / 1.04).abs() < 1e-5, "{r0}");
+    let mut rng = Rng(8);
+    for &deg in &ANGLES_DEG {
+        let wo = wo_at(deg);
+        let r = thin_dielectric_reflectance(wo.z, 1.5) as f64;
+        assert!(r >= fresnel_dielectric(wo.z, 1.5) as f64 && r <= 1.0);
+        let n = 100_000;
+        let mut reflected = 0;
+        for _ in 0..n {
+            let s = sample_thin_dielectric(1.5, wo, rng.f()).unwrap();
+            assert_eq!((s.weight, s.eta, s.delta), (Vec3A::ONE, 1.0, true));
+            if s.wi.z > 0.0 {
+                reflected += 1;
+                assert!((s.wi - Vec3A::new(-wo.x, -wo.y, wo.z)).length() < 1e-6);
+            } else {
+                assert_eq!(s.wi, -wo);
+            }
+        }
+        // 5 sigma binomial bound: a false failure about once in 1.7 million runs per angle.
+        let freq = reflected as f64 / n as f64;
+        let sigma = (r * (1.0 - r) / n as f64).sqrt().max(1e-4);
+        assert!((freq - r).abs() < 5.0 * sigma, "{deg} deg: {freq} vs {r}");
+    }
 }
 
 #[test]

@@ -63,8 +63,8 @@ fn every_supported_element_loads() {
         (32, 24, 2)
     );
     assert_eq!(s.settings.max_depth, None);
-    // rectangle 2 + cube 12 + sphere 1 + disk 256 + OBJ blocks 20 + PLY quad 2 + PLY tetrahedron 4.
-    assert_eq!(s.primitive_count(), 297);
+    // rectangles 2 + 2, cube 12 + sphere 1 + disk 256 + OBJ blocks 20 + PLY quad 2 + PLY tetrahedron 4.
+    assert_eq!(s.primitive_count(), 299);
     assert_eq!(s.spheres.len(), 1);
     let kinds = s.material_kinds();
     for k in MaterialKind::ALL {

@@ -45,6 +45,11 @@ pub enum Material {
     Dielectric {
         ior: f32,
     },
+    /// A thin glass sheet (a window pane): Fresnel reflection summed over the inner bounces, the
+    /// rest passes straight through (no refraction, no change of medium).
+    ThinDielectric {
+        ior: f32,
+    },
 }
 
 /// The kind of a material: the key the shade stage groups hits by.
@@ -54,15 +59,17 @@ pub enum MaterialKind {
     MetallicRoughness = 1,
     Mirror = 2,
     Dielectric = 3,
+    ThinDielectric = 4,
 }
 
 impl MaterialKind {
-    pub const COUNT: usize = 4;
-    pub const ALL: [MaterialKind; 4] = [
+    pub const COUNT: usize = 5;
+    pub const ALL: [MaterialKind; 5] = [
         MaterialKind::Diffuse,
         MaterialKind::MetallicRoughness,
         MaterialKind::Mirror,
         MaterialKind::Dielectric,
+        MaterialKind::ThinDielectric,
     ];
 
     pub fn name(self) -> &'static str {
@@ -71,11 +78,15 @@ impl MaterialKind {
             MaterialKind::MetallicRoughness => "metallic_roughness",
             MaterialKind::Mirror => "mirror",
             MaterialKind::Dielectric => "dielectric",
+            MaterialKind::ThinDielectric => "thin_dielectric",
         }
     }
 
     pub fn is_delta(self) -> bool {
-        matches!(self, MaterialKind::Mirror | MaterialKind::Dielectric)
+        matches!(
+            self,
+            MaterialKind::Mirror | MaterialKind::Dielectric | MaterialKind::ThinDielectric
+        )
     }
 }
 
@@ -86,6 +97,7 @@ impl Material {
             Material::MetallicRoughness(_) => MaterialKind::MetallicRoughness,
             Material::Mirror { .. } => MaterialKind::Mirror,
             Material::Dielectric { .. } => MaterialKind::Dielectric,
+            Material::ThinDielectric { .. } => MaterialKind::ThinDielectric,
         }
     }
 }
@@ -182,5 +194,28 @@ impl Bsdf for DielectricBsdf {
     #[inline(always)]
     fn sample(&self, wo: Vec3A, u_lobe: f32, _u: glam::Vec2) -> Option<BsdfSample> {
         specular::sample_dielectric(self.eta, wo, u_lobe)
+    }
+}
+
+/// A thin dielectric sheet at one hit (`eta` = the sheet's index over the surroundings').
+#[derive(Clone, Copy, Debug)]
+pub struct ThinDielectricBsdf {
+    pub eta: f32,
+}
+
+impl Bsdf for ThinDielectricBsdf {
+    const KIND: MaterialKind = MaterialKind::ThinDielectric;
+    const DELTA: bool = true;
+    #[inline(always)]
+    fn eval(&self, _: Vec3A, _: Vec3A) -> Vec3A {
+        Vec3A::ZERO
+    }
+    #[inline(always)]
+    fn pdf(&self, _: Vec3A, _: Vec3A) -> f32 {
+        0.0
+    }
+    #[inline(always)]
+    fn sample(&self, wo: Vec3A, u_lobe: f32, _u: glam::Vec2) -> Option<BsdfSample> {
+        specular::sample_thin_dielectric(self.eta, wo, u_lobe)
     }
 }

@@ -36,6 +36,39 @@ pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
     0.5 * (r_parl * r_parl + r_perp * r_perp)
 }
 
+/// Reflectance of a thin sheet of relative index `eta` seen at cos_i: the single-surface Fresnel
+/// reflectance R summed over the inner bounces, R + T^2 R / (1 - R^2) = 2R / (1 + R).
+#[inline(always)]
+pub fn thin_dielectric_reflectance(cos_i: f32, eta: f32) -> f32 {
+    let r = fresnel_dielectric(cos_i, eta);
+    if r >= 1.0 {
+        1.0
+    } else {
+        2.0 * r / (1.0 + r)
+    }
+}
+
+/// Thin sheet: mirror reflection with the probability of `thin_dielectric_reflectance`, else the
+/// ray passes straight through (wi = -wo); both lobes have weight 1 and no change of medium.
+#[inline(always)]
+pub fn sample_thin_dielectric(eta: f32, wo: Vec3A, u: f32) -> Option<BsdfSample> {
+    if wo.z <= 0.0 {
+        return None;
+    }
+    let wi = if u < thin_dielectric_reflectance(wo.z, eta) {
+        Vec3A::new(-wo.x, -wo.y, wo.z)
+    } else {
+        -wo
+    };
+    Some(BsdfSample {
+        wi,
+        weight: Vec3A::ONE,
+        pdf: f32::INFINITY,
+        delta: true,
+        eta: 1.0,
+    })
+}
+
 /// Smooth dielectric. `eta` = n on the far side / n on the side of wo (wo.z > 0).
 /// Reflection with probability F, else refraction; the refracted weight is 1 / eta^2 (radiance),
 /// and `eta` of the sample is the relative index crossed (1 for reflection).

@@ -152,6 +152,9 @@ enum MaterialSection {
     Dielectric {
         ior: f64,
     },
+    ThinDielectric {
+        ior: f64,
+    },
 }
 
 fn grey() -> [f64; 3] {
@@ -590,6 +593,14 @@ pub fn parse_scene(
                     )));
                 }
                 Material::Dielectric { ior: *ior as f32 }
+            }
+            MaterialSection::ThinDielectric { ior } => {
+                if !(ior.is_finite() && *ior >= 1.0 && *ior < 100.0) {
+                    return Err(SceneError(format!(
+                        "{ctx}: ior must be in [1, 100), got {ior}"
+                    )));
+                }
+                Material::ThinDielectric { ior: *ior as f32 }
             }
         };
         material_ids.insert(mname.clone(), b.add_material(mat));

@@ -550,7 +550,8 @@ impl SceneBuilder {
             triangles: !tri_verts.is_empty(),
             spheres: !spheres.is_empty(),
             delta: kinds_used[MaterialKind::Mirror as usize]
-                || kinds_used[MaterialKind::Dielectric as usize],
+                || kinds_used[MaterialKind::Dielectric as usize]
+                || kinds_used[MaterialKind::ThinDielectric as usize],
             glossy: kinds_used[MaterialKind::MetallicRoughness as usize],
             transmission: kinds_used[MaterialKind::Dielectric as usize],
             textures: textured,

@@ -18,6 +18,7 @@ use super::{LightStrategy, RenderPlan};
 use crate::bvh::Hit;
 use crate::materials::{
     Bsdf, DielectricBsdf, DiffuseBsdf, Material, MaterialKind, MetallicRoughness, MirrorBsdf,
+    ThinDielectricBsdf,
 };
 use crate::math::{offset_ray_origin, power_heuristic, Frame};
 use crate::sampling::{rng::bounce_stream, sample_1d, Dim};
@@ -83,6 +84,10 @@ macro_rules! with_bsdf {
                 type $B = DielectricBsdf;
                 $body
             }
+            MaterialKind::ThinDielectric => {
+                type $B = ThinDielectricBsdf;
+                $body
+            }
         }
     };
 }
@@ -135,6 +140,16 @@ impl FromHit for DielectricBsdf {
                 eta: if front { ior } else { 1.0 / ior },
             },
             _ => unreachable!("dielectric kernel given {m:?}"),
+        }
+    }
+}
+
+impl FromHit for ThinDielectricBsdf {
+    #[inline(always)]
+    fn from_hit(_: &Scene, m: &Material, _: &Hit, _: bool) -> Self {
+        match *m {
+            Material::ThinDielectric { ior } => ThinDielectricBsdf { eta: ior },
+            _ => unreachable!("thin dielectric kernel given {m:?}"),
         }
     }
 }

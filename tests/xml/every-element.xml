@@ -57,6 +57,13 @@
         <string name="ext_ior" value="air"/>
     </bsdf>
 
+    <shape type="rectangle">          <!-- a window pane -->
+        <transform name="to_world">
+            <scale x="0.5" y="0.8"/>
+            <translate x="1.5" y="0.8" z="1.5"/>
+        </transform>
+        <bsdf type="thindielectric"/>
+    </shape>
     <shape type="rectangle">
         <transform name="to_world">
             <scale value="4"/>
