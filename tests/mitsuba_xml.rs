@@ -396,3 +396,37 @@ fn thin_lens_parameters_are_checked_in_both_formats() {
     .0;
     assert!(e.contains("aperture_radius"), "{e}");
 }
+
+mod corrupted {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 128, ..ProptestConfig::default() })]
+
+        /// Cut, duplicated or replaced spans of a valid file load or fail with a message that
+        /// names the file: never a panic. (The twin's meshes resolve from the scratch folder,
+        /// so most cases end in an error about them, or earlier.)
+        #[test]
+        fn edits_of_a_valid_file_never_panic(at in 0.0f64..1.0, len in 0usize..40, what in 0u8..3, with in "[ a-z0-9<>/=\"$.,-]{0,12}") {
+            let src = std::fs::read_to_string("tests/xml/cornell.xml").unwrap();
+            let start = ((src.len() as f64 * at) as usize).min(src.len());
+            let end = (start + len).min(src.len());
+            let (start, end) = (src.floor_char_boundary(start), src.floor_char_boundary(end));
+            let edited = match what {
+                0 => format!("{}{}", &src[..start], &src[end..]),
+                1 => format!("{}{}{}", &src[..end], &src[start..end], &src[end..]),
+                _ => format!("{}{}{}", &src[..start], with, &src[end..]),
+            };
+            let dir = std::path::Path::new("tests/xml");
+            let name = format!("corrupt-{}.xml", std::process::id());
+            let path = dir.join(&name);
+            std::fs::write(&path, &edited).unwrap();
+            let result = load_scene(&path, &Overrides { width: Some(4), height: Some(4), ..Default::default() });
+            std::fs::remove_file(&path).unwrap();
+            if let Err(e) = result {
+                prop_assert!(e.0.contains(&name), "{}", e.0);
+            }
+        }
+    }
+}
