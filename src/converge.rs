@@ -1,6 +1,6 @@
 //! `wavepath converge`: error against a reference as samples grow. Renders the scene at spp =
 //! start, 2 start, 4 start, ... max (each step an independent render with its own seed), and
-//! records per step the wall time, spp, MSE and relMSE (metrics.rs) against a reference image —
+//! records per step the wall time, spp, MSE, relMSE and FLIP (metrics.rs) against a reference image —
 //! given, or rendered here at high spp with an independent seed. Reads a scene; writes steps.
 
 use crate::metrics::{errors, Errors};
@@ -18,6 +18,8 @@ pub struct Step {
     pub rel_mse: f64,
     /// 1 / (relMSE x seconds): DESIGN.md section 6.
     pub efficiency: f64,
+    /// Mean LDR-FLIP against the reference (perceptual; 0 = identical).
+    pub flip: f64,
 }
 
 /// Renders `scene` at `spp` with `seed`, returning the image and the wall time.
@@ -67,12 +69,14 @@ pub fn run(
             ));
         }
         let Errors { mse, rel_mse } = errors(&img, reference);
+        let (w, h) = (loaded.settings.width, loaded.settings.height);
         steps.push(Step {
             spp,
             seconds,
             mse,
             rel_mse,
             efficiency: 1.0 / (rel_mse * seconds).max(1e-300),
+            flip: crate::metrics::flip(&img, reference, w, h),
         });
         spp = spp.saturating_mul(2);
         k += 1;
@@ -187,11 +191,11 @@ pub fn plot_svg(curves: &[(String, Vec<Step>)], title: &str, path: &Path) -> Res
 }
 
 pub fn to_csv(steps: &[Step]) -> String {
-    let mut s = String::from("spp,seconds,mse,relmse,efficiency\n");
+    let mut s = String::from("spp,seconds,mse,relmse,efficiency,flip\n");
     for st in steps {
         s += &format!(
-            "{},{:.6},{:.6e},{:.6e},{:.6e}\n",
-            st.spp, st.seconds, st.mse, st.rel_mse, st.efficiency
+            "{},{:.6},{:.6e},{:.6e},{:.6e},{:.6}\n",
+            st.spp, st.seconds, st.mse, st.rel_mse, st.efficiency, st.flip
         );
     }
     s

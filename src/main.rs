@@ -335,7 +335,7 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
             }
         }
     }
-    let mut table = String::from("setting,spp,seconds,mse,relmse,efficiency\n");
+    let mut table = String::from("setting,spp,seconds,mse,relmse,efficiency,flip\n");
     for (label, steps) in &curves {
         for line in wavepath::converge::to_csv(steps).lines().skip(1) {
             table += &format!("{label},{line}\n");
