@@ -71,6 +71,8 @@ pub struct BenchResult {
     pub reps: usize,
     pub wall_seconds: Spread,
     pub samples_per_second: Spread,
+    /// Samples/s of each repetition, in order (interleaved with the other integrator's).
+    pub samples_per_rep: Vec<f64>,
     pub camera_rays_per_second: Spread,
     pub extension_rays_per_second: Spread,
     pub shadow_rays_per_second: Spread,
@@ -100,6 +102,12 @@ pub struct Ratio {
     pub wave_size: usize,
     /// Median wavefront samples/s over median megakernel samples/s.
     pub wavefront_over_megakernel: f64,
+    /// Fastest wavefront rep over fastest megakernel rep: on a machine whose noise only ever slows
+    /// runs down (other tenants, throttling), the least disturbed runs compare the code.
+    pub best: f64,
+    /// The ratio within each interleaved pair of repetitions (wavefront rep i, then megakernel
+    /// rep i): median, min, max. Drift of the machine between reps cancels in these.
+    pub paired: Spread,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -200,29 +208,53 @@ pub fn shipped_scenes(dir: &Path) -> Vec<PathBuf> {
     v
 }
 
-fn one_point(
+/// Renders one bench point for each of `integrators`, the repetitions interleaved (A B A B ...)
+/// after the warm-ups, so that a machine whose speed drifts affects them alike.
+fn measure(
     scene_path: &Path,
     cfg: &BenchConfig,
-    integrator: Integrator,
+    integrators: &[Integrator],
     threads: usize,
     wave: usize,
-) -> Result<BenchResult, String> {
+) -> Result<Vec<BenchResult>, String> {
     let o = Overrides {
         threads: Some(threads),
         wave_size: Some(wave),
         ..cfg.overrides.clone()
     };
     let scene = load_scene(scene_path, &o).map_err(|e| e.0)?;
-    let opts = RenderOptions {
-        integrator,
-        ..Default::default()
-    };
-    for _ in 0..cfg.warmup {
-        render(&scene, &opts);
-    }
-    let runs: Vec<RenderOutput> = (0..cfg.reps.max(1))
-        .map(|_| render(&scene, &opts))
+    let opts: Vec<RenderOptions> = integrators
+        .iter()
+        .map(|&integrator| RenderOptions {
+            integrator,
+            ..Default::default()
+        })
         .collect();
+    for _ in 0..cfg.warmup {
+        for opt in &opts {
+            render(&scene, opt);
+        }
+    }
+    let mut runs: Vec<Vec<RenderOutput>> = integrators.iter().map(|_| Vec::new()).collect();
+    for _ in 0..cfg.reps.max(1) {
+        for (k, opt) in opts.iter().enumerate() {
+            runs[k].push(render(&scene, opt));
+        }
+    }
+    Ok(integrators
+        .iter()
+        .zip(&runs)
+        .map(|(&i, r)| summarise(scene_path, &scene, i, wave, r))
+        .collect())
+}
+
+fn summarise(
+    scene_path: &Path,
+    scene: &crate::scene::Scene,
+    integrator: Integrator,
+    wave: usize,
+    runs: &[RenderOutput],
+) -> BenchResult {
     let per =
         |f: &dyn Fn(&RenderOutput) -> f64| Spread::of(&runs.iter().map(f).collect::<Vec<_>>());
     let secs = |r: &RenderOutput| r.wall.as_secs_f64().max(1e-9);
@@ -252,7 +284,7 @@ fn one_point(
         .collect();
     let first = &runs[0];
     let cam = first.stats.camera_rays.max(1) as f64;
-    Ok(BenchResult {
+    BenchResult {
         scene: scene_path.display().to_string(),
         integrator,
         threads: first.threads,
@@ -263,6 +295,10 @@ fn one_point(
         reps: runs.len(),
         wall_seconds: per(&|r| secs(r)),
         samples_per_second: per(&|r| r.film.samples() as f64 / secs(r)),
+        samples_per_rep: runs
+            .iter()
+            .map(|r| r.film.samples() as f64 / secs(r))
+            .collect(),
         camera_rays_per_second: per(&|r| r.stats.camera_rays as f64 / secs(r)),
         extension_rays_per_second: per(&|r| r.stats.extension_rays as f64 / secs(r)),
         shadow_rays_per_second: per(&|r| r.stats.shadow_rays as f64 / secs(r)),
@@ -275,7 +311,7 @@ fn one_point(
             .collect(),
         queue_bytes_per_worker: first.queue_bytes_per_worker,
         nonfinite_samples: runs.iter().map(|r| r.film.nonfinite()).sum(),
-    })
+    }
 }
 
 /// Runs the whole bench; `progress` gets one line per finished point.
@@ -291,8 +327,7 @@ pub fn run_bench(
                 if cfg.megakernel {
                     integrators.push(Integrator::Megakernel);
                 }
-                for i in integrators {
-                    let r = one_point(scene, cfg, i, t, w)?;
+                for r in measure(scene, cfg, &integrators, t, w)? {
                     progress(&r);
                     results.push(r);
                 }
@@ -327,12 +362,20 @@ pub fn run_bench(
                     && m.threads == r.threads
                     && m.wave_size == r.wave_size
             }) {
+                let pairs: Vec<f64> = r
+                    .samples_per_rep
+                    .iter()
+                    .zip(&m.samples_per_rep)
+                    .map(|(a, b)| a / b)
+                    .collect();
                 ratios.push(Ratio {
                     scene: r.scene.clone(),
                     threads: r.threads,
                     wave_size: r.wave_size,
                     wavefront_over_megakernel: r.samples_per_second.median
                         / m.samples_per_second.median,
+                    best: r.samples_per_second.max / m.samples_per_second.max,
+                    paired: Spread::of(&pairs),
                 });
             }
         }
@@ -448,11 +491,18 @@ pub fn to_table(report: &BenchReport) -> String {
         );
     }
     if !report.ratios.is_empty() {
-        out += "wavefront / megakernel (median samples/s):\n";
+        out += "wavefront / megakernel samples/s (median over median; best = fastest rep over fastest rep; paired = median [min, max] of the ratio within interleaved rep pairs):\n";
         for r in &report.ratios {
             out += &format!(
-                "  {:<34} {} threads, wave {}: {:.3}\n",
-                r.scene, r.threads, r.wave_size, r.wavefront_over_megakernel
+                "  {:<34} {} threads, wave {}: {:.3}   best {:.3}   paired {:.3} [{:.3}, {:.3}]\n",
+                r.scene,
+                r.threads,
+                r.wave_size,
+                r.wavefront_over_megakernel,
+                r.best,
+                r.paired.median,
+                r.paired.min,
+                r.paired.max
             );
         }
     }
