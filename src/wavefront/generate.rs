@@ -1,7 +1,7 @@
 //! Stage `generate_camera_rays`: one primary ray per pixel of the wave for one sample index.
 //! Reads the camera, the wave's pixel range and sample index; writes a fresh `PathQueue`.
 
-use super::queues::{PathItem, PathQueue};
+use super::queues::PathQueue;
 use crate::sampling::{path_key_for, sample_1d, Dim, SamplerKind};
 use crate::scene::Camera;
 use glam::{Vec2, Vec3A};
@@ -42,14 +42,24 @@ pub fn generate_camera_rays(
     count: u32,
     paths: &mut PathQueue,
 ) {
-    paths.clear();
-    for slot in 0..count {
-        let (key, o, d) = camera_ray(camera, seed, sampler, sample, first_pixel + slot);
-        paths.push(PathItem {
-            slot,
-            key,
-            origin: [o.x, o.y, o.z],
-            dir: [d.x, d.y, d.z],
-        });
+    let n = count as usize;
+    paths.reset_fresh(n);
+    let (slot, key) = (&mut paths.slot[..n], &mut paths.key[..n]);
+    let (ox, oy, oz) = (
+        &mut paths.origin_x[..n],
+        &mut paths.origin_y[..n],
+        &mut paths.origin_z[..n],
+    );
+    let (dx, dy, dz) = (
+        &mut paths.dir_x[..n],
+        &mut paths.dir_y[..n],
+        &mut paths.dir_z[..n],
+    );
+    for i in 0..n {
+        let (k, o, d) = camera_ray(camera, seed, sampler, sample, first_pixel + i as u32);
+        slot[i] = i as u32;
+        key[i] = k;
+        (ox[i], oy[i], oz[i]) = (o.x, o.y, o.z);
+        (dx[i], dy[i], dz[i]) = (d.x, d.y, d.z);
     }
 }

@@ -93,6 +93,34 @@ impl PathQueue {
         ]
     }
 
+    /// Sets the queue to `n` fresh camera paths (beta = 1, eta_scale = 1, prev_pdf = infinity,
+    /// alive) whose slot, key, origin and direction the caller then writes.
+    pub fn reset_fresh(&mut self, n: usize) {
+        self.clear();
+        self.slot.resize(n, 0);
+        self.key.resize(n, 0);
+        for c in [
+            &mut self.origin_x,
+            &mut self.origin_y,
+            &mut self.origin_z,
+            &mut self.dir_x,
+            &mut self.dir_y,
+            &mut self.dir_z,
+        ] {
+            c.resize(n, 0.0);
+        }
+        for c in [
+            &mut self.beta_r,
+            &mut self.beta_g,
+            &mut self.beta_b,
+            &mut self.eta_scale,
+        ] {
+            c.resize(n, 1.0);
+        }
+        self.prev_pdf.resize(n, f32::INFINITY);
+        self.alive.resize(n, true);
+    }
+
     /// Appends a fresh camera path: beta = 1, prev_pdf = infinity, alive.
     #[inline(always)]
     pub fn push(&mut self, p: PathItem) {
