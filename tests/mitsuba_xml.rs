@@ -430,3 +430,32 @@ mod corrupted {
         }
     }
 }
+
+#[test]
+fn a_far_clip_that_would_cut_geometry_is_reported() {
+    let cam = |far: f64| {
+        format!(
+            r#"<scene version="3.0.0"><sensor type="perspective"><float name="fov" value="40"/>
+            <float name="far_clip" value="{far}"/>
+            <transform name="to_world"><lookat origin="0, 0, -5" target="0, 0, 0" up="0, 1, 0"/></transform>
+            </sensor><shape type="sphere"><float name="radius" value="1"/></shape></scene>"#
+        )
+    };
+    // The sphere's far side is 6 from the eye.
+    let p = write("far3.xml", &cam(3.0));
+    let s = load_scene(&p, &Overrides::default()).unwrap();
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("far_clip 3 is nearer")),
+        "{:?}",
+        s.warnings
+    );
+    let p = write("far7.xml", &cam(7.0));
+    let s = load_scene(&p, &Overrides::default()).unwrap();
+    assert!(
+        !s.warnings.iter().any(|w| w.contains("far_clip")),
+        "{:?}",
+        s.warnings
+    );
+}

@@ -1011,7 +1011,11 @@ impl Importer {
 }
 
 /// The sensor: camera, resolution, samples per pixel and seed.
-fn sensor(e: &Elem, s: &mut RenderSettings, warnings: &mut Vec<String>) -> Result<CameraDesc> {
+fn sensor(
+    e: &Elem,
+    s: &mut RenderSettings,
+    warnings: &mut Vec<String>,
+) -> Result<(CameraDesc, f64, String)> {
     let ty = e.required("type")?;
     if ty != "perspective" && ty != "thinlens" {
         return e.err(format!(
@@ -1146,13 +1150,14 @@ fn sensor(e: &Elem, s: &mut RenderSettings, warnings: &mut Vec<String>) -> Resul
         return e.err("a thinlens needs focus_distance > 0");
     }
     p.finish(warnings);
-    Ok(CameraDesc {
+    let camera = CameraDesc {
         aperture_radius,
         focus_distance,
         near_clip,
         flip_x,
         ..CameraDesc::pinhole(origin, origin + forward, up, fov_y)
-    })
+    };
+    Ok((camera, far_clip, e.at()))
 }
 
 fn integrator(e: &Elem, s: &mut RenderSettings, warnings: &mut Vec<String>) -> Result<()> {
@@ -1267,12 +1272,30 @@ pub fn load_mitsuba(path: &Path, overrides: &Overrides) -> Result<Scene> {
             )),
         }
     }
-    let camera = camera.ok_or_else(|| SceneError(format!("{name}: the scene has no <sensor>")))?;
+    let (camera, far_clip, sensor_at) =
+        camera.ok_or_else(|| SceneError(format!("{name}: the scene has no <sensor>")))?;
     apply_overrides(&mut s, overrides, &name)?;
     im.builder.warnings.splice(0..0, warnings);
-    im.builder
+    let mut scene = im
+        .builder
         .build(camera, s)
-        .map_err(|e| SceneError(format!("{name}: {}", e.0)))
+        .map_err(|e| SceneError(format!("{name}: {}", e.0)))?;
+    // wavepath does not clip far geometry; say so where Mitsuba would.
+    let o = scene.camera.origin;
+    let farthest = scene
+        .tri_verts
+        .iter()
+        .flatten()
+        .map(|v| (*v - o).length())
+        .chain(scene.spheres.iter().map(|(c, r)| (*c - o).length() + r))
+        .fold(0.0f32, f32::max) as f64
+        / scene.world_scale;
+    if farthest > far_clip {
+        scene.warnings.push(format!(
+            "{sensor_at}: far_clip {far_clip} is nearer than the farthest geometry ({farthest:.4}); wavepath does not clip, so geometry Mitsuba would cut off is visible"
+        ));
+    }
+    Ok(scene)
 }
 
 #[cfg(test)]
