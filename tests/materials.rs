@@ -266,3 +266,120 @@ fn edge_inputs_give_finite_samples() {
         }
     }
 }
+
+mod rough_glass {
+    use super::*;
+    use wavepath::materials::RoughDielectricBsdf;
+
+    const ETAS: [f32; 2] = [1.5, 1.0 / 1.5];
+    const ROUGH: [f32; 3] = [0.1, 0.3, 0.7];
+
+    #[test]
+    fn rough_dielectric_sampling_passes_chi2_on_the_whole_sphere() {
+        // 4 angles x 3 roughnesses x 2 sides (entering, leaving); Sidak-corrected so the family
+        // fails falsely with p = 0.01. Reflection and refraction share one histogram.
+        let tests = (ANGLES_DEG.len() * ROUGH.len() * ETAS.len()) as u32;
+        let alpha = sidak_alpha(0.01, tests);
+        let mut worst = (1.0f64, String::new());
+        for &deg in &ANGLES_DEG {
+            for &r in &ROUGH {
+                for &eta in &ETAS {
+                    let b = RoughDielectricBsdf::new(eta, r);
+                    let wo = wo_at(deg);
+                    let result = chi2_test_sphere(
+                        |u| {
+                            let lobe = (mix64((u.x.to_bits() as u64) << 32 | u.y.to_bits() as u64)
+                                >> 40) as f32
+                                / (1u64 << 24) as f32;
+                            b.sample(wo, lobe, u).map(|s| s.wi)
+                        },
+                        |wi| b.pdf(wo, wi),
+                        1_000_000,
+                        101,
+                        (deg as u64) * 1000 + (r * 10.0) as u64 + (eta * 100.0) as u64,
+                    );
+                    let label = format!("theta {deg}, roughness {r}, eta {eta}: {result:?}");
+                    if result.p_value < worst.0 {
+                        worst = (result.p_value, label.clone());
+                    }
+                    assert!(result.p_value > alpha, "{label}");
+                }
+            }
+        }
+        println!("lowest p-value: {:?}", worst);
+    }
+
+    #[test]
+    fn rough_dielectric_weights_match_eval_and_energy_is_bounded() {
+        let mut rng = Rng(11);
+        for &r in &ROUGH {
+            for &eta in &ETAS {
+                let b = RoughDielectricBsdf::new(eta, r);
+                for &deg in &ANGLES_DEG {
+                    let wo = wo_at(deg);
+                    // Energy in importance units: refracted weights times eta^2 undo the radiance
+                    // scaling. A microfacet surface loses some to masking, never gains.
+                    let (mut sum, mut sum2, n) = (0.0f64, 0.0f64, 200_000);
+                    let mut transmitted = 0;
+                    for _ in 0..n {
+                        let Some(s) = b.sample(wo, rng.f(), Vec2::new(rng.f(), rng.f())) else {
+                            continue;
+                        };
+                        let expect = b.eval(wo, s.wi) * s.wi.z.abs() / b.pdf(wo, s.wi);
+                        assert!(
+                            (s.weight - expect).abs().max_element()
+                                <= 1e-3 * expect.max_element().max(1.0),
+                            "{:?} vs {expect}",
+                            s.weight
+                        );
+                        assert!(!s.delta && s.pdf > 0.0 && s.weight.is_finite());
+                        let e = if s.wi.z < 0.0 {
+                            transmitted += 1;
+                            assert_eq!(s.eta, eta);
+                            s.weight.x as f64 * (eta * eta) as f64
+                        } else {
+                            s.weight.x as f64
+                        };
+                        sum += e;
+                        sum2 += e * e;
+                    }
+                    let mean = sum / n as f64;
+                    let se = ((sum2 / n as f64 - mean * mean) / n as f64).sqrt();
+                    // 5 sigma: a false failure in about 1 of 3.5 million runs per case.
+                    assert!(
+                        mean <= 1.0 + 5.0 * se + 1e-6,
+                        "r {r} eta {eta} {deg} deg: energy {mean}"
+                    );
+                    let floor = if r <= 0.3 { 0.85 } else { 0.6 };
+                    assert!(
+                        mean > floor,
+                        "r {r} eta {eta} {deg} deg: energy {mean} too low"
+                    );
+                    if eta > 1.0 && deg <= 60.0 {
+                        assert!(transmitted > n / 2, "entering glass mostly refracts");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn nearly_smooth_rough_glass_matches_the_fresnel_split() {
+        // At roughness 0.01 the reflected fraction approaches F(cos theta) of the smooth interface.
+        let mut rng = Rng(12);
+        let b = RoughDielectricBsdf::new(1.5, 0.01);
+        for &deg in &[0.0f32, 60.0] {
+            let wo = wo_at(deg);
+            let n = 100_000;
+            let mut reflected = 0;
+            for _ in 0..n {
+                if let Some(s) = b.sample(wo, rng.f(), Vec2::new(rng.f(), rng.f())) {
+                    reflected += (s.wi.z > 0.0) as u32;
+                }
+            }
+            let f = fresnel_dielectric(wo.z, 1.5) as f64;
+            let freq = reflected as f64 / n as f64;
+            assert!((freq - f).abs() < 0.01, "{deg} deg: {freq} vs {f}");
+        }
+    }
+}

@@ -63,9 +63,9 @@ fn every_supported_element_loads() {
         (32, 24, 2)
     );
     assert_eq!(s.settings.max_depth, None);
-    // rectangles 2 + 2, cube 12 + sphere 1 + disk 256 + OBJ blocks 20 + PLY quad 2 + PLY tetrahedron 4.
-    assert_eq!(s.primitive_count(), 299);
-    assert_eq!(s.spheres.len(), 1);
+    // rectangles 2 + 2, spheres 2, cube 12 + sphere 1 + disk 256 + OBJ blocks 20 + PLY quad 2 + PLY tetrahedron 4.
+    assert_eq!(s.primitive_count(), 300);
+    assert_eq!(s.spheres.len(), 2);
     let kinds = s.material_kinds();
     for k in MaterialKind::ALL {
         assert!(kinds.contains(&k), "{k:?} missing from {kinds:?}");
@@ -228,9 +228,9 @@ fn malformed_files_and_unsupported_elements_are_errors_with_file_and_line() {
             "BSDF type 'principled' is not supported",
         ),
         (
-            "rough-glass.xml",
-            r#"<shape type="sphere"><bsdf type="roughdielectric"/></shape>"#,
-            "BSDF type 'roughdielectric' is not supported",
+            "blend.xml",
+            r#"<shape type="sphere"><bsdf type="blendbsdf"/></shape>"#,
+            "BSDF type 'blendbsdf' is not supported",
         ),
         (
             "point.xml",

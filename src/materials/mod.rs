@@ -11,11 +11,13 @@
 pub mod diffuse;
 pub mod metallic_roughness;
 pub mod microfacet;
+pub mod rough_dielectric;
 pub mod specular;
 pub mod texture;
 
 use glam::Vec3A;
 pub use metallic_roughness::MetallicRoughness;
+pub use rough_dielectric::RoughDielectricBsdf;
 
 /// One BSDF sample, in the local frame.
 #[derive(Clone, Copy, Debug)]
@@ -50,6 +52,11 @@ pub enum Material {
     ThinDielectric {
         ior: f32,
     },
+    /// Rough glass: GGX reflection and refraction; alpha = roughness^2.
+    RoughDielectric {
+        ior: f32,
+        roughness: f32,
+    },
 }
 
 /// The kind of a material: the key the shade stage groups hits by.
@@ -60,16 +67,18 @@ pub enum MaterialKind {
     Mirror = 2,
     Dielectric = 3,
     ThinDielectric = 4,
+    RoughDielectric = 5,
 }
 
 impl MaterialKind {
-    pub const COUNT: usize = 5;
-    pub const ALL: [MaterialKind; 5] = [
+    pub const COUNT: usize = 6;
+    pub const ALL: [MaterialKind; 6] = [
         MaterialKind::Diffuse,
         MaterialKind::MetallicRoughness,
         MaterialKind::Mirror,
         MaterialKind::Dielectric,
         MaterialKind::ThinDielectric,
+        MaterialKind::RoughDielectric,
     ];
 
     pub fn name(self) -> &'static str {
@@ -79,6 +88,7 @@ impl MaterialKind {
             MaterialKind::Mirror => "mirror",
             MaterialKind::Dielectric => "dielectric",
             MaterialKind::ThinDielectric => "thin_dielectric",
+            MaterialKind::RoughDielectric => "rough_dielectric",
         }
     }
 
@@ -98,6 +108,7 @@ impl Material {
             Material::Mirror { .. } => MaterialKind::Mirror,
             Material::Dielectric { .. } => MaterialKind::Dielectric,
             Material::ThinDielectric { .. } => MaterialKind::ThinDielectric,
+            Material::RoughDielectric { .. } => MaterialKind::RoughDielectric,
         }
     }
 }
@@ -217,5 +228,22 @@ impl Bsdf for ThinDielectricBsdf {
     #[inline(always)]
     fn sample(&self, wo: Vec3A, u_lobe: f32, _u: glam::Vec2) -> Option<BsdfSample> {
         specular::sample_thin_dielectric(self.eta, wo, u_lobe)
+    }
+}
+
+impl Bsdf for RoughDielectricBsdf {
+    const KIND: MaterialKind = MaterialKind::RoughDielectric;
+    const DELTA: bool = false;
+    #[inline(always)]
+    fn eval(&self, wo: Vec3A, wi: Vec3A) -> Vec3A {
+        RoughDielectricBsdf::eval(self, wo, wi)
+    }
+    #[inline(always)]
+    fn pdf(&self, wo: Vec3A, wi: Vec3A) -> f32 {
+        RoughDielectricBsdf::pdf(self, wo, wi)
+    }
+    #[inline(always)]
+    fn sample(&self, wo: Vec3A, u_lobe: f32, u: glam::Vec2) -> Option<BsdfSample> {
+        RoughDielectricBsdf::sample(self, wo, u_lobe, u)
     }
 }

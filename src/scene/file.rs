@@ -155,6 +155,10 @@ enum MaterialSection {
     ThinDielectric {
         ior: f64,
     },
+    RoughDielectric {
+        ior: f64,
+        roughness: f64,
+    },
 }
 
 fn grey() -> [f64; 3] {
@@ -601,6 +605,17 @@ pub fn parse_scene(
                     )));
                 }
                 Material::ThinDielectric { ior: *ior as f32 }
+            }
+            MaterialSection::RoughDielectric { ior, roughness } => {
+                if !(ior.is_finite() && *ior > 0.0 && *ior < 100.0) {
+                    return Err(SceneError(format!(
+                        "{ctx}: ior must be in (0, 100), got {ior}"
+                    )));
+                }
+                Material::RoughDielectric {
+                    ior: *ior as f32,
+                    roughness: unit(*roughness, "roughness")?,
+                }
             }
         };
         material_ids.insert(mname.clone(), b.add_material(mat));

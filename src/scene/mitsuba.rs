@@ -684,7 +684,7 @@ impl Importer {
                     metalness: 0.0,
                 })
             }
-            "dielectric" | "thindielectric" => {
+            "dielectric" | "thindielectric" | "roughdielectric" => {
                 let eta = self.ior(&mut p, "int_ior", 1.5046)? / self.ior(&mut p, "ext_ior", 1.000277)?;
                 for k in ["specular_reflectance", "specular_transmittance"] {
                     if let Some((s, se)) = p.rgb(k)? {
@@ -696,7 +696,13 @@ impl Importer {
                 if !(eta < 100.0) {
                     return e.err(format!("relative index {eta} must be < 100"));
                 }
-                if ty == "thindielectric" {
+                if ty == "roughdielectric" {
+                    let alpha = self.alpha(&mut p, e)?;
+                    Material::RoughDielectric {
+                        ior: eta as f32,
+                        roughness: alpha.sqrt() as f32,
+                    }
+                } else if ty == "thindielectric" {
                     if !(eta >= 1.0) {
                         return e.err(format!("a thin sheet needs int_ior >= ext_ior (relative index {eta})"));
                     }
@@ -707,7 +713,7 @@ impl Importer {
             }
             other => {
                 return e.err(format!(
-                    "BSDF type '{other}' is not supported (supported: diffuse, twosided, conductor, roughconductor, plastic, roughplastic, dielectric, thindielectric)"
+                    "BSDF type '{other}' is not supported (supported: diffuse, twosided, conductor, roughconductor, plastic, roughplastic, dielectric, thindielectric, roughdielectric)"
                 ))
             }
         };

@@ -552,8 +552,10 @@ impl SceneBuilder {
             delta: kinds_used[MaterialKind::Mirror as usize]
                 || kinds_used[MaterialKind::Dielectric as usize]
                 || kinds_used[MaterialKind::ThinDielectric as usize],
-            glossy: kinds_used[MaterialKind::MetallicRoughness as usize],
-            transmission: kinds_used[MaterialKind::Dielectric as usize],
+            glossy: kinds_used[MaterialKind::MetallicRoughness as usize]
+                || kinds_used[MaterialKind::RoughDielectric as usize],
+            transmission: kinds_used[MaterialKind::Dielectric as usize]
+                || kinds_used[MaterialKind::RoughDielectric as usize],
             textures: textured,
         };
         if prims.is_empty() {

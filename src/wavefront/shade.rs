@@ -18,7 +18,7 @@ use super::{LightStrategy, RenderPlan};
 use crate::bvh::Hit;
 use crate::materials::{
     Bsdf, DielectricBsdf, DiffuseBsdf, Material, MaterialKind, MetallicRoughness, MirrorBsdf,
-    ThinDielectricBsdf,
+    RoughDielectricBsdf, ThinDielectricBsdf,
 };
 use crate::math::{offset_ray_origin, power_heuristic, Frame};
 use crate::sampling::{rng::bounce_stream, sample_1d, Dim};
@@ -88,6 +88,10 @@ macro_rules! with_bsdf {
                 type $B = ThinDielectricBsdf;
                 $body
             }
+            MaterialKind::RoughDielectric => {
+                type $B = RoughDielectricBsdf;
+                $body
+            }
         }
     };
 }
@@ -140,6 +144,18 @@ impl FromHit for DielectricBsdf {
                 eta: if front { ior } else { 1.0 / ior },
             },
             _ => unreachable!("dielectric kernel given {m:?}"),
+        }
+    }
+}
+
+impl FromHit for RoughDielectricBsdf {
+    #[inline(always)]
+    fn from_hit(_: &Scene, m: &Material, _: &Hit, front: bool) -> Self {
+        match *m {
+            Material::RoughDielectric { ior, roughness } => {
+                RoughDielectricBsdf::new(if front { ior } else { 1.0 / ior }, roughness)
+            }
+            _ => unreachable!("rough dielectric kernel given {m:?}"),
         }
     }
 }

@@ -85,6 +85,16 @@
         <float name="radius" value="0.5"/>
         <ref id="glass"/>
     </shape>
+    <shape type="sphere">
+        <point name="center" x="1.3" y="0.3" z="0.4"/>
+        <float name="radius" value="0.3"/>
+        <bsdf type="roughdielectric">
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.09"/>
+            <float name="int_ior" value="1.33"/>
+            <float name="ext_ior" value="1"/>
+        </bsdf>
+    </shape>
     <shape type="disk">
         <transform name="to_world">
             <scale value="0.6"/>
