@@ -2,11 +2,11 @@
 # Rebuilds profiling/accuracy/: per scene and setting, relMSE and FLIP against time (SVG plots,
 # CSV), and README.md with the tables, the efficiency = 1 / (relMSE x seconds) of each setting and
 # the conclusions (profiling/accuracy_summary.py states them by rule from the numbers).
-# Usage: profiling/accuracy-report.sh [resolution] [max spp]     (defaults 64x64, 64)
-# Takes about 10 minutes on 2 cores.
+# Usage: profiling/accuracy-report.sh [resolution] [max spp]     (defaults 96x96, 64)
+# Takes about 10 minutes on 2 cores (5 shipped scenes).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-res=${1:-64x64}
+res=${1:-96x96}
 max=${2:-64}
 out=profiling/accuracy
 mkdir -p "$out"
@@ -23,17 +23,18 @@ header=$(mktemp)
   echo "relMSE as DESIGN.md section 6 defines it; FLIP = mean LDR-FLIP (nv-flip) of the sRGB images."
   echo "Efficiency = 1 / (relMSE x seconds) at $max spp: higher is better, and the ratio of two"
   echo "efficiencies is the ratio of the errors at equal time. The relMSE slope is d log relMSE /"
-  echo "d log spp over the last three steps: -1 for unbiased noise, near 0 for an error floor (bias)."
+  echo "d log spp over the last three steps: -1 for unbiased noise of finite variance, near 0 for an"
+  echo "error floor (bias, or noise too heavy-tailed to average out within these spp)."
   echo "Times of these small renders include a fixed per-render start-up, which favours settings that"
   echo "do more work per sample; the plots show the whole curves."
 } > "$header"
 sweeps="sampler=independent,sobol light_strategy=mis,light-only,bsdf-only env_sampling=alias,uniform
   max_depth=1,3,7 rr_start_depth=1,3,5,10 rr_survival=throughput,0.8,0.5 clamp=none,10,1
   wave_size=1024,4096,16384 threads=1,2"
-for scene in cornell-box cornell-spheres sun-sky; do
+for scene in cornell-box cornell-spheres material-showcase sun-sky assignment; do
   for sweep in $sweeps; do
     key=${sweep%%=*}
-    if [ "$key" = env_sampling ] && [ "$scene" != sun-sky ]; then continue; fi
+    if [ "$key" = env_sampling ] && [ "$scene" != sun-sky ] && [ "$scene" != assignment ]; then continue; fi
     "$wp" converge "scenes/$scene.toml" --resolution "$res" --ref-spp 2048 --start-spp 4 --max-spp "$max" \
       --sweep "$sweep" --plot "$out/$scene-$key.svg" --csv "$out/$scene-$key.csv" > /dev/null 2>&1
   done

@@ -5,9 +5,9 @@ conclusions the numbers support, stated by rule:
 - equal time: the setting with the highest efficiency = 1 / (relMSE x seconds) at the largest spp;
 - equal spp: the setting with the lowest relMSE at the largest spp;
 - bias: a setting whose relMSE stops falling (log-log slope of relMSE against spp over its last
-  three steps above -0.5, where unbiased noise gives -1) has an error floor more samples do not
-  remove;
-- efficiency ratios within 15% (the timing noise of the development VM) are not called wins;
+  three steps above -0.5, where unbiased noise of finite variance gives -1) is reported: bias, or
+  noise too heavy-tailed to average out within these spp (the long runs tell them apart);
+- efficiency ratios within 40% (the timing noise of the development VM) are not called wins;
 - time-only settings (wave_size, threads): relMSE must be identical (same seed: the same image).
 Usage: profiling/accuracy_summary.py HEADER_FILE > profiling/accuracy/README.md
 """
@@ -41,9 +41,10 @@ WHAT = {
     "threads": "threads (time only)",
 }
 ORDER = list(DEFAULTS)
-# Run-to-run spread of wall times on the development VM: efficiency ratios closer to 1 than this
+# Run-to-run spread of wall times on the development VM (consecutive identical renders differ by
+# up to 30-40%, measured by the bench's interleaved pairs): efficiency ratios closer to 1 than this
 # are not called wins.
-NOISE = 0.15
+NOISE = 0.4
 
 
 def slope(points):
@@ -125,7 +126,10 @@ def section(scene, key, curves, out, tag=None):
         if len(tail) >= 3 and slope(tail) > -0.5:
             floors.append("%s (slope %.2f)" % (s, slope(tail)))
     if floors:
-        notes.append("error floor (bias more samples do not remove): " + ", ".join(floors))
+        notes.append(
+            "relMSE stops falling within these spp for " + ", ".join(floors)
+            + " (bias, or heavy-tailed noise from rare paths: the long runs separate the two for clamp and max_depth)"
+        )
     else:
         notes.append("no setting shows an error floor within these spp")
     out.append("- " + "; ".join(notes) + ".\n")
