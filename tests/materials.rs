@@ -39,39 +39,53 @@ impl Rng {
     }
 }
 
+/// The lobe-choice number of a chi-square sample, derived from the hash of its two uniforms
+/// (the harness hands the sampler two).
+fn lobe_of(u: Vec2) -> f32 {
+    (mix64((u.x.to_bits() as u64) << 32 | u.y.to_bits() as u64) >> 40) as f32 / (1u64 << 24) as f32
+}
+
+/// Runs one chi-square test per configuration, each at the Sidak-corrected level that makes the
+/// whole family fail falsely with p = 0.01; prints the lowest p-value.
+fn chi2_family<C: std::fmt::Debug>(
+    configs: &[C],
+    run: impl Fn(&C) -> wavepath::sampling::chi2::Chi2Result,
+) {
+    let alpha = sidak_alpha(0.01, configs.len() as u32);
+    let mut worst = (1.0f64, String::new());
+    for c in configs {
+        let result = run(c);
+        let label = format!("{c:?}: {result:?}");
+        if result.p_value < worst.0 {
+            worst = (result.p_value, label.clone());
+        }
+        assert!(result.p_value > alpha, "{label}");
+    }
+    println!("lowest p-value: {:?}", worst);
+}
+
 #[test]
 fn metallic_roughness_sampling_passes_chi2() {
-    // 32 configurations; Sidak-corrected so that the whole family fails falsely with p = 0.01.
-    let tests = (ANGLES_DEG.len() * ROUGHNESS.len() * METALNESS.len()) as u32;
-    let alpha = sidak_alpha(0.01, tests);
-    let mut worst = (1.0f64, String::new());
+    // 4 angles x 4 roughnesses x 2 metalnesses.
+    let mut configs = Vec::new();
     for &deg in &ANGLES_DEG {
         for &r in &ROUGHNESS {
             for &m in &METALNESS {
-                let mat = material(r, m);
-                let wo = wo_at(deg);
-                // The third uniform number (lobe choice) is derived from the first two's hash.
-                let result = chi2_test_sphere(
-                    |u| {
-                        let lobe = (mix64((u.x.to_bits() as u64) << 32 | u.y.to_bits() as u64)
-                            >> 40) as f32
-                            / (1u64 << 24) as f32;
-                        mat.sample(wo, lobe, u).map(|s| s.wi)
-                    },
-                    |wi| mat.pdf(wo, wi),
-                    1_000_000,
-                    101,
-                    (deg as u64) * 100 + (r * 10.0) as u64 + m as u64,
-                );
-                let label = format!("theta {deg}, roughness {r}, metalness {m}: {result:?}");
-                if result.p_value < worst.0 {
-                    worst = (result.p_value, label.clone());
-                }
-                assert!(result.p_value > alpha, "{label}");
+                configs.push((deg, r, m));
             }
         }
     }
-    println!("lowest p-value: {:?}", worst);
+    chi2_family(&configs, |&(deg, r, m)| {
+        let mat = material(r, m);
+        let wo = wo_at(deg);
+        chi2_test_sphere(
+            |u| mat.sample(wo, lobe_of(u), u).map(|s| s.wi),
+            |wi| mat.pdf(wo, wi),
+            1_000_000,
+            101,
+            (deg as u64) * 100 + (r * 10.0) as u64 + m as u64,
+        )
+    });
 }
 
 #[test]
@@ -276,37 +290,27 @@ mod rough_glass {
 
     #[test]
     fn rough_dielectric_sampling_passes_chi2_on_the_whole_sphere() {
-        // 4 angles x 3 roughnesses x 2 sides (entering, leaving); Sidak-corrected so the family
-        // fails falsely with p = 0.01. Reflection and refraction share one histogram.
-        let tests = (ANGLES_DEG.len() * ROUGH.len() * ETAS.len()) as u32;
-        let alpha = sidak_alpha(0.01, tests);
-        let mut worst = (1.0f64, String::new());
+        // 4 angles x 3 roughnesses x 2 sides (entering, leaving); reflection and refraction
+        // share one histogram over the sphere.
+        let mut configs = Vec::new();
         for &deg in &ANGLES_DEG {
             for &r in &ROUGH {
                 for &eta in &ETAS {
-                    let b = RoughDielectricBsdf::new(eta, r);
-                    let wo = wo_at(deg);
-                    let result = chi2_test_sphere(
-                        |u| {
-                            let lobe = (mix64((u.x.to_bits() as u64) << 32 | u.y.to_bits() as u64)
-                                >> 40) as f32
-                                / (1u64 << 24) as f32;
-                            b.sample(wo, lobe, u).map(|s| s.wi)
-                        },
-                        |wi| b.pdf(wo, wi),
-                        1_000_000,
-                        101,
-                        (deg as u64) * 1000 + (r * 10.0) as u64 + (eta * 100.0) as u64,
-                    );
-                    let label = format!("theta {deg}, roughness {r}, eta {eta}: {result:?}");
-                    if result.p_value < worst.0 {
-                        worst = (result.p_value, label.clone());
-                    }
-                    assert!(result.p_value > alpha, "{label}");
+                    configs.push((deg, r, eta));
                 }
             }
         }
-        println!("lowest p-value: {:?}", worst);
+        chi2_family(&configs, |&(deg, r, eta)| {
+            let b = RoughDielectricBsdf::new(eta, r);
+            let wo = wo_at(deg);
+            chi2_test_sphere(
+                |u| b.sample(wo, lobe_of(u), u).map(|s| s.wi),
+                |wi| b.pdf(wo, wi),
+                1_000_000,
+                101,
+                (deg as u64) * 1000 + (r * 10.0) as u64 + (eta * 100.0) as u64,
+            )
+        });
     }
 
     #[test]

@@ -119,8 +119,15 @@ pub trait Bsdf: Copy {
     const KIND: MaterialKind;
     /// Every lobe is a delta lobe: no light sampling, and the next emitter hit has MIS weight 1.
     const DELTA: bool;
-    fn eval(&self, wo: Vec3A, wi: Vec3A) -> Vec3A;
-    fn pdf(&self, wo: Vec3A, wi: Vec3A) -> f32;
+    /// Delta-only BSDFs keep these defaults: no direction but the sampled one has a value.
+    #[inline(always)]
+    fn eval(&self, _wo: Vec3A, _wi: Vec3A) -> Vec3A {
+        Vec3A::ZERO
+    }
+    #[inline(always)]
+    fn pdf(&self, _wo: Vec3A, _wi: Vec3A) -> f32 {
+        0.0
+    }
     fn sample(&self, wo: Vec3A, u_lobe: f32, u: glam::Vec2) -> Option<BsdfSample>;
 }
 
@@ -172,14 +179,6 @@ impl Bsdf for MirrorBsdf {
     const KIND: MaterialKind = MaterialKind::Mirror;
     const DELTA: bool = true;
     #[inline(always)]
-    fn eval(&self, _: Vec3A, _: Vec3A) -> Vec3A {
-        Vec3A::ZERO
-    }
-    #[inline(always)]
-    fn pdf(&self, _: Vec3A, _: Vec3A) -> f32 {
-        0.0
-    }
-    #[inline(always)]
     fn sample(&self, wo: Vec3A, _u_lobe: f32, _u: glam::Vec2) -> Option<BsdfSample> {
         specular::sample_mirror(self.tint, wo)
     }
@@ -195,14 +194,6 @@ impl Bsdf for DielectricBsdf {
     const KIND: MaterialKind = MaterialKind::Dielectric;
     const DELTA: bool = true;
     #[inline(always)]
-    fn eval(&self, _: Vec3A, _: Vec3A) -> Vec3A {
-        Vec3A::ZERO
-    }
-    #[inline(always)]
-    fn pdf(&self, _: Vec3A, _: Vec3A) -> f32 {
-        0.0
-    }
-    #[inline(always)]
     fn sample(&self, wo: Vec3A, u_lobe: f32, _u: glam::Vec2) -> Option<BsdfSample> {
         specular::sample_dielectric(self.eta, wo, u_lobe)
     }
@@ -217,14 +208,6 @@ pub struct ThinDielectricBsdf {
 impl Bsdf for ThinDielectricBsdf {
     const KIND: MaterialKind = MaterialKind::ThinDielectric;
     const DELTA: bool = true;
-    #[inline(always)]
-    fn eval(&self, _: Vec3A, _: Vec3A) -> Vec3A {
-        Vec3A::ZERO
-    }
-    #[inline(always)]
-    fn pdf(&self, _: Vec3A, _: Vec3A) -> f32 {
-        0.0
-    }
     #[inline(always)]
     fn sample(&self, wo: Vec3A, u_lobe: f32, _u: glam::Vec2) -> Option<BsdfSample> {
         specular::sample_thin_dielectric(self.eta, wo, u_lobe)

@@ -99,25 +99,23 @@ impl PathQueue {
         self.clear();
         self.slot.resize(n, 0);
         self.key.resize(n, 0);
-        for c in [
-            &mut self.origin_x,
-            &mut self.origin_y,
-            &mut self.origin_z,
-            &mut self.dir_x,
-            &mut self.dir_y,
-            &mut self.dir_z,
-        ] {
-            c.resize(n, 0.0);
+        // Column order of `f32_columns_mut`: origin, dir, beta, eta_scale, prev_pdf.
+        let fresh = [
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+            1.0,
+            1.0,
+            1.0,
+            f32::INFINITY,
+        ];
+        for (c, v) in self.f32_columns_mut().into_iter().zip(fresh) {
+            c.resize(n, v);
         }
-        for c in [
-            &mut self.beta_r,
-            &mut self.beta_g,
-            &mut self.beta_b,
-            &mut self.eta_scale,
-        ] {
-            c.resize(n, 1.0);
-        }
-        self.prev_pdf.resize(n, f32::INFINITY);
         self.alive.resize(n, true);
     }
 
