@@ -15,18 +15,24 @@ pub fn intersect_closest(accel: &Accel, paths: &PathQueue, hits: &mut HitQueue) 
         &paths.origin_z[..n],
     );
     let (dx, dy, dz) = (&paths.dir_x[..n], &paths.dir_y[..n], &paths.dir_z[..n]);
+    let (t, prim, b1, b2) = (
+        &mut hits.t[..n],
+        &mut hits.prim[..n],
+        &mut hits.b1[..n],
+        &mut hits.b2[..n],
+    );
     for i in 0..n {
         let o = Vec3A::new(ox[i], oy[i], oz[i]);
         let d = Vec3A::new(dx[i], dy[i], dz[i]);
         debug_assert!(o.is_finite() && d.is_finite());
         match accel.closest(o, d, f32::INFINITY) {
             Some(h) => {
-                hits.t[i] = h.t;
-                hits.prim[i] = h.prim;
-                hits.b1[i] = h.b1;
-                hits.b2[i] = h.b2;
+                t[i] = h.t;
+                prim[i] = h.prim;
+                b1[i] = h.b1;
+                b2[i] = h.b2;
             }
-            None => hits.prim[i] = NO_HIT,
+            None => prim[i] = NO_HIT,
         }
     }
 }

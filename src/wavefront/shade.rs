@@ -476,11 +476,17 @@ pub fn shade_hits(
     let n = paths.len();
     if !plan.split_by_material {
         let mut paths = paths.columns();
-        let hits_prim = &hits.prim[..n];
+        let (hit_t, hit_prim, hit_b1, hit_b2) =
+            (&hits.t[..n], &hits.prim[..n], &hits.b1[..n], &hits.b2[..n]);
         for i in 0..n {
             let mut path = load(&paths, i);
-            let prim = hits_prim[i];
-            let hit = (prim != NO_HIT).then(|| hit_at(hits, i));
+            let prim = hit_prim[i];
+            let hit = (prim != NO_HIT).then(|| Hit {
+                t: hit_t[i],
+                prim,
+                b1: hit_b1[i],
+                b2: hit_b2[i],
+            });
             let r = shade_vertex(
                 scene,
                 plan,

@@ -9,15 +9,19 @@ use glam::Vec3A;
 pub fn trace_shadow_rays(accel: &Accel, shadows: &ShadowQueue, radiance: &mut [[f32; 3]]) {
     let n = shadows.len();
     let s = shadows;
+    let (ox, oy, oz) = (&s.origin_x[..n], &s.origin_y[..n], &s.origin_z[..n]);
+    let (dx, dy, dz) = (&s.dir_x[..n], &s.dir_y[..n], &s.dir_z[..n]);
+    let (cr, cg, cb) = (&s.contrib_r[..n], &s.contrib_g[..n], &s.contrib_b[..n]);
+    let (tmax, slot) = (&s.tmax[..n], &s.slot[..n]);
     for i in 0..n {
-        let o = Vec3A::new(s.origin_x[i], s.origin_y[i], s.origin_z[i]);
-        let d = Vec3A::new(s.dir_x[i], s.dir_y[i], s.dir_z[i]);
-        debug_assert!(s.tmax[i] == SHADOW_TMAX || s.tmax[i] == f32::INFINITY);
-        if !accel.occluded(o, d, s.tmax[i]) {
-            let l = &mut radiance[s.slot[i] as usize];
-            l[0] += s.contrib_r[i];
-            l[1] += s.contrib_g[i];
-            l[2] += s.contrib_b[i];
+        let o = Vec3A::new(ox[i], oy[i], oz[i]);
+        let d = Vec3A::new(dx[i], dy[i], dz[i]);
+        debug_assert!(tmax[i] == SHADOW_TMAX || tmax[i] == f32::INFINITY);
+        if !accel.occluded(o, d, tmax[i]) {
+            let l = &mut radiance[slot[i] as usize];
+            l[0] += cr[i];
+            l[1] += cg[i];
+            l[2] += cb[i];
         }
     }
 }
