@@ -96,6 +96,19 @@ pub fn stage_breakdown_svg(report: &BenchReport, path: &Path) -> Result<(), Stri
                 Rectangle::new([(x, y - 5), (x + 10, y + 5)], COLORS[si].filled())
             });
     }
+    legend_and_present(&mut chart, &root)
+}
+
+/// Draws the series legend in the chart's corner and writes the file: the last step of every
+/// chart wavepath makes.
+pub(crate) fn legend_and_present<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+) -> Result<(), String>
+where
+    DB: DrawingBackend + 'a,
+    CT: CoordTranslate,
+{
     chart
         .configure_series_labels()
         .border_style(BLACK)
@@ -162,11 +175,5 @@ pub fn thread_scaling_svg(report: &BenchReport, path: &Path) -> Result<(), Strin
             ))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
     }
-    chart
-        .configure_series_labels()
-        .border_style(BLACK)
-        .background_style(WHITE.mix(0.9))
-        .draw()
-        .map_err(|e| e.to_string())?;
-    root.present().map_err(|e| e.to_string())
+    legend_and_present(&mut chart, &root)
 }

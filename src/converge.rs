@@ -181,13 +181,7 @@ pub fn plot_svg(curves: &[(String, Vec<Step>)], title: &str, path: &Path) -> Res
             .draw_series(line.into_iter().map(|p| Circle::new(p, 3, color.filled())))
             .map_err(|e| e.to_string())?;
     }
-    chart
-        .configure_series_labels()
-        .border_style(BLACK)
-        .background_style(WHITE.mix(0.9))
-        .draw()
-        .map_err(|e| e.to_string())?;
-    root.present().map_err(|e| e.to_string())
+    crate::charts::legend_and_present(&mut chart, &root)
 }
 
 pub fn to_csv(steps: &[Step]) -> String {

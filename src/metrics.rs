@@ -32,9 +32,7 @@ pub fn errors(image: &[[f32; 3]], reference: &[[f32; 3]]) -> Errors {
 fn to_rgb8(image: &[[f32; 3]]) -> Vec<u8> {
     image
         .iter()
-        .flat_map(|p| {
-            p.map(|c| (crate::output::linear_to_srgb(c.clamp(0.0, 1.0)) * 255.0 + 0.5) as u8)
-        })
+        .flat_map(|p| p.map(crate::output::linear_to_srgb8))
         .collect()
 }
 

@@ -22,6 +22,11 @@ pub fn linear_to_srgb(c: f32) -> f32 {
     }
 }
 
+/// Linear radiance -> an 8-bit sRGB value (clamped to [0, 1] first).
+pub fn linear_to_srgb8(c: f32) -> u8 {
+    (linear_to_srgb(c.clamp(0.0, 1.0)) * 255.0 + 0.5) as u8
+}
+
 /// Writes the film by extension: `.exr` (linear float) or `.png` (tone-mapped sRGB).
 pub fn write_image(
     path: &Path,
@@ -51,7 +56,7 @@ pub fn write_image(
                         ToneMap::Clamp => v,
                         ToneMap::Reinhard => v / (1.0 + v),
                     };
-                    (linear_to_srgb(v.clamp(0.0, 1.0)) * 255.0 + 0.5) as u8
+                    linear_to_srgb8(v)
                 });
                 *px = image::Rgb(c);
             }

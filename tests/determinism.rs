@@ -1,5 +1,7 @@
 //! The same scene and seed give the same image, bit for bit, on any thread count and wave size.
 
+mod common;
+
 use std::path::Path;
 use wavepath::{load_scene, render, Overrides, RenderOptions};
 
@@ -14,12 +16,7 @@ fn film_bits(threads: usize, wave_size: usize, seed: u64) -> Vec<u64> {
         ..Default::default()
     };
     let scene = load_scene(Path::new("scenes/cornell-box.toml"), &o).unwrap();
-    let out = render(&scene, &RenderOptions::default());
-    out.film
-        .pixels
-        .iter()
-        .flat_map(|p| p.sum.iter().chain(&p.sum_sq).map(|x| x.to_bits()))
-        .collect()
+    common::film_bits(&render(&scene, &RenderOptions::default()).film)
 }
 
 #[test]

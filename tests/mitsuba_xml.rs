@@ -3,6 +3,8 @@
 //! Mitsuba's convention; every unsupported element and malformed file gives the documented
 //! warning or error, naming file, line and element.
 
+mod common;
+
 use glam::Vec3A;
 use std::path::{Path, PathBuf};
 use wavepath::materials::{Material, MaterialKind};
@@ -12,11 +14,7 @@ use wavepath::{load_scene, render, Overrides, RenderOptions, Scene};
 fn film_bits(scene: &Scene) -> Vec<u64> {
     let out = render(scene, &RenderOptions::default());
     assert!(out.complete(scene));
-    out.film
-        .pixels
-        .iter()
-        .flat_map(|p| p.sum.iter().chain(&p.sum_sq).map(|x| x.to_bits()))
-        .collect()
+    common::film_bits(&out.film)
 }
 
 #[test]

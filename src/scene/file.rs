@@ -3,7 +3,7 @@
 //! the meshes it names; writes a `Scene`.
 
 use super::environment::{EnvMap, Environment, SkyParams};
-use super::mesh::{load_obj, ObjOptions};
+use super::mesh::{load_obj, ObjOptions, Placement};
 use super::{CameraDesc, Emission, RenderSettings, Scene, SceneBuilder, SceneError};
 use crate::materials::{texture::Texture, Material, MetallicRoughness};
 use glam::{DMat4, DQuat, DVec3, Vec3A};
@@ -307,6 +307,17 @@ pub(crate) fn radiance(v: [f64; 3], what: &str) -> Result<Vec3A, SceneError> {
     }
 }
 
+/// A reflectance: a radiance (finite, >= 0) that is also at most 1.
+pub(crate) fn reflectance(v: [f64; 3], what: &str) -> Result<Vec3A, SceneError> {
+    let a = radiance(v, what)?;
+    if a.max_element() > 1.0 {
+        return Err(SceneError(format!(
+            "{what} {v:?} must be <= 1 (a surface cannot reflect more than it receives)"
+        )));
+    }
+    Ok(a)
+}
+
 fn transform_matrix(t: &TransformSection, ctx: &str) -> Result<DMat4, SceneError> {
     if let Some(m) = t.matrix {
         if t.scale.is_some() || t.rotate_axis.is_some() || t.translate.is_some() {
@@ -544,15 +555,7 @@ pub fn parse_scene(
     let mut material_ids = BTreeMap::new();
     for (mname, m) in &file.materials {
         let ctx = format!("{name}: materials.{mname} ({})", at(m.span()));
-        let reflectance = |v: [f64; 3], key: &str| -> Result<Vec3A, SceneError> {
-            let a = radiance(v, &format!("{ctx}: {key}"))?;
-            if a.max_element() > 1.0 {
-                return Err(SceneError(format!(
-                    "{ctx}: {key} {v:?} must be <= 1 (a surface cannot reflect more than it receives)"
-                )));
-            }
-            Ok(a)
-        };
+        let reflectance = |v: [f64; 3], key: &str| reflectance(v, &format!("{ctx}: {key}"));
         let unit = |v: f64, key: &str| -> Result<f32, SceneError> {
             if v.is_finite() && (0.0..=1.0).contains(&v) {
                 Ok(v as f32)
@@ -670,13 +673,11 @@ pub fn parse_scene(
                 let emission = emission_of(*emission, *two_sided, &ctx)?;
                 let opts = ObjOptions {
                     context: &ctx,
-                    world_from_object,
+                    place: Placement::at(world_from_object),
                     material,
                     emission,
                     two_sided: *two_sided,
                     no_emission: no_area_lights,
-                    face_normals: false,
-                    flip_winding: false,
                 };
                 load_obj(&mut b, &base.join(mesh_file), &opts)?;
             }

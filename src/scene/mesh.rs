@@ -1,5 +1,6 @@
 //! OBJ/MTL loading through tobj: positions, vertex normals, and MTL materials (Kd -> diffuse albedo,
-//! Ke -> emission). Reads the OBJ and MTL files; writes triangles into a `SceneBuilder`.
+//! Ke -> emission); and the placement every object-space mesh goes through (OBJ, PLY, the XML
+//! importer's cube and disk). Reads the OBJ and MTL files; writes triangles into a `SceneBuilder`.
 
 use super::{Emission, SceneBuilder, SceneError};
 use crate::materials::Material;
@@ -7,11 +8,93 @@ use crate::materials::{texture::Texture, MetallicRoughness};
 use glam::{DMat4, DVec3, Vec2, Vec3A};
 use std::path::Path;
 
+/// An indexed triangle mesh in its own (object) coordinates.
+#[derive(Debug, Default)]
+pub struct ObjectMesh {
+    pub positions: Vec<DVec3>,
+    pub normals: Option<Vec<Vec3A>>,
+    pub uvs: Option<Vec<Vec2>>,
+    pub indices: Vec<u32>,
+}
+
+/// How an object-space mesh is put into the world.
+#[derive(Clone, Copy, Debug)]
+pub struct Placement {
+    pub world_from_object: DMat4,
+    /// Drop the mesh's vertex normals (flat shading).
+    pub face_normals: bool,
+    /// Reverse every triangle's winding (turns the face normals around).
+    pub flip_winding: bool,
+}
+
+impl Placement {
+    pub fn at(world_from_object: DMat4) -> Placement {
+        Placement {
+            world_from_object,
+            face_normals: false,
+            flip_winding: false,
+        }
+    }
+}
+
+/// Moves `mesh` to the world (positions by the transform, normals by its inverse transpose),
+/// applies `face_normals` and `flip_winding`, and adds it to `builder`; returns the triangles kept.
+pub fn add_placed_mesh(
+    builder: &mut SceneBuilder,
+    source: &str,
+    mesh: &ObjectMesh,
+    place: &Placement,
+    material: u32,
+    emission: Option<Emission>,
+) -> Result<usize, SceneError> {
+    let m = place.world_from_object;
+    let positions: Vec<DVec3> = mesh
+        .positions
+        .iter()
+        .map(|&p| m.transform_point3(p))
+        .collect();
+    let normal_from = m.inverse().transpose();
+    let normals: Option<Vec<Vec3A>> =
+        mesh.normals
+            .as_ref()
+            .filter(|_| !place.face_normals)
+            .map(|ns| {
+                ns.iter()
+                    .map(|n| {
+                        let w = normal_from
+                            .transform_vector3(n.as_dvec3())
+                            .normalize_or_zero();
+                        Vec3A::new(w.x as f32, w.y as f32, w.z as f32)
+                    })
+                    .collect()
+            });
+    let flipped: Vec<u32>;
+    let indices = if place.flip_winding {
+        flipped = mesh
+            .indices
+            .chunks_exact(3)
+            .flat_map(|t| [t[0], t[2], t[1]])
+            .collect();
+        &flipped
+    } else {
+        &mesh.indices
+    };
+    builder.add_mesh(
+        source,
+        &positions,
+        indices,
+        normals.as_deref(),
+        mesh.uvs.as_deref(),
+        material,
+        emission,
+    )
+}
+
 /// What to do with an OBJ shape.
 pub struct ObjOptions<'a> {
     /// `file: shapes[i] (line n)`, used in messages.
     pub context: &'a str,
-    pub world_from_object: DMat4,
+    pub place: Placement,
     /// Overrides the MTL materials when set.
     pub material: Option<u32>,
     /// Overrides the MTL emission when set.
@@ -19,10 +102,6 @@ pub struct ObjOptions<'a> {
     pub two_sided: bool,
     /// Ignore MTL Ke (no emitters from this mesh).
     pub no_emission: bool,
-    /// Drop the file's vertex normals (flat shading).
-    pub face_normals: bool,
-    /// Reverse every triangle's winding (turns the face normals around).
-    pub flip_winding: bool,
 }
 
 /// Loads `path` into `builder`; returns the number of triangles kept.
@@ -89,41 +168,33 @@ pub fn load_obj(
         albedo: Vec3A::splat(0.8),
         texture: None,
     });
-    let normal_from = opts.world_from_object.inverse().transpose();
     let mut kept = 0;
     for model in &models {
         let mesh = &model.mesh;
-        let positions: Vec<DVec3> = mesh
-            .positions
-            .chunks_exact(3)
-            .map(|p| {
-                opts.world_from_object.transform_point3(DVec3::new(
-                    p[0] as f64,
-                    p[1] as f64,
-                    p[2] as f64,
-                ))
-            })
-            .collect();
-        let normals: Option<Vec<Vec3A>> =
-            (mesh.normals.len() == mesh.positions.len() && !mesh.normals.is_empty()).then(|| {
-                mesh.normals
-                    .chunks_exact(3)
-                    .map(|n| {
-                        let w = normal_from
-                            .transform_vector3(DVec3::new(n[0] as f64, n[1] as f64, n[2] as f64))
-                            .normalize_or_zero();
-                        Vec3A::new(w.x as f32, w.y as f32, w.z as f32)
-                    })
-                    .collect()
-            });
-        let uvs: Option<Vec<Vec2>> = (!mesh.texcoords.is_empty()
-            && mesh.texcoords.len() / 2 == mesh.positions.len() / 3)
-            .then(|| {
-                mesh.texcoords
-                    .chunks_exact(2)
-                    .map(|t| Vec2::new(t[0], t[1]))
-                    .collect()
-            });
+        let object = ObjectMesh {
+            positions: mesh
+                .positions
+                .chunks_exact(3)
+                .map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+                .collect(),
+            normals: (mesh.normals.len() == mesh.positions.len() && !mesh.normals.is_empty()).then(
+                || {
+                    mesh.normals
+                        .chunks_exact(3)
+                        .map(|n| Vec3A::new(n[0], n[1], n[2]))
+                        .collect()
+                },
+            ),
+            uvs: (!mesh.texcoords.is_empty()
+                && mesh.texcoords.len() / 2 == mesh.positions.len() / 3)
+                .then(|| {
+                    mesh.texcoords
+                        .chunks_exact(2)
+                        .map(|t| Vec2::new(t[0], t[1]))
+                        .collect()
+                }),
+            indices: mesh.indices.clone(),
+        };
         let (material, mut emission) = match (opts.material, mesh.material_id) {
             (Some(m), _) => (m, None),
             (None, Some(id)) if id < mtl_ids.len() => (mtl_ids[id], mtl_emission[id]),
@@ -137,27 +208,7 @@ pub fn load_obj(
                 .and_then(|id| mtl_emission.get(id).copied().flatten());
         }
         let source = format!("{ctx}: '{}' object '{}'", path.display(), model.name);
-        let flipped: Vec<u32>;
-        let indices = if opts.flip_winding {
-            flipped = mesh
-                .indices
-                .chunks_exact(3)
-                .flat_map(|t| [t[0], t[2], t[1]])
-                .collect();
-            &flipped
-        } else {
-            &mesh.indices
-        };
-        let normals = normals.filter(|_| !opts.face_normals);
-        kept += builder.add_mesh(
-            &source,
-            &positions,
-            indices,
-            normals.as_deref(),
-            uvs.as_deref(),
-            material,
-            emission,
-        )?;
+        kept += add_placed_mesh(builder, &source, &object, &opts.place, material, emission)?;
     }
     if kept == 0 {
         builder.warnings.push(format!(

@@ -5,8 +5,8 @@
 //! Mitsuba would render it, and an error otherwise.
 
 use super::environment::EnvMap;
-use super::file::{apply_overrides, depth_from, radiance, Overrides};
-use super::mesh::{load_obj, ObjOptions};
+use super::file::{apply_overrides, depth_from, radiance, reflectance, Overrides};
+use super::mesh::{add_placed_mesh, load_obj, ObjOptions, ObjectMesh, Placement};
 use super::{CameraDesc, Emission, Environment, RenderSettings, Scene, SceneBuilder, SceneError};
 use crate::materials::{texture::Texture, Material, MetallicRoughness};
 use glam::{DMat3, DMat4, DVec3, Mat3A, Vec3A};
@@ -497,13 +497,7 @@ impl Importer {
     }
 
     fn reflectance(&self, c: DVec3, e: &Elem, what: &str) -> Result<Vec3A> {
-        let a = self.colour(c, e, what)?;
-        if a.max_element() > 1.0 {
-            return e.err(format!(
-                "{what} {c} must be <= 1 (a surface cannot reflect more than it receives)"
-            ));
-        }
-        Ok(a)
+        reflectance(c.to_array(), &format!("{}: {what}", e.at()))
     }
 
     fn ior(&self, p: &mut Params, k: &str, default: f64) -> Result<f64> {
@@ -810,44 +804,37 @@ impl Importer {
                 let file = p
                     .string("filename")?
                     .ok_or_else(|| SceneError(format!("{ctx}: needs a filename")))?;
-                let face_normals = p.boolean("face_normals", false)?;
+                let place = Placement {
+                    face_normals: p.boolean("face_normals", false)?,
+                    flip_winding: flip,
+                    ..Placement::at(m)
+                };
                 let path = self.base.join(&file);
                 if ty == "obj" {
                     let opts = ObjOptions {
                         context: &ctx,
-                        world_from_object: m,
+                        place,
                         material: Some(material),
                         emission,
                         two_sided: false,
                         no_emission: true,
-                        face_normals,
-                        flip_winding: flip,
                     };
                     load_obj(&mut self.builder, &path, &opts)?;
                 } else {
                     if !path.is_file() {
-                        return e.err(format!("mesh file '{}' does not exist or is not a file", path.display()));
+                        return e.err(format!(
+                            "mesh file '{}' does not exist or is not a file",
+                            path.display()
+                        ));
                     }
                     let mesh = super::ply::load_ply(&path, &ctx).map_err(SceneError)?;
-                    let positions: Vec<DVec3> =
-                        mesh.positions.iter().map(|&q| m.transform_point3(q)).collect();
-                    let normal_from = m.inverse().transpose();
-                    let normals: Option<Vec<Vec3A>> = mesh.normals.filter(|_| !face_normals).map(|ns| {
-                        ns.iter()
-                            .map(|n| {
-                                let w = normal_from.transform_vector3(n.as_dvec3()).normalize_or_zero();
-                                Vec3A::new(w.x as f32, w.y as f32, w.z as f32)
-                            })
-                            .collect()
-                    });
-                    let indices: Vec<u32> = if flip {
-                        mesh.indices.chunks_exact(3).flat_map(|t| [t[0], t[2], t[1]]).collect()
-                    } else {
-                        mesh.indices
-                    };
-                    let kept = self.builder.add_mesh(&ctx, &positions, &indices, normals.as_deref(), mesh.uvs.as_deref(), material, emission)?;
+                    let kept =
+                        add_placed_mesh(&mut self.builder, &ctx, &mesh, &place, material, emission)?;
                     if kept == 0 {
-                        self.warn(format!("{ctx}: mesh '{}' has no usable triangles", path.display()));
+                        self.warn(format!(
+                            "{ctx}: mesh '{}' has no usable triangles",
+                            path.display()
+                        ));
                     }
                 }
             }
@@ -865,13 +852,7 @@ impl Importer {
                 self.builder.add_quad(&ctx, corner, e1, e2, material, emission)?;
             }
             "cube" => {
-                let v: Vec<DVec3> = (0..8)
-                    .map(|i| {
-                        let c = |b: i32| if i & b != 0 { 1.0 } else { -1.0 };
-                        m.transform_point3(DVec3::new(c(1), c(2), c(4)))
-                    })
-                    .collect();
-                // Outward winding for each face (vertex bits: x = 1, y = 2, z = 4).
+                // [-1, 1]^3 with outward winding on each face (vertex bits: x = 1, y = 2, z = 4).
                 let faces = [
                     [0, 4, 6, 2], // -x
                     [1, 3, 7, 5], // +x
@@ -880,17 +861,25 @@ impl Importer {
                     [0, 2, 3, 1], // -z
                     [4, 5, 7, 6], // +z
                 ];
-                let mut indices = Vec::with_capacity(36);
-                for f in faces {
-                    for t in [[f[0], f[1], f[2]], [f[0], f[2], f[3]]] {
-                        if flip {
-                            indices.extend([t[0], t[2], t[1]]);
-                        } else {
-                            indices.extend(t);
-                        }
-                    }
-                }
-                let kept = self.builder.add_mesh(&ctx, &v, &indices, None, None, material, emission)?;
+                let cube = ObjectMesh {
+                    positions: (0..8)
+                        .map(|i| {
+                            let c = |b: i32| if i & b != 0 { 1.0 } else { -1.0 };
+                            DVec3::new(c(1), c(2), c(4))
+                        })
+                        .collect(),
+                    indices: faces
+                        .iter()
+                        .flat_map(|f| [f[0], f[1], f[2], f[0], f[2], f[3]])
+                        .collect(),
+                    ..Default::default()
+                };
+                let place = Placement {
+                    flip_winding: flip,
+                    ..Placement::at(m)
+                };
+                let kept =
+                    add_placed_mesh(&mut self.builder, &ctx, &cube, &place, material, emission)?;
                 if kept != 12 {
                     return e.err("the cube is too thin to represent");
                 }
@@ -917,23 +906,26 @@ impl Importer {
                 self.builder.add_sphere(&ctx, m.transform_point3(center), radius * s, material, emission)?;
             }
             "disk" => {
-                // The unit disk in z = 0, as a fan of 256 triangles (area within 0.01%).
+                // The unit disk in z = 0, as a fan of 256 triangles (area within 0.01%); like the
+                // rectangle, its normal is to_world's normal transform of +z.
                 const SEGMENTS: usize = 256;
-                let mut v = vec![m.transform_point3(DVec3::ZERO)];
-                for i in 0..SEGMENTS {
-                    let a = i as f64 * std::f64::consts::TAU / SEGMENTS as f64;
-                    v.push(m.transform_point3(DVec3::new(a.cos(), a.sin(), 0.0)));
-                }
-                let mut indices = Vec::with_capacity(SEGMENTS * 3);
-                for i in 0..SEGMENTS {
-                    let (a, b) = (1 + i as u32, 1 + ((i + 1) % SEGMENTS) as u32);
-                    if mirrored != flip {
-                        indices.extend([0, b, a]);
-                    } else {
-                        indices.extend([0, a, b]);
-                    }
-                }
-                self.builder.add_mesh(&ctx, &v, &indices, None, None, material, emission)?;
+                let disk = ObjectMesh {
+                    positions: std::iter::once(DVec3::ZERO)
+                        .chain((0..SEGMENTS).map(|i| {
+                            let a = i as f64 * std::f64::consts::TAU / SEGMENTS as f64;
+                            DVec3::new(a.cos(), a.sin(), 0.0)
+                        }))
+                        .collect(),
+                    indices: (0..SEGMENTS)
+                        .flat_map(|i| [0, 1 + i as u32, 1 + ((i + 1) % SEGMENTS) as u32])
+                        .collect(),
+                    ..Default::default()
+                };
+                let place = Placement {
+                    flip_winding: mirrored != flip,
+                    ..Placement::at(m)
+                };
+                add_placed_mesh(&mut self.builder, &ctx, &disk, &place, material, emission)?;
             }
             other => {
                 return e.err(format!(

@@ -1,19 +1,11 @@
 //! PLY meshes (ASCII and binary, through ply-rs-bw): vertex positions, optional normals and UVs,
-//! and polygon faces triangulated as fans. Reads the PLY file; returns an indexed triangle mesh.
+//! and polygon faces triangulated as fans. Reads the PLY file; returns an object-space mesh.
 
+use super::mesh::ObjectMesh;
 use glam::{DVec3, Vec2, Vec3A};
 use ply_rs_bw::parser::Parser;
 use ply_rs_bw::ply::{DefaultElement, Property};
 use std::path::Path;
-
-/// An indexed triangle mesh in the file's own coordinates.
-#[derive(Debug, Default)]
-pub struct PlyMesh {
-    pub positions: Vec<DVec3>,
-    pub normals: Option<Vec<Vec3A>>,
-    pub uvs: Option<Vec<Vec2>>,
-    pub indices: Vec<u32>,
-}
 
 fn scalar(p: &Property) -> Option<f64> {
     Some(match *p {
@@ -42,7 +34,7 @@ fn index_list(p: &Property) -> Option<Vec<i64>> {
 }
 
 /// Loads `path`; `what` names the referring element in errors.
-pub fn load_ply(path: &Path, what: &str) -> Result<PlyMesh, String> {
+pub fn load_ply(path: &Path, what: &str) -> Result<ObjectMesh, String> {
     let file = std::fs::File::open(path)
         .map_err(|e| format!("{what}: cannot open mesh '{}': {e}", path.display()))?;
     let mut reader = std::io::BufReader::new(file);
@@ -63,7 +55,7 @@ pub fn load_ply(path: &Path, what: &str) -> Result<PlyMesh, String> {
         .get("vertex")
         .ok_or_else(|| bad("no 'vertex' element".into()))?;
     let get = |v: &DefaultElement, k: &str| v.get(k).and_then(scalar);
-    let mut mesh = PlyMesh::default();
+    let mut mesh = ObjectMesh::default();
     for (i, v) in vertices.iter().enumerate() {
         match (get(v, "x"), get(v, "y"), get(v, "z")) {
             (Some(x), Some(y), Some(z)) => mesh.positions.push(DVec3::new(x, y, z)),

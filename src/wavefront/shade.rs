@@ -419,13 +419,34 @@ fn store(
     }
 }
 
-#[inline(always)]
-fn hit_at(hits: &HitQueue, i: usize) -> Hit {
-    Hit {
-        t: hits.t[i],
-        prim: hits.prim[i],
-        b1: hits.b1[i],
-        b2: hits.b2[i],
+/// The hit columns of the first `n` entries, sliced to one length (no per-column bounds checks in
+/// loops over `0..n`).
+struct HitColumns<'a> {
+    t: &'a [f32],
+    prim: &'a [u32],
+    b1: &'a [f32],
+    b2: &'a [f32],
+}
+
+impl<'a> HitColumns<'a> {
+    #[inline(always)]
+    fn of(hits: &'a HitQueue, n: usize) -> Self {
+        HitColumns {
+            t: &hits.t[..n],
+            prim: &hits.prim[..n],
+            b1: &hits.b1[..n],
+            b2: &hits.b2[..n],
+        }
+    }
+
+    #[inline(always)]
+    fn at(&self, i: usize) -> Hit {
+        Hit {
+            t: self.t[i],
+            prim: self.prim[i],
+            b1: self.b1[i],
+            b2: self.b2[i],
+        }
     }
 }
 
@@ -444,6 +465,7 @@ fn shade_group<B: FromHit>(
     failed: &mut u64,
 ) {
     let mut paths = paths.columns();
+    let hits = HitColumns::of(hits, paths.slot.len());
     for &i in idx {
         let i = i as usize;
         let mut path = load(&paths, i);
@@ -452,7 +474,7 @@ fn shade_group<B: FromHit>(
             plan,
             depth,
             &mut path,
-            hit_at(hits, i),
+            hits.at(i),
             &mut radiance[paths.slot[i] as usize],
         );
         store(&mut paths, i, &path, &r, shadows, failed);
@@ -476,17 +498,10 @@ pub fn shade_hits(
     let n = paths.len();
     if !plan.split_by_material {
         let mut paths = paths.columns();
-        let (hit_t, hit_prim, hit_b1, hit_b2) =
-            (&hits.t[..n], &hits.prim[..n], &hits.b1[..n], &hits.b2[..n]);
+        let hits = HitColumns::of(hits, n);
         for i in 0..n {
             let mut path = load(&paths, i);
-            let prim = hit_prim[i];
-            let hit = (prim != NO_HIT).then(|| Hit {
-                t: hit_t[i],
-                prim,
-                b1: hit_b1[i],
-                b2: hit_b2[i],
-            });
+            let hit = (hits.prim[i] != NO_HIT).then(|| hits.at(i));
             let r = shade_vertex(
                 scene,
                 plan,

@@ -77,3 +77,11 @@ pub fn icosahedron() -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
     ];
     (v, f)
 }
+
+/// The film's per-pixel sums and sums of squares as bits: equal vectors mean identical images.
+pub fn film_bits(f: &Film) -> Vec<u64> {
+    f.pixels
+        .iter()
+        .flat_map(|p| p.sum.iter().chain(&p.sum_sq).map(|x| x.to_bits()))
+        .collect()
+}
