@@ -30,15 +30,6 @@ pub struct PathQueue {
     pub alive: Vec<bool>,
 }
 
-/// One path, as pushed by the generate stage.
-#[derive(Clone, Copy, Debug)]
-pub struct PathItem {
-    pub slot: u32,
-    pub key: u64,
-    pub origin: [f32; 3],
-    pub dir: [f32; 3],
-}
-
 impl PathQueue {
     pub fn with_capacity(n: usize) -> Self {
         let f = || Vec::<f32>::with_capacity(n);
@@ -117,25 +108,6 @@ impl PathQueue {
             c.resize(n, v);
         }
         self.alive.resize(n, true);
-    }
-
-    /// Appends a fresh camera path: beta = 1, prev_pdf = infinity, alive.
-    #[inline(always)]
-    pub fn push(&mut self, p: PathItem) {
-        self.slot.push(p.slot);
-        self.key.push(p.key);
-        self.origin_x.push(p.origin[0]);
-        self.origin_y.push(p.origin[1]);
-        self.origin_z.push(p.origin[2]);
-        self.dir_x.push(p.dir[0]);
-        self.dir_y.push(p.dir[1]);
-        self.dir_z.push(p.dir[2]);
-        self.beta_r.push(1.0);
-        self.beta_g.push(1.0);
-        self.beta_b.push(1.0);
-        self.eta_scale.push(1.0);
-        self.prev_pdf.push(f32::INFINITY);
-        self.alive.push(true);
     }
 
     /// The first `len()` entries of every column as slices of one common length, so loops over
@@ -362,21 +334,23 @@ impl ShadowQueue {
 mod tests {
     use super::*;
 
-    fn item(slot: u32) -> PathItem {
-        PathItem {
-            slot,
-            key: slot as u64 * 7,
-            origin: [slot as f32, 0.0, 0.0],
-            dir: [0.0, 0.0, 1.0],
+    /// `n` fresh paths with slot i, key 7 i, origin (i, 0, 0), direction +z.
+    fn fill(q: &mut PathQueue, n: u32) {
+        q.reset_fresh(n as usize);
+        for i in 0..n as usize {
+            q.slot[i] = i as u32;
+            q.key[i] = i as u64 * 7;
+            q.origin_x[i] = i as f32;
+            q.dir_z[i] = 1.0;
         }
     }
 
     #[test]
     fn compaction_keeps_order_and_drops_exactly_the_dead() {
         let mut q = PathQueue::with_capacity(100);
+        fill(&mut q, 100);
         for i in 0..100 {
-            q.push(item(i));
-            q.beta_g[i as usize] = i as f32;
+            q.beta_g[i] = i as f32;
         }
         for i in 0..100 {
             q.alive[i] = i % 3 == 1 || i == 99;
@@ -394,9 +368,7 @@ mod tests {
         q.alive.iter_mut().for_each(|a| *a = false);
         assert_eq!(q.compact(), 0);
         assert!(q.is_empty() && q.origin_z.is_empty() && q.prev_pdf.is_empty());
-        for i in 0..5 {
-            q.push(item(i));
-        }
+        fill(&mut q, 5);
         assert_eq!(q.compact(), 5);
         assert_eq!(q.slot, vec![0, 1, 2, 3, 4]);
     }
