@@ -288,7 +288,10 @@ impl<'a> Params<'a> {
                 "spectrum" => {
                     let v = c.required("value")?;
                     if v.contains(':') {
-                        return c.err("spectra given as wavelength:value pairs are not supported (wavepath renders RGB); use <rgb> or one number");
+                        return c.err(
+                            "spectra given as wavelength:value pairs are not supported \
+                            (wavepath renders RGB); use <rgb> or one number",
+                        );
                     }
                     match numbers(c, v)?.as_slice() {
                         [x] => Value::Rgb(DVec3::splat(*x)),
@@ -533,7 +536,9 @@ impl Importer {
         match dist.as_str() {
             "ggx" => {}
             "beckmann" => self.warn(format!(
-                "{}: the Beckmann distribution is rendered as GGX with the same alpha (wavepath has GGX only); highlights get longer tails",
+                "{}: the Beckmann distribution is rendered as GGX with the \
+                    same alpha (wavepath has GGX only); highlights get longer \
+                    tails",
                 e.at()
             )),
             d => return e.err(format!("unknown microfacet distribution '{d}'")),
@@ -542,7 +547,11 @@ impl Importer {
         let alpha = match (p.opt_number("alpha_u")?, p.opt_number("alpha_v")?) {
             (Some(u), Some(v)) => {
                 if (u - v).abs() > 1e-6 * u.max(v) {
-                    self.warn(format!("{}: anisotropic roughness (alpha_u {u}, alpha_v {v}) is rendered isotropic with alpha = sqrt(alpha_u alpha_v)", e.at()));
+                    self.warn(format!(
+                        "{}: anisotropic roughness (alpha_u {u}, alpha_v {v}) is \
+                        rendered isotropic with alpha = sqrt(alpha_u alpha_v)",
+                        e.at()
+                    ));
                 }
                 (u * v).sqrt()
             }
@@ -612,10 +621,14 @@ impl Importer {
         let mut p = Params::new(e)?;
         let material = match ty {
             "twosided" => {
-                let inner: Vec<&Elem> = p.nested.iter().copied().collect();
-                let m = match inner.as_slice() {
+                let m = match p.nested.as_slice() {
                     [one] => self.bsdf(one)?,
-                    _ => return e.err("twosided with a different BSDF per side is not supported (it needs exactly one nested <bsdf>)"),
+                    _ => {
+                        return e.err(
+                            "twosided with a different BSDF per side is not supported (it \
+                        needs exactly one nested <bsdf>)",
+                        )
+                    }
                 };
                 p.finish(&mut self.builder.warnings);
                 return Ok(m);
@@ -648,9 +661,13 @@ impl Importer {
                 } else {
                     self.alpha(&mut p, e)?
                 };
-                let eta = self.ior(&mut p, "int_ior", 1.49)? / self.ior(&mut p, "ext_ior", 1.000277)?;
+                let eta =
+                    self.ior(&mut p, "int_ior", 1.49)? / self.ior(&mut p, "ext_ior", 1.000277)?;
                 if !(1.4..=1.6).contains(&eta) {
-                    return e.err(format!("relative index {eta:.3}: wavepath's coating has F0 = 0.04 (index 1.5); only indices in [1.4, 1.6] map faithfully"));
+                    return e.err(format!(
+                        "relative index {eta:.3}: wavepath's coating has F0 = 0.04 \
+                        (index 1.5); only indices in [1.4, 1.6] map faithfully"
+                    ));
                 }
                 if p.boolean("nonlinear", false)? {
                     return e.err("nonlinear = true is not supported");
@@ -670,7 +687,11 @@ impl Importer {
                 let gain = 1.0 / ((1.0 - internal_diffuse_fresnel(eta)) * eta * eta);
                 let albedo = rho * gain as f32;
                 if albedo.max_element() > 1.0 {
-                    self.warn(format!("{}: diffuse_reflectance {rho} needs an albedo of {albedo} behind the coating; clamped to 1", e.at()));
+                    self.warn(format!(
+                        "{}: diffuse_reflectance {rho} needs an albedo of {albedo} \
+                        behind the coating; clamped to 1",
+                        e.at()
+                    ));
                 }
                 Material::MetallicRoughness(MetallicRoughness {
                     albedo: albedo.min(Vec3A::ONE),
@@ -679,7 +700,8 @@ impl Importer {
                 })
             }
             "dielectric" | "thindielectric" | "roughdielectric" => {
-                let eta = self.ior(&mut p, "int_ior", 1.5046)? / self.ior(&mut p, "ext_ior", 1.000277)?;
+                let eta =
+                    self.ior(&mut p, "int_ior", 1.5046)? / self.ior(&mut p, "ext_ior", 1.000277)?;
                 for k in ["specular_reflectance", "specular_transmittance"] {
                     if let Some((s, se)) = p.rgb(k)? {
                         if (s - DVec3::ONE).abs().max_element() > 1e-6 {
@@ -698,7 +720,9 @@ impl Importer {
                     }
                 } else if ty == "thindielectric" {
                     if !(eta >= 1.0) {
-                        return e.err(format!("a thin sheet needs int_ior >= ext_ior (relative index {eta})"));
+                        return e.err(format!(
+                            "a thin sheet needs int_ior >= ext_ior (relative index {eta})"
+                        ));
                     }
                     Material::ThinDielectric { ior: eta as f32 }
                 } else {
@@ -707,7 +731,9 @@ impl Importer {
             }
             other => {
                 return e.err(format!(
-                    "BSDF type '{other}' is not supported (supported: diffuse, twosided, conductor, roughconductor, plastic, roughplastic, dielectric, thindielectric, roughdielectric)"
+                    "BSDF type '{other}' is not supported (supported: diffuse, \
+                        twosided, conductor, roughconductor, plastic, roughplastic, \
+                        dielectric, thindielectric, roughdielectric)"
                 ))
             }
         };
@@ -828,8 +854,14 @@ impl Importer {
                         ));
                     }
                     let mesh = super::ply::load_ply(&path, &ctx).map_err(SceneError)?;
-                    let kept =
-                        add_placed_mesh(&mut self.builder, &ctx, &mesh, &place, material, emission)?;
+                    let kept = add_placed_mesh(
+                        &mut self.builder,
+                        &ctx,
+                        &mesh,
+                        &place,
+                        material,
+                        emission,
+                    )?;
                     if kept == 0 {
                         self.warn(format!(
                             "{ctx}: mesh '{}' has no usable triangles",
@@ -849,7 +881,8 @@ impl Importer {
                 if mirrored != flip {
                     std::mem::swap(&mut e1, &mut e2);
                 }
-                self.builder.add_quad(&ctx, corner, e1, e2, material, emission)?;
+                self.builder
+                    .add_quad(&ctx, corner, e1, e2, material, emission)?;
             }
             "cube" => {
                 // [-1, 1]^3 with outward winding on each face (vertex bits: x = 1, y = 2, z = 4).
@@ -886,7 +919,10 @@ impl Importer {
             }
             "sphere" => {
                 if flip {
-                    return e.err("flip_normals on a sphere (an inward-facing sphere) is not supported");
+                    return e.err(
+                        "flip_normals on a sphere (an inward-facing sphere) is not \
+                        supported",
+                    );
                 }
                 let center = match p.take("center") {
                     Some((Value::Point(c), _)) => c,
@@ -901,9 +937,18 @@ impl Importer {
                     .iter()
                     .all(|x| x.abs() <= 1e-6 * s * s);
                 if !ortho {
-                    return e.err("a sphere's to_world must be a similarity (rotation, uniform scale, translation)");
+                    return e.err(
+                        "a sphere's to_world must be a similarity (rotation, uniform \
+                        scale, translation)",
+                    );
                 }
-                self.builder.add_sphere(&ctx, m.transform_point3(center), radius * s, material, emission)?;
+                self.builder.add_sphere(
+                    &ctx,
+                    m.transform_point3(center),
+                    radius * s,
+                    material,
+                    emission,
+                )?;
             }
             "disk" => {
                 // The unit disk in z = 0, as a fan of 256 triangles (area within 0.01%); like the
@@ -929,7 +974,8 @@ impl Importer {
             }
             other => {
                 return e.err(format!(
-                    "shape type '{other}' is not supported (supported: obj, ply, rectangle, cube, sphere, disk)"
+                    "shape type '{other}' is not supported (supported: obj, ply, \
+                        rectangle, cube, sphere, disk)"
                 ))
             }
         }
@@ -993,13 +1039,15 @@ impl Importer {
                     // Mitsuba looks up (u, v) = (atan2(x, -z) / 2pi, acos(y) / pi) of the local
                     // direction; wavepath's map uses atan2(x, z): mirror z after undoing to_world.
                     let mirror = DMat3::from_diagonal(DVec3::new(1.0, 1.0, -1.0));
-                    map.set_frame(Mat3A::from(( mirror * r.transpose()).as_mat3()));
-                    self.builder.set_environment(Environment::Map(Box::new(map)));
+                    map.set_frame(Mat3A::from((mirror * r.transpose()).as_mat3()));
+                    self.builder
+                        .set_environment(Environment::Map(Box::new(map)));
                 }
             }
             other => {
                 return e.err(format!(
-                    "emitter type '{other}' is not supported (supported: area on shapes, envmap, constant)"
+                    "emitter type '{other}' is not supported (supported: area on \
+                        shapes, envmap, constant)"
                 ))
             }
         }
@@ -1062,7 +1110,9 @@ fn sensor(
                     match f.attr("type") {
                         Some("box") => {}
                         Some(t) if f.tag == "rfilter" => warnings.push(format!(
-                            "{}: reconstruction filter '{t}' is rendered as a box filter (one uniform sample per pixel); the image is slightly sharper and its noise differs",
+                            "{}: reconstruction filter '{t}' is rendered as a box filter \
+                                (one uniform sample per pixel); the image is slightly \
+                                sharper and its noise differs",
                             f.at()
                         )),
                         _ => return f.err("unexpected element in a film"),
@@ -1080,7 +1130,8 @@ fn sensor(
                 }
                 if c.attr("type") != Some("independent") {
                     warnings.push(format!(
-                        "{}: sampler '{}' is replaced by wavepath's own (independent by default, --sampler sobol); the expected image is the same",
+                        "{}: sampler '{}' is replaced by wavepath's own (independent \
+                            by default, --sampler sobol); the expected image is the same",
                         c.at(),
                         c.attr("type").unwrap_or("?")
                     ));
@@ -1164,7 +1215,11 @@ fn integrator(e: &Elem, s: &mut RenderSettings, warnings: &mut Vec<String>) -> R
     match ty {
         "path" | "volpath" | "bdpt" | "ptracer" => {
             if ty != "path" {
-                warnings.push(format!("{}: rendered with wavepath's path tracer (same expected image for surfaces without media)", e.at()));
+                warnings.push(format!(
+                    "{}: rendered with wavepath's path tracer (same expected \
+                    image for surfaces without media)",
+                    e.at()
+                ));
             }
             let d = p.number("max_depth", -1.0)?;
             if d.fract() != 0.0 {
@@ -1290,7 +1345,9 @@ pub fn load_mitsuba(path: &Path, overrides: &Overrides) -> Result<Scene> {
         / scene.world_scale;
     if farthest > far_clip {
         scene.warnings.push(format!(
-            "{sensor_at}: far_clip {far_clip} is nearer than the farthest geometry ({farthest:.4}); wavepath does not clip, so geometry Mitsuba would cut off is visible"
+            "{sensor_at}: far_clip {far_clip} is nearer than the farthest \
+                geometry ({farthest:.4}); wavepath does not clip, so \
+                geometry Mitsuba would cut off is visible"
         ));
     }
     Ok(scene)
