@@ -222,12 +222,15 @@ impl HitQueue {
         }
     }
 
-    /// Sets the length to `n` (contents are overwritten by the intersect stage).
+    /// Makes room for `n` hits: the columns only grow (the intersect stage overwrites the first
+    /// `n` entries; readers slice them to the path queue's length), so no bounce pays a memset.
     pub fn resize(&mut self, n: usize) {
-        self.t.resize(n, 0.0);
-        self.prim.resize(n, NO_HIT);
-        self.b1.resize(n, 0.0);
-        self.b2.resize(n, 0.0);
+        if self.t.len() < n {
+            self.t.resize(n, 0.0);
+            self.prim.resize(n, NO_HIT);
+            self.b1.resize(n, 0.0);
+            self.b2.resize(n, 0.0);
+        }
     }
 
     pub fn bytes(&self) -> usize {
@@ -246,7 +249,9 @@ pub struct ShadowItem {
     pub slot: u32,
 }
 
-/// Shadow rays of one bounce, in the order of the paths that spawned them.
+/// Shadow rays of one bounce, in the order of the paths that spawned them. The columns are kept
+/// at their allocated length (never shrunk, so no per-bounce clearing or capacity checks); `len`
+/// says how many entries are live.
 #[derive(Default, Clone)]
 pub struct ShadowQueue {
     pub origin_x: Vec<f32>,
@@ -261,6 +266,7 @@ pub struct ShadowQueue {
     /// SHADOW_TMAX for area lights (dir reaches the light point), infinity for the environment.
     pub tmax: Vec<f32>,
     pub slot: Vec<u32>,
+    len: usize,
 }
 
 /// Shadow rays stop this far short of the (offset) light point, as a fraction of their length.
@@ -268,31 +274,16 @@ pub const SHADOW_TMAX: f32 = 1.0 - 1e-4;
 
 impl ShadowQueue {
     pub fn with_capacity(n: usize) -> Self {
-        let f = || Vec::<f32>::with_capacity(n);
-        ShadowQueue {
-            origin_x: f(),
-            origin_y: f(),
-            origin_z: f(),
-            dir_x: f(),
-            dir_y: f(),
-            dir_z: f(),
-            contrib_r: f(),
-            contrib_g: f(),
-            contrib_b: f(),
-            tmax: f(),
-            slot: Vec::with_capacity(n),
+        let mut q = ShadowQueue::default();
+        q.reserve(n);
+        q
+    }
+
+    /// Grows every column to at least `n` entries.
+    fn reserve(&mut self, n: usize) {
+        if self.slot.len() >= n {
+            return;
         }
-    }
-
-    pub fn len(&self) -> usize {
-        self.slot.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.slot.is_empty()
-    }
-
-    pub fn clear(&mut self) {
         for c in [
             &mut self.origin_x,
             &mut self.origin_y,
@@ -305,28 +296,94 @@ impl ShadowQueue {
             &mut self.contrib_b,
             &mut self.tmax,
         ] {
-            c.clear();
+            c.resize(n, 0.0);
         }
-        self.slot.clear();
+        self.slot.resize(n, 0);
     }
 
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Empties the queue and returns an appender for at most `max` rays: every column sliced to
+    /// one length, so an append is one bounds check and eleven stores.
     #[inline(always)]
-    pub fn push(&mut self, s: ShadowItem) {
-        self.origin_x.push(s.origin[0]);
-        self.origin_y.push(s.origin[1]);
-        self.origin_z.push(s.origin[2]);
-        self.dir_x.push(s.dir[0]);
-        self.dir_y.push(s.dir[1]);
-        self.dir_z.push(s.dir[2]);
-        self.contrib_r.push(s.contribution[0]);
-        self.contrib_g.push(s.contribution[1]);
-        self.contrib_b.push(s.contribution[2]);
-        self.tmax.push(s.tmax);
-        self.slot.push(s.slot);
+    pub fn writer(&mut self, max: usize) -> ShadowWriter<'_> {
+        self.reserve(max);
+        self.len = 0;
+        let n = self.slot.len();
+        ShadowWriter {
+            origin_x: &mut self.origin_x[..n],
+            origin_y: &mut self.origin_y[..n],
+            origin_z: &mut self.origin_z[..n],
+            dir_x: &mut self.dir_x[..n],
+            dir_y: &mut self.dir_y[..n],
+            dir_z: &mut self.dir_z[..n],
+            contrib_r: &mut self.contrib_r[..n],
+            contrib_g: &mut self.contrib_g[..n],
+            contrib_b: &mut self.contrib_b[..n],
+            tmax: &mut self.tmax[..n],
+            slot: &mut self.slot[..n],
+            written: 0,
+            len: &mut self.len,
+        }
     }
 
     pub fn bytes(&self) -> usize {
         self.slot.capacity() * 44
+    }
+}
+
+/// Appends shadow rays to a `ShadowQueue` (see `ShadowQueue::writer`); the queue's length is set
+/// when the writer is dropped.
+pub struct ShadowWriter<'a> {
+    origin_x: &'a mut [f32],
+    origin_y: &'a mut [f32],
+    origin_z: &'a mut [f32],
+    dir_x: &'a mut [f32],
+    dir_y: &'a mut [f32],
+    dir_z: &'a mut [f32],
+    contrib_r: &'a mut [f32],
+    contrib_g: &'a mut [f32],
+    contrib_b: &'a mut [f32],
+    tmax: &'a mut [f32],
+    slot: &'a mut [u32],
+    written: usize,
+    len: &'a mut usize,
+}
+
+impl ShadowWriter<'_> {
+    /// Panics past the `max` given to `ShadowQueue::writer` (one ray per path is the most shade
+    /// writes).
+    #[inline(always)]
+    pub fn push(&mut self, s: ShadowItem) {
+        let w = self.written;
+        self.origin_x[w] = s.origin[0];
+        self.origin_y[w] = s.origin[1];
+        self.origin_z[w] = s.origin[2];
+        self.dir_x[w] = s.dir[0];
+        self.dir_y[w] = s.dir[1];
+        self.dir_z[w] = s.dir[2];
+        self.contrib_r[w] = s.contribution[0];
+        self.contrib_g[w] = s.contribution[1];
+        self.contrib_b[w] = s.contribution[2];
+        self.tmax[w] = s.tmax;
+        self.slot[w] = s.slot;
+        self.written = w + 1;
+    }
+}
+
+impl Drop for ShadowWriter<'_> {
+    fn drop(&mut self) {
+        *self.len = self.written;
     }
 }
 
@@ -371,5 +428,30 @@ mod tests {
         fill(&mut q, 5);
         assert_eq!(q.compact(), 5);
         assert_eq!(q.slot, vec![0, 1, 2, 3, 4]);
+    }
+
+    #[test]
+    fn shadow_writer_appends_in_order_and_sets_the_length_on_drop() {
+        let mut q = ShadowQueue::with_capacity(2);
+        let item = |k: u32| ShadowItem {
+            origin: [k as f32, 0.0, 0.0],
+            dir: [0.0, 0.0, 1.0],
+            contribution: [0.5 * k as f32; 3],
+            tmax: SHADOW_TMAX,
+            slot: 10 + k,
+        };
+        {
+            let mut w = q.writer(3);
+            for k in 0..3 {
+                w.push(item(k));
+            }
+        }
+        assert_eq!(q.len(), 3);
+        assert_eq!(&q.slot[..3], &[10, 11, 12]);
+        assert_eq!(&q.origin_x[..3], &[0.0, 1.0, 2.0]);
+        assert_eq!(&q.contrib_b[..3], &[0.0, 0.5, 1.0]);
+        // A new writer starts empty; the columns keep their length.
+        drop(q.writer(3));
+        assert!(q.is_empty() && q.slot.len() >= 3);
     }
 }

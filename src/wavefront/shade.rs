@@ -12,7 +12,7 @@
 //! shared with the megakernel integrator: both run the same arithmetic on the same random numbers.
 
 use super::queues::{
-    HitQueue, PathColumns, PathQueue, ShadowItem, ShadowQueue, NO_HIT, SHADOW_TMAX,
+    HitQueue, PathColumns, PathQueue, ShadowItem, ShadowQueue, ShadowWriter, NO_HIT, SHADOW_TMAX,
 };
 use super::{LightStrategy, RenderPlan};
 use crate::bvh::Hit;
@@ -390,7 +390,7 @@ fn store(
     i: usize,
     path: &PathState,
     r: &VertexResult,
-    shadows: &mut ShadowQueue,
+    shadows: &mut ShadowWriter,
     failed: &mut u64,
 ) {
     if let Some(l) = r.light {
@@ -461,7 +461,7 @@ fn shade_group<B: FromHit>(
     paths: &mut PathQueue,
     hits: &HitQueue,
     radiance: &mut [[f32; 3]],
-    shadows: &mut ShadowQueue,
+    shadows: &mut ShadowWriter,
     failed: &mut u64,
 ) {
     let mut paths = paths.columns();
@@ -494,8 +494,8 @@ pub fn shade_hits(
     failed_samples: &mut u64,
     scratch: &mut Bump,
 ) {
-    shadows.clear();
     let n = paths.len();
+    let shadows = &mut shadows.writer(n);
     if !plan.split_by_material {
         let mut paths = paths.columns();
         let hits = HitColumns::of(hits, n);
