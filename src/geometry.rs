@@ -4,20 +4,18 @@
 //! Reads primitive arrays; writes nothing.
 
 use crate::math::gamma;
-use glam::{DVec3, Vec3A};
+use glam::{DVec3, Mat3A, Vec3A};
 
 /// A ray prepared for the watertight triangle test: the axis permutation and shear that make the
-/// direction +z. Computed once per ray, reused for every candidate triangle.
+/// direction +z, as one matrix. Computed once per ray, reused for every candidate triangle.
 #[derive(Clone, Copy, Debug)]
 pub struct ShearedRay {
     pub origin: Vec3A,
     pub dir: Vec3A,
-    kx: usize,
-    ky: usize,
-    kz: usize,
-    sx: f32,
-    sy: f32,
-    sz: f32,
+    /// Maps p - origin to (p[kx] - sx p[kz], p[ky] - sy p[kz], sz p[kz]). Every entry is 0, 1,
+    /// -sx, -sy or sz, so the product rounds exactly like the permute-then-shear formula (the
+    /// extra terms are exact zeros); it just needs no indexing by kx, ky, kz per vertex.
+    shear: Mat3A,
 }
 
 impl ShearedRay {
@@ -41,16 +39,26 @@ impl ShearedRay {
             std::mem::swap(&mut kx, &mut ky);
         }
         let sz = 1.0 / dir[kz];
+        let (sx, sy) = (dir[kx] * sz, dir[ky] * sz);
+        // Row r of the matrix, as arrays indexed by the source axis.
+        let (mut rx, mut ry, mut rz) = ([0.0f32; 3], [0.0f32; 3], [0.0f32; 3]);
+        rx[kx] = 1.0;
+        rx[kz] = -sx;
+        ry[ky] = 1.0;
+        ry[kz] = -sy;
+        rz[kz] = sz;
+        let col = |j: usize| Vec3A::new(rx[j], ry[j], rz[j]);
         ShearedRay {
             origin,
             dir,
-            kx,
-            ky,
-            kz,
-            sx: dir[kx] * sz,
-            sy: dir[ky] * sz,
-            sz,
+            shear: Mat3A::from_cols(col(0), col(1), col(2)),
         }
+    }
+
+    /// The vertex `p` in the ray's sheared frame (origin at 0, direction +z).
+    #[inline(always)]
+    fn to_sheared(&self, p: Vec3A) -> Vec3A {
+        self.shear * (p - self.origin)
     }
 }
 
@@ -70,16 +78,10 @@ pub fn intersect_triangle(
     tmin: f32,
     tmax: f32,
 ) -> Option<TriangleHit> {
-    let (kx, ky, kz) = (ray.kx, ray.ky, ray.kz);
-    let a = v[0] - ray.origin;
-    let b = v[1] - ray.origin;
-    let c = v[2] - ray.origin;
-    let ax = a[kx] - ray.sx * a[kz];
-    let ay = a[ky] - ray.sy * a[kz];
-    let bx = b[kx] - ray.sx * b[kz];
-    let by = b[ky] - ray.sy * b[kz];
-    let cx = c[kx] - ray.sx * c[kz];
-    let cy = c[ky] - ray.sy * c[kz];
+    let a = ray.to_sheared(v[0]);
+    let b = ray.to_sheared(v[1]);
+    let c = ray.to_sheared(v[2]);
+    let (ax, ay, bx, by, cx, cy) = (a.x, a.y, b.x, b.y, c.x, c.y);
     // Edge functions; u weighs v0, v weighs v1, w weighs v2.
     let mut u = cx * by - cy * bx;
     let mut vv = ax * cy - ay * cx;
@@ -97,9 +99,7 @@ pub fn intersect_triangle(
     if det == 0.0 {
         return None;
     }
-    let az = ray.sz * a[kz];
-    let bz = ray.sz * b[kz];
-    let cz = ray.sz * c[kz];
+    let (az, bz, cz) = (a.z, b.z, c.z);
     let t_scaled = u * az + vv * bz + w * cz;
     let inv_det = 1.0 / det;
     let t = t_scaled * inv_det;
