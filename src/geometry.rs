@@ -227,6 +227,60 @@ pub fn triangle_double_area(v: &[Vec3A; 3]) -> f64 {
 mod tests {
     use super::*;
 
+    /// The shear matrix reproduces the indexed permute-then-shear formula exactly (`==`, so only
+    /// the sign of a zero may differ) for directions of every octant, dominant axis and ties.
+    #[test]
+    fn shear_matrix_rounds_like_the_indexed_formula() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state = crate::sampling::rng::mix64(state.wrapping_add(0x9e37_79b9_7f4a_7c15));
+            (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        };
+        let mut dirs: Vec<Vec3A> = vec![
+            Vec3A::X,
+            -Vec3A::Y,
+            Vec3A::new(1.0, 1.0, 1.0),
+            Vec3A::new(0.5, -0.5, 0.0),
+            Vec3A::new(-2.0, 2.0, 1.0),
+        ];
+        for _ in 0..2000 {
+            dirs.push(Vec3A::new(next(), next(), next()) * 10f32.powi((next() * 3.0) as i32));
+        }
+        for d in dirs {
+            let origin = Vec3A::new(next(), next(), next()) * 100.0;
+            let ray = ShearedRay::new(origin, d);
+            let a = d.abs();
+            let kz = if a.x > a.y {
+                if a.x > a.z {
+                    0
+                } else {
+                    2
+                }
+            } else if a.y > a.z {
+                1
+            } else {
+                2
+            };
+            let (mut kx, mut ky) = ((kz + 1) % 3, (kz + 2) % 3);
+            if d[kz] < 0.0 {
+                std::mem::swap(&mut kx, &mut ky);
+            }
+            let sz = 1.0 / d[kz];
+            let (sx, sy) = (d[kx] * sz, d[ky] * sz);
+            for _ in 0..8 {
+                let p = Vec3A::new(next(), next(), next()) * 1000.0;
+                let q = p - origin;
+                let expect = [q[kx] - sx * q[kz], q[ky] - sy * q[kz], sz * q[kz]];
+                let got = ray.to_sheared(p).to_array();
+                assert_eq!(got, expect, "dir {d} point {p}");
+            }
+            // The sheared direction is +z.
+            let dz = ray.shear * d;
+            assert!(dz.x.abs() <= 1e-6 * a.max_element() && dz.y.abs() <= 1e-6 * a.max_element());
+            assert!((dz.z - 1.0).abs() <= 1e-6, "dir {d}: sheared z {}", dz.z);
+        }
+    }
+
     #[test]
     fn triangle_hit_and_barycentrics() {
         let v = [
