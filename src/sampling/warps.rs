@@ -3,7 +3,7 @@
 //! normal. Every warp returns finite values for every input in [0, 1]^2, corners included.
 
 use glam::{Vec2, Vec3A};
-use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, PI};
+use std::f32::consts::{FRAC_1_PI, FRAC_PI_4, PI};
 
 /// Concentric map of the square onto the unit disk (Shirley & Chiu).
 #[inline(always)]
@@ -12,13 +12,32 @@ pub fn sample_concentric_disk(u: Vec2) -> Vec2 {
     if o.x == 0.0 && o.y == 0.0 {
         return Vec2::ZERO;
     }
-    let (r, theta) = if o.x.abs() > o.y.abs() {
-        (o.x, FRAC_PI_4 * (o.y / o.x))
+    // theta = x in the first sector and pi/2 - x in the second, x in [-pi/4, pi/4]; sin and cos
+    // of pi/2 - x are cos and sin of x, so only |x| <= pi/4 is ever evaluated.
+    if o.x.abs() > o.y.abs() {
+        let (s, c) = sin_cos_quarter(FRAC_PI_4 * (o.y / o.x));
+        Vec2::new(o.x * c, o.x * s)
     } else {
-        (o.y, FRAC_PI_2 - FRAC_PI_4 * (o.x / o.y))
-    };
-    let (s, c) = theta.sin_cos();
-    Vec2::new(r * c, r * s)
+        let (s, c) = sin_cos_quarter(FRAC_PI_4 * (o.x / o.y));
+        Vec2::new(o.y * s, o.y * c)
+    }
+}
+
+/// sin and cos of |x| <= pi/4 by their Taylor series to x^9 and x^10 (truncation below 2e-9,
+/// so the f32 rounding dominates: within 2e-7 of the exact values; checked in the tests). About
+/// twelve multiply-adds, no range reduction and no libm call.
+#[inline(always)]
+pub fn sin_cos_quarter(x: f32) -> (f32, f32) {
+    let x2 = x * x;
+    let s = x
+        * (1.0
+            + x2 * (-1.0 / 6.0
+                + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362880.0)))));
+    let c = 1.0
+        + x2 * (-0.5
+            + x2 * (1.0 / 24.0
+                + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40320.0 + x2 * (-1.0 / 3628800.0)))));
+    (s, c)
 }
 
 /// Cosine-weighted direction on the +z hemisphere; z >= 0.
@@ -83,6 +102,28 @@ mod tests {
     use crate::sampling::chi2::{chi2_test_sphere, chi2_test_square, sidak_alpha};
 
     const TESTS: u32 = 3;
+
+    #[test]
+    fn sin_cos_quarter_is_within_2e7_of_f64() {
+        let mut worst = 0.0f64;
+        for i in 0..=100_000 {
+            let x = (i as f32 / 100_000.0 * 2.0 - 1.0) * FRAC_PI_4;
+            let (s, c) = sin_cos_quarter(x);
+            let (es, ec) = (x as f64).sin_cos();
+            worst = worst.max((s as f64 - es).abs()).max((c as f64 - ec).abs());
+        }
+        assert!(worst < 2e-7, "worst error {worst:e}");
+        // The disk map stays on or inside the unit circle at the sector boundaries.
+        for u in [
+            Vec2::new(1.0, 1.0),
+            Vec2::new(0.0, 1.0),
+            Vec2::new(1.0, 0.5),
+            Vec2::new(0.5, 1.0),
+        ] {
+            let d = sample_concentric_disk(u);
+            assert!((d.length() - 1.0).abs() < 3e-7, "{u} -> {d}");
+        }
+    }
 
     #[test]
     fn cosine_hemisphere_passes_chi2() {
