@@ -18,26 +18,34 @@ pub struct ShearedRay {
     shear: Mat3A,
 }
 
+/// The axes (kx, ky, kz) of the watertight test: kz the direction's dominant axis, kx and ky the
+/// other two in an order that keeps the winding (swapped when the direction points down kz).
+#[inline(always)]
+fn permutation(dir: Vec3A) -> (usize, usize, usize) {
+    let a = dir.abs();
+    let kz = if a.x > a.y {
+        if a.x > a.z {
+            0
+        } else {
+            2
+        }
+    } else if a.y > a.z {
+        1
+    } else {
+        2
+    };
+    let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
+    if dir[kz] < 0.0 {
+        (ky, kx, kz)
+    } else {
+        (kx, ky, kz)
+    }
+}
+
 impl ShearedRay {
     #[inline(always)]
     pub fn new(origin: Vec3A, dir: Vec3A) -> Self {
-        let a = dir.abs();
-        let kz = if a.x > a.y {
-            if a.x > a.z {
-                0
-            } else {
-                2
-            }
-        } else if a.y > a.z {
-            1
-        } else {
-            2
-        };
-        let mut kx = (kz + 1) % 3;
-        let mut ky = (kx + 1) % 3;
-        if dir[kz] < 0.0 {
-            std::mem::swap(&mut kx, &mut ky);
-        }
+        let (kx, ky, kz) = permutation(dir);
         let sz = 1.0 / dir[kz];
         let (sx, sy) = (dir[kx] * sz, dir[ky] * sz);
         // Row r of the matrix, as arrays indexed by the source axis.
@@ -250,21 +258,11 @@ mod tests {
             let origin = Vec3A::new(next(), next(), next()) * 100.0;
             let ray = ShearedRay::new(origin, d);
             let a = d.abs();
-            let kz = if a.x > a.y {
-                if a.x > a.z {
-                    0
-                } else {
-                    2
-                }
-            } else if a.y > a.z {
-                1
-            } else {
-                2
-            };
-            let (mut kx, mut ky) = ((kz + 1) % 3, (kz + 2) % 3);
-            if d[kz] < 0.0 {
-                std::mem::swap(&mut kx, &mut ky);
-            }
+            let (kx, ky, kz) = permutation(d);
+            assert!(
+                a[kz] >= a[kx] && a[kz] >= a[ky],
+                "dir {d}: kz {kz} is not dominant"
+            );
             let sz = 1.0 / d[kz];
             let (sx, sy) = (d[kx] * sz, d[ky] * sz);
             for _ in 0..8 {
