@@ -8,7 +8,7 @@ use glam::Vec3A;
 #[inline(never)]
 pub fn intersect_closest(accel: &Accel, paths: &PathQueue, hits: &mut HitQueue) {
     let n = paths.len();
-    hits.resize(n);
+    hits.make_room(n);
     let (ox, oy, oz) = (
         &paths.origin_x[..n],
         &paths.origin_y[..n],

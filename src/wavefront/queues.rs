@@ -224,7 +224,7 @@ impl HitQueue {
 
     /// Makes room for `n` hits: the columns only grow (the intersect stage overwrites the first
     /// `n` entries; readers slice them to the path queue's length), so no bounce pays a memset.
-    pub fn resize(&mut self, n: usize) {
+    pub fn make_room(&mut self, n: usize) {
         if self.t.len() < n {
             self.t.resize(n, 0.0);
             self.prim.resize(n, NO_HIT);
