@@ -309,10 +309,6 @@ impl ShadowQueue {
         self.len == 0
     }
 
-    pub fn clear(&mut self) {
-        self.len = 0;
-    }
-
     /// Empties the queue and returns an appender for at most `max` rays: every column sliced to
     /// one length, so an append is one bounds check and eleven stores.
     #[inline(always)]
