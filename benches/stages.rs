@@ -34,13 +34,13 @@ fn capture(scene: &Scene, plan: &RenderPlan) -> Captured {
         WAVE,
         &mut camera,
     );
+    let mut scratch = bumpalo::Bump::new();
     let mut camera_hits = HitQueue::with_capacity(WAVE as usize);
-    intersect::intersect_closest(&scene.accel, &camera, &mut camera_hits);
+    intersect::intersect_closest(&scene.accel, &camera, &mut camera_hits, &mut scratch);
     let mut bounce = camera.clone();
     let mut shadows = ShadowQueue::with_capacity(WAVE as usize);
     let mut radiance = vec![[0.0f32; 3]; WAVE as usize];
     let mut failed = 0;
-    let mut scratch = bumpalo::Bump::new();
     shade::shade_hits(
         scene,
         plan,
@@ -54,7 +54,7 @@ fn capture(scene: &Scene, plan: &RenderPlan) -> Captured {
     );
     bounce.compact();
     let mut bounce_hits = HitQueue::with_capacity(WAVE as usize);
-    intersect::intersect_closest(&scene.accel, &bounce, &mut bounce_hits);
+    intersect::intersect_closest(&scene.accel, &bounce, &mut bounce_hits, &mut scratch);
     Captured {
         camera,
         camera_hits,
@@ -92,12 +92,28 @@ fn stages(c: &mut Criterion) {
         });
         g.bench_function("intersect_closest camera rays", |b| {
             let mut h = HitQueue::with_capacity(WAVE as usize);
-            b.iter(|| intersect::intersect_closest(&scene.accel, black_box(&cap.camera), &mut h))
+            let mut scratch = bumpalo::Bump::new();
+            b.iter(|| {
+                intersect::intersect_closest(
+                    &scene.accel,
+                    black_box(&cap.camera),
+                    &mut h,
+                    &mut scratch,
+                )
+            })
         });
         g.throughput(Throughput::Elements(cap.bounce.len() as u64));
         g.bench_function("intersect_closest bounce rays", |b| {
             let mut h = HitQueue::with_capacity(WAVE as usize);
-            b.iter(|| intersect::intersect_closest(&scene.accel, black_box(&cap.bounce), &mut h))
+            let mut scratch = bumpalo::Bump::new();
+            b.iter(|| {
+                intersect::intersect_closest(
+                    &scene.accel,
+                    black_box(&cap.bounce),
+                    &mut h,
+                    &mut scratch,
+                )
+            })
         });
         g.throughput(Throughput::Elements(WAVE as u64));
         g.bench_function("shade_hits camera hits", |b| {
@@ -150,8 +166,14 @@ fn stages(c: &mut Criterion) {
         g.throughput(Throughput::Elements(cap.shadows.len() as u64));
         g.bench_function("trace_shadow_rays", |b| {
             let mut radiance = vec![[0.0f32; 3]; WAVE as usize];
+            let mut scratch = bumpalo::Bump::new();
             b.iter(|| {
-                shadow::trace_shadow_rays(&scene.accel, black_box(&cap.shadows), &mut radiance)
+                shadow::trace_shadow_rays(
+                    &scene.accel,
+                    black_box(&cap.shadows),
+                    &mut radiance,
+                    &mut scratch,
+                )
             })
         });
         g.throughput(Throughput::Elements(cap.bounce.len() as u64));

@@ -63,6 +63,18 @@ impl ShearedRay {
         }
     }
 
+    /// A ray whose shear matrix was computed elsewhere (several rays at a time, exactly as `new`
+    /// computes it: `stream::build_rays` checks it).
+    #[inline(always)]
+    pub(crate) fn from_parts(origin: Vec3A, dir: Vec3A, shear: Mat3A) -> Self {
+        ShearedRay { origin, dir, shear }
+    }
+
+    #[inline(always)]
+    pub(crate) fn shear(&self) -> Mat3A {
+        self.shear
+    }
+
     /// The vertex `p` in the ray's sheared frame (origin at 0, direction +z).
     #[inline(always)]
     fn to_sheared(&self, p: Vec3A) -> Vec3A {
@@ -85,6 +97,18 @@ pub fn intersect_triangle(
     v: &[Vec3A; 3],
     tmin: f32,
     tmax: f32,
+) -> Option<TriangleHit> {
+    intersect_triangle_within(ray, v, tmin, tmax, false)
+}
+
+/// `intersect_triangle` inside (tmin, tmax), or (tmin, tmax] when `tmax_inclusive`.
+#[inline(always)]
+pub fn intersect_triangle_within(
+    ray: &ShearedRay,
+    v: &[Vec3A; 3],
+    tmin: f32,
+    tmax: f32,
+    tmax_inclusive: bool,
 ) -> Option<TriangleHit> {
     let a = ray.to_sheared(v[0]);
     let b = ray.to_sheared(v[1]);
@@ -111,7 +135,7 @@ pub fn intersect_triangle(
     let t_scaled = u * az + vv * bz + w * cz;
     let inv_det = 1.0 / det;
     let t = t_scaled * inv_det;
-    if !(t > tmin && t < tmax) {
+    if !(t > tmin && (t < tmax || (tmax_inclusive && t == tmax))) {
         return None;
     }
     // Conservative bound on the error of t: reject hits that might lie behind the origin.

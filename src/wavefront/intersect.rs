@@ -1,31 +1,40 @@
-//! Stage `intersect_closest`: closest hit for every ray of the path queue.
+//! Stage `intersect_closest`: closest hit for every ray of the path queue. The queue walks the
+//! BVH as one stream (`Accel::closest_stream`: each node decoded once per stream, not once per
+//! ray), with the hits per-ray `Accel::closest` finds.
 //! Reads `PathQueue` origin/dir; writes `HitQueue` (t, prim, b1, b2), index-aligned.
 
 use super::queues::{HitQueue, PathQueue, NO_HIT};
-use crate::bvh::Accel;
-use glam::Vec3A;
+use crate::bvh::{build_rays, Accel};
+use bumpalo::collections::Vec as BumpVec;
+use bumpalo::Bump;
 
 #[inline(never)]
-pub fn intersect_closest(accel: &Accel, paths: &PathQueue, hits: &mut HitQueue) {
+pub fn intersect_closest(
+    accel: &Accel,
+    paths: &PathQueue,
+    hits: &mut HitQueue,
+    scratch: &mut Bump,
+) {
     let n = paths.len();
     hits.make_room(n);
-    let (ox, oy, oz) = (
-        &paths.origin_x[..n],
-        &paths.origin_y[..n],
-        &paths.origin_z[..n],
+    let p = paths;
+    scratch.reset();
+    let rays = build_rays(
+        [&p.origin_x, &p.origin_y, &p.origin_z],
+        [&p.dir_x[..n], &p.dir_y[..n], &p.dir_z[..n]],
+        |_| f32::INFINITY,
+        scratch,
     );
-    let (dx, dy, dz) = (&paths.dir_x[..n], &paths.dir_y[..n], &paths.dir_z[..n]);
+    let mut found = BumpVec::from_iter_in((0..n).map(|_| None), scratch);
+    accel.closest_stream(rays, &mut found, scratch);
     let (t, prim, b1, b2) = (
         &mut hits.t[..n],
         &mut hits.prim[..n],
         &mut hits.b1[..n],
         &mut hits.b2[..n],
     );
-    for i in 0..n {
-        let o = Vec3A::new(ox[i], oy[i], oz[i]);
-        let d = Vec3A::new(dx[i], dy[i], dz[i]);
-        debug_assert!(o.is_finite() && d.is_finite());
-        match accel.closest(o, d, f32::INFINITY) {
+    for (i, h) in found.iter().enumerate() {
+        match h {
             Some(h) => {
                 t[i] = h.t;
                 prim[i] = h.prim;

@@ -66,7 +66,8 @@ pub struct Workspace {
     pub shadows: ShadowQueue,
     /// Radiance gathered per wave slot.
     pub radiance: Vec<[f32; 3]>,
-    /// Per-wave scratch (the shade stage's sort by material kind), reset every bounce.
+    /// Per-stage scratch (the shade stage's sort by material kind, the shadow stage's ray stream),
+    /// reset by the stage that uses it.
     pub scratch: bumpalo::Bump,
     pub stats: RenderStats,
 }
@@ -145,7 +146,7 @@ pub fn render_wave(
         timed!(
             stats,
             Stage::Intersect,
-            intersect::intersect_closest(&scene.accel, paths, hits)
+            intersect::intersect_closest(&scene.accel, paths, hits, scratch)
         );
         timed!(
             stats,
@@ -167,7 +168,7 @@ pub fn render_wave(
             timed!(
                 stats,
                 Stage::Shadow,
-                shadow::trace_shadow_rays(&scene.accel, shadows, radiance)
+                shadow::trace_shadow_rays(&scene.accel, shadows, radiance, scratch)
             );
         }
         timed!(

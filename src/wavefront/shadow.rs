@@ -1,23 +1,36 @@
 //! Stage `trace_shadow_rays`: occlusion test for every light sample; unoccluded contributions are
-//! added to the owning pixel's radiance. Reads `ShadowQueue`; writes the wave radiance buffer.
+//! added to the owning pixel's radiance. The whole queue walks the BVH as one stream
+//! (`Accel::occluded_stream`: each node decoded once per stream, not once per ray), with answers
+//! identical to per-ray `Accel::occluded`. Reads `ShadowQueue`; writes the wave radiance buffer.
 
 use super::queues::{ShadowQueue, SHADOW_TMAX};
-use crate::bvh::Accel;
-use glam::Vec3A;
+use crate::bvh::{build_rays, Accel};
+use bumpalo::collections::Vec as BumpVec;
+use bumpalo::Bump;
 
 #[inline(never)]
-pub fn trace_shadow_rays(accel: &Accel, shadows: &ShadowQueue, radiance: &mut [[f32; 3]]) {
+pub fn trace_shadow_rays(
+    accel: &Accel,
+    shadows: &ShadowQueue,
+    radiance: &mut [[f32; 3]],
+    scratch: &mut Bump,
+) {
     let n = shadows.len();
     let s = shadows;
-    let (ox, oy, oz) = (&s.origin_x[..n], &s.origin_y[..n], &s.origin_z[..n]);
-    let (dx, dy, dz) = (&s.dir_x[..n], &s.dir_y[..n], &s.dir_z[..n]);
     let (cr, cg, cb) = (&s.contrib_r[..n], &s.contrib_g[..n], &s.contrib_b[..n]);
     let (tmax, slot) = (&s.tmax[..n], &s.slot[..n]);
+    debug_assert!(tmax.iter().all(|&t| t == SHADOW_TMAX || t == f32::INFINITY));
+    scratch.reset();
+    let rays = build_rays(
+        [&s.origin_x, &s.origin_y, &s.origin_z],
+        [&s.dir_x[..n], &s.dir_y[..n], &s.dir_z[..n]],
+        |i| tmax[i],
+        scratch,
+    );
+    let mut occluded = BumpVec::from_iter_in((0..n).map(|_| false), scratch);
+    accel.occluded_stream(rays, &mut occluded, scratch);
     for i in 0..n {
-        let o = Vec3A::new(ox[i], oy[i], oz[i]);
-        let d = Vec3A::new(dx[i], dy[i], dz[i]);
-        debug_assert!(tmax[i] == SHADOW_TMAX || tmax[i] == f32::INFINITY);
-        if !accel.occluded(o, d, tmax[i]) {
+        if !occluded[i] {
             let l = &mut radiance[slot[i] as usize];
             l[0] += cr[i];
             l[1] += cg[i];

@@ -3,7 +3,12 @@
 //! closure an index into `primitive_indices`, not into our arrays). Reads the scene's primitives at
 //! build; closest-hit and occlusion queries read rays and write hits.
 
-use crate::geometry::{intersect_sphere, intersect_triangle, ShearedRay};
+mod lanes;
+mod stream;
+
+use crate::geometry::{
+    intersect_sphere, intersect_triangle, intersect_triangle_within, ShearedRay,
+};
 use glam::Vec3A;
 use obvhs::{
     aabb::Aabb,
@@ -12,6 +17,7 @@ use obvhs::{
     BvhBuildParams,
 };
 use std::time::Duration;
+pub use stream::{build_rays, StreamRay};
 
 /// Relative padding of primitive bounds (about 32 ulps).
 const BOX_PADDING: f32 = 4.0e-6;
@@ -30,6 +36,25 @@ pub struct Hit {
     pub prim: u32,
     pub b1: f32,
     pub b2: f32,
+}
+
+/// A ray's closest hit so far.
+#[derive(Clone, Copy)]
+pub(crate) struct ClosestSoFar {
+    t: f32,
+    /// BVH slot, `u32::MAX` for none yet.
+    slot: u32,
+    b1: f32,
+    b2: f32,
+}
+
+/// The ray obvhs's box tests see. A direction component of -0.0 is made +0.0: obvhs takes the
+/// reciprocal's sign from `signum` (-0.0 gives -1/eps) but picks the near plane by `d < 0.0`
+/// (false for -0.0), so with -0.0 the slabs are swapped and the ray misses every box it lies in
+/// (`tests::negative_zero_direction_components_hit`).
+#[inline(always)]
+fn box_ray(origin: Vec3A, dir: Vec3A, tmax: f32) -> Ray {
+    Ray::new(origin, dir + Vec3A::ZERO, 0.0, tmax)
 }
 
 pub struct Accel {
@@ -106,26 +131,45 @@ impl Accel {
         self.bvh.nodes.len()
     }
 
-    /// Closest hit of the ray origin + t dir, t in (0, tmax). `dir` need not be unit length.
+    /// Closest hit of the ray origin + t dir, t in (0, tmax). `dir` need not be unit length. Of
+    /// primitives at exactly the same distance the one in the lower BVH slot wins, so stream
+    /// traversal (`closest_stream`), which visits leaves in another order, finds the same hit.
     #[inline]
     pub fn closest(&self, origin: Vec3A, dir: Vec3A, tmax: f32) -> Option<Hit> {
         if self.is_empty() {
             return None;
         }
         let sheared = ShearedRay::new(origin, dir);
-        let ray = Ray::new(origin, dir, 0.0, tmax);
+        let ray = box_ray(origin, dir, tmax);
         let mut hit = RayHit::none();
         let (mut b1, mut b2) = (0.0, 0.0);
+        // obvhs keeps strictly closer hits; a tie won by a lower slot is recorded here only (its
+        // distance is the one obvhs already holds). Slot 0 until the first hit: no tie to win.
+        let mut best_slot = 0u32;
+        let test = |r: &Ray, slot: usize| {
+            let tie_wins = (slot as u32) < best_slot;
+            let t = self.slot_test(&sheared, r.tmax, tie_wins, slot, &mut b1, &mut b2);
+            if t < r.tmax || (tie_wins && t == r.tmax) {
+                best_slot = slot as u32;
+            }
+            t
+        };
         let found = if self.has_spheres {
-            self.bvh.ray_traverse(ray, &mut hit, |r, slot| {
-                self.slot_test(&sheared, r.tmax, slot, &mut b1, &mut b2)
-            })
+            self.bvh.ray_traverse(ray, &mut hit, test)
         } else {
             self.bvh.ray_traverse(ray, &mut hit, |r, slot| {
-                match intersect_triangle(&sheared, &self.slot_data[slot], 0.0, r.tmax) {
+                let tie_wins = (slot as u32) < best_slot;
+                match intersect_triangle_within(
+                    &sheared,
+                    &self.slot_data[slot],
+                    0.0,
+                    r.tmax,
+                    tie_wins,
+                ) {
                     Some(h) => {
                         b1 = h.b1;
                         b2 = h.b2;
+                        best_slot = slot as u32;
                         h.t
                     }
                     None => f32::INFINITY,
@@ -134,7 +178,7 @@ impl Accel {
         };
         found.then(|| Hit {
             t: hit.t,
-            prim: self.slot_prim[hit.primitive_id as usize],
+            prim: self.slot_prim[best_slot as usize],
             b1,
             b2,
         })
@@ -147,12 +191,12 @@ impl Accel {
             return false;
         }
         let sheared = ShearedRay::new(origin, dir);
-        let ray = Ray::new(origin, dir, 0.0, tmax);
+        let ray = box_ray(origin, dir, tmax);
         let (mut b1, mut b2) = (0.0, 0.0);
         // obvhs returns true on a miss.
         let missed = if self.has_spheres {
             self.bvh.ray_traverse_miss(ray, |r, slot| {
-                self.slot_test(&sheared, r.tmax, slot, &mut b1, &mut b2)
+                self.slot_test(&sheared, r.tmax, false, slot, &mut b1, &mut b2)
             })
         } else {
             self.bvh.ray_traverse_miss(ray, |r, slot| {
@@ -163,21 +207,59 @@ impl Accel {
         !missed
     }
 
+    /// Tests BVH slot `slot` and keeps it if it is closer than what `so_far` holds (equal
+    /// distances: the lower slot, so the answer does not depend on the order leaves are visited in).
+    #[inline(always)]
+    fn closer_hit(&self, ray: &ShearedRay, slot: usize, so_far: &mut ClosestSoFar) {
+        let (mut b1, mut b2) = (0.0, 0.0);
+        // Only a lower slot may take a hit at exactly the distance found so far.
+        let tie_wins = (slot as u32) < so_far.slot && so_far.slot != u32::MAX;
+        let t = if self.has_spheres {
+            self.slot_test(ray, so_far.t, tie_wins, slot, &mut b1, &mut b2)
+        } else {
+            match intersect_triangle_within(ray, &self.slot_data[slot], 0.0, so_far.t, tie_wins) {
+                Some(h) => {
+                    b1 = h.b1;
+                    b2 = h.b2;
+                    h.t
+                }
+                None => f32::INFINITY,
+            }
+        };
+        if t < so_far.t || (tie_wins && t == so_far.t) {
+            *so_far = ClosestSoFar {
+                t,
+                slot: slot as u32,
+                b1,
+                b2,
+            };
+        }
+    }
+
+    /// The hit distance of BVH slot `slot` inside (0, tmax) — (0, tmax] when `tmax_inclusive` —
+    /// or infinity; on a hit writes the barycentrics (0, 0 for a sphere).
     #[inline(always)]
     fn slot_test(
         &self,
         ray: &ShearedRay,
         tmax: f32,
+        tmax_inclusive: bool,
         slot: usize,
         b1: &mut f32,
         b2: &mut f32,
     ) -> f32 {
         let data = &self.slot_data[slot];
         if self.slot_prim[slot] >= self.first_sphere {
-            intersect_sphere(ray.origin, ray.dir, data[0], data[1].x, 0.0, tmax)
-                .unwrap_or(f32::INFINITY)
+            let tmax = if tmax_inclusive { tmax.next_up() } else { tmax };
+            match intersect_sphere(ray.origin, ray.dir, data[0], data[1].x, 0.0, tmax) {
+                Some(t) => {
+                    (*b1, *b2) = (0.0, 0.0);
+                    t
+                }
+                None => f32::INFINITY,
+            }
         } else {
-            match intersect_triangle(ray, data, 0.0, tmax) {
+            match intersect_triangle_within(ray, data, 0.0, tmax, tmax_inclusive) {
                 Some(h) => {
                     *b1 = h.b1;
                     *b2 = h.b2;
@@ -185,6 +267,29 @@ impl Accel {
                 }
                 None => f32::INFINITY,
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn negative_zero_direction_components_hit() {
+        // A unit square in z = 0 split into four triangles; rays straight down with -0.0 in x, y.
+        let corners = [Vec3A::X, Vec3A::Y, -Vec3A::X, -Vec3A::Y];
+        let prims: Vec<BvhPrimitive> = (0..4)
+            .map(|k| BvhPrimitive::Triangle([Vec3A::ZERO, corners[k], corners[(k + 1) % 4]]))
+            .collect();
+        let accel = Accel::build(&prims);
+        let down = -Vec3A::Z;
+        assert!(down.x.is_sign_negative() && down.y.is_sign_negative());
+        for (x, y) in [(0.2, 0.2), (-0.3, 0.1), (0.1, -0.6), (-0.2, -0.2)] {
+            let o = Vec3A::new(x, y, 1.0);
+            let hit = accel.closest(o, down, f32::INFINITY);
+            assert_eq!(hit.map(|h| h.t), Some(1.0), "from {o}");
+            assert!(accel.occluded(o, down, 2.0), "from {o}");
         }
     }
 }

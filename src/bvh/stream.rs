@@ -1,0 +1,815 @@
+//! Stream traversal: a whole queue of rays walks the BVH together, depth first over nodes, each
+//! node visited once with the list of rays that reached it. The node's quantised child planes are
+//! decoded to f32 once per visit and tested against every ray of its list, so decompression and
+//! the per-ray traversal stack are paid per node, not per ray — what a stream can share and a
+//! single path cannot.
+//!
+//! The box test is obvhs's `intersect_ray_simd` operation for operation (same products, sums,
+//! min/max order and NaN behaviour), so a ray reaches exactly the leaves single-ray traversal
+//! reaches, and an any-hit answer, which does not depend on the order leaves are tested in, is
+//! identical to `Accel::occluded`'s (`tests` checks it on hostile rays).
+//! Reads `StreamRay`s and the BVH; writes one answer per ray.
+
+#[cfg(target_arch = "x86_64")]
+use super::lanes::Lanes;
+use super::{Accel, ClosestSoFar, Hit};
+use crate::geometry::{intersect_triangle, ShearedRay};
+use bumpalo::collections::Vec as BumpVec;
+use bumpalo::Bump;
+use glam::{Mat3A, Vec3A};
+use obvhs::cwbvh::node::CwBvhNode;
+
+/// obvhs's lower bound on a box's entry distance (`cwbvh::node::EPSILON`, crate-private there).
+const BOX_TMIN: f32 = 0.0001;
+
+/// One ray of a stream with what the node and primitive tests need, computed once per ray.
+#[derive(Clone, Copy, Debug)]
+pub struct StreamRay {
+    pub sheared: ShearedRay,
+    /// obvhs's reciprocal direction (`Ray::new`'s `safe_inverse`).
+    inv_dir: Vec3A,
+    pub tmax: f32,
+    /// Bit a set when the direction's component a is negative (obvhs picks the far plane first).
+    negative: u32,
+}
+
+impl StreamRay {
+    /// The ray origin + t dir, t in (0, tmax).
+    #[inline(always)]
+    pub fn new(origin: Vec3A, dir: Vec3A, tmax: f32) -> StreamRay {
+        let box_ray = super::box_ray(origin, dir, tmax);
+        let d = box_ray.direction;
+        StreamRay {
+            sheared: ShearedRay::new(origin, dir),
+            inv_dir: box_ray.inv_direction,
+            tmax,
+            negative: (d.x < 0.0) as u32 | ((d.y < 0.0) as u32) << 1 | ((d.z < 0.0) as u32) << 2,
+        }
+    }
+}
+
+/// Builds the stream of rays (origin_i, dir_i, tmax(i)) from SoA columns, four at a time on
+/// x86_64: the reciprocal direction, octant and shear matrix of four rays are computed in the
+/// lanes of SSE registers with the IEEE operations `StreamRay::new` performs on one ray (selects
+/// where it branches), so the rays are the same bit for bit (`tests::batch_build_matches_new`).
+pub fn build_rays<'b>(
+    origin: [&[f32]; 3],
+    dir: [&[f32]; 3],
+    tmax: impl Fn(usize) -> f32,
+    scratch: &'b Bump,
+) -> &'b [StreamRay] {
+    let n = dir[0].len();
+    let (origin, dir) = (origin.map(|c| &c[..n]), dir.map(|c| &c[..n]));
+    let mut out = BumpVec::with_capacity_in(n, scratch);
+    let mut i = 0;
+    #[cfg(target_arch = "x86_64")]
+    while i + 4 <= n {
+        // SAFETY: SSE2 is part of x86_64's baseline; loads read i..i + 4 < n.
+        unsafe { build_four(origin, dir, i, &tmax, &mut out) };
+        i += 4;
+    }
+    for i in i..n {
+        let v = |c: [&[f32]; 3]| Vec3A::new(c[0][i], c[1][i], c[2][i]);
+        out.push(StreamRay::new(v(origin), v(dir), tmax(i)));
+    }
+    out.into_bump_slice()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn build_four(
+    origin: [&[f32]; 3],
+    dir: [&[f32]; 3],
+    i: usize,
+    tmax: &impl Fn(usize) -> f32,
+    out: &mut BumpVec<StreamRay>,
+) {
+    use std::arch::x86_64::*;
+    let load = |c: &[f32]| _mm_loadu_ps(c.as_ptr().add(i));
+    let (ox, oy, oz) = (load(origin[0]), load(origin[1]), load(origin[2]));
+    let (dx, dy, dz) = (load(dir[0]), load(dir[1]), load(dir[2]));
+    let zero = _mm_setzero_ps();
+    let one = _mm_set1_ps(1.0);
+    let sign = _mm_set1_ps(-0.0);
+    let select = |m, a, b| _mm_or_ps(_mm_and_ps(m, a), _mm_andnot_ps(m, b));
+    let abs = |v| _mm_andnot_ps(sign, v);
+
+    // The box-test ray: obvhs's `safe_inverse` of dir + 0.0 (see `super::box_ray`).
+    let box_inv = |d| {
+        let b = _mm_add_ps(d, zero);
+        let tiny = _mm_cmple_ps(abs(b), _mm_set1_ps(f32::EPSILON));
+        let signum_over_eps = _mm_or_ps(_mm_and_ps(b, sign), _mm_set1_ps(1.0 / f32::EPSILON));
+        (
+            select(tiny, signum_over_eps, _mm_div_ps(one, b)),
+            _mm_movemask_ps(_mm_cmplt_ps(b, zero)),
+        )
+    };
+    let ((ix, nx), (iy, ny), (iz, nz)) = (box_inv(dx), box_inv(dy), box_inv(dz));
+
+    // `geometry::permutation` and `ShearedRay::new`: kz the dominant axis, (kx, ky) the other
+    // two, swapped when dir[kz] < 0; as one-hot lane masks per source axis.
+    let (ax, ay, az) = (abs(dx), abs(dy), abs(dz));
+    let gt_xy = _mm_cmpgt_ps(ax, ay);
+    let kz0 = _mm_and_ps(gt_xy, _mm_cmpgt_ps(ax, az));
+    let kz1 = _mm_andnot_ps(gt_xy, _mm_cmpgt_ps(ay, az));
+    let kz2 = _mm_andnot_ps(_mm_or_ps(kz0, kz1), _mm_castsi128_ps(_mm_set1_epi32(-1)));
+    let pick = |m0, m1, m2| {
+        _mm_or_ps(
+            _mm_or_ps(_mm_and_ps(m0, dx), _mm_and_ps(m1, dy)),
+            _mm_and_ps(m2, dz),
+        )
+    };
+    let d_kz = pick(kz0, kz1, kz2);
+    let neg = _mm_cmplt_ps(d_kz, zero);
+    let either = |a, b| _mm_or_ps(_mm_and_ps(a, neg), _mm_andnot_ps(neg, b));
+    let kx = [either(kz1, kz2), either(kz2, kz0), either(kz0, kz1)];
+    let ky = [either(kz2, kz1), either(kz0, kz2), either(kz1, kz0)];
+    let kz = [kz0, kz1, kz2];
+    let sz = _mm_div_ps(one, d_kz);
+    let minus_sx = _mm_xor_ps(_mm_mul_ps(pick(kx[0], kx[1], kx[2]), sz), sign);
+    let minus_sy = _mm_xor_ps(_mm_mul_ps(pick(ky[0], ky[1], ky[2]), sz), sign);
+    // Column j of the matrix: (row x, row y, row z) entries for source axis j.
+    let column = |j: usize| {
+        (
+            _mm_or_ps(_mm_and_ps(kx[j], one), _mm_and_ps(kz[j], minus_sx)),
+            _mm_or_ps(_mm_and_ps(ky[j], one), _mm_and_ps(kz[j], minus_sy)),
+            _mm_and_ps(kz[j], sz),
+        )
+    };
+    // Four lane-per-ray (x, y, z) registers to four per-ray Vec3As laid out as glam's (x, y, z, z).
+    let transpose = |(x, y, z): (__m128, __m128, __m128)| -> [Vec3A; 4] {
+        let (t0, t1) = (_mm_unpacklo_ps(x, y), _mm_unpacklo_ps(z, z));
+        let (t2, t3) = (_mm_unpackhi_ps(x, y), _mm_unpackhi_ps(z, z));
+        [
+            _mm_movelh_ps(t0, t1).into(),
+            _mm_movehl_ps(t1, t0).into(),
+            _mm_movelh_ps(t2, t3).into(),
+            _mm_movehl_ps(t3, t2).into(),
+        ]
+    };
+    let (o, d, inv) = (
+        transpose((ox, oy, oz)),
+        transpose((dx, dy, dz)),
+        transpose((ix, iy, iz)),
+    );
+    let (c0, c1, c2) = (
+        transpose(column(0)),
+        transpose(column(1)),
+        transpose(column(2)),
+    );
+    for l in 0..4 {
+        let negative =
+            (nx >> l & 1) as u32 | ((ny >> l & 1) as u32) << 1 | ((nz >> l & 1) as u32) << 2;
+        out.push(StreamRay {
+            sheared: ShearedRay::from_parts(o[l], d[l], Mat3A::from_cols(c0[l], c1[l], c2[l])),
+            inv_dir: inv[l],
+            tmax: tmax(i + l),
+            negative,
+        });
+    }
+}
+
+/// A node's child planes in its local grid as f32, indexed [axis][min, max][child].
+struct DecodedNode {
+    planes: [[[f32; 8]; 2]; 3],
+    extent: Vec3A,
+    p: Vec3A,
+    /// Bit c set for every occupied child slot.
+    occupied: u32,
+}
+
+impl DecodedNode {
+    #[inline(always)]
+    fn of(node: &CwBvhNode) -> DecodedNode {
+        let q = |v: &[u8; 8]| v.map(|b| b as f32);
+        DecodedNode {
+            planes: [
+                [q(&node.child_min_x), q(&node.child_max_x)],
+                [q(&node.child_min_y), q(&node.child_max_y)],
+                [q(&node.child_min_z), q(&node.child_max_z)],
+            ],
+            extent: node.compute_extent(),
+            p: Vec3A::from(node.p),
+            occupied: node
+                .child_meta
+                .iter()
+                .enumerate()
+                .fold(0, |m, (c, &meta)| m | ((meta != 0) as u32) << c),
+        }
+    }
+
+    /// Bit c set when `ray` enters child c's box within (BOX_TMIN, tmax).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn child_hits(&self, ray: &StreamRay, tmax: f32) -> u32 {
+        use std::arch::x86_64::*;
+        let adj_inv = self.extent * ray.inv_dir;
+        let adj_origin = (self.p - ray.sheared.origin) * ray.inv_dir;
+        let mut mask = 0u32;
+        // SAFETY: SSE is part of x86_64's baseline; every load reads 4 of 8 floats.
+        unsafe {
+            let axis = |a: usize| {
+                let (near, far) = if ray.negative >> a & 1 != 0 {
+                    (1, 0)
+                } else {
+                    (0, 1)
+                };
+                (
+                    &self.planes[a][near],
+                    &self.planes[a][far],
+                    _mm_set1_ps(adj_inv[a]),
+                    _mm_set1_ps(adj_origin[a]),
+                )
+            };
+            let (x_near, x_far, x_inv, x_org) = axis(0);
+            let (y_near, y_far, y_inv, y_org) = axis(1);
+            let (z_near, z_far, z_inv, z_org) = axis(2);
+            let box_tmin = _mm_set1_ps(BOX_TMIN);
+            let ray_tmax = _mm_set1_ps(tmax);
+            for half in 0..2 {
+                let at = |v: &[f32; 8]| _mm_loadu_ps(v.as_ptr().add(half * 4));
+                let tmin_x = _mm_add_ps(_mm_mul_ps(at(x_near), x_inv), x_org);
+                let tmax_x = _mm_add_ps(_mm_mul_ps(at(x_far), x_inv), x_org);
+                let tmin_y = _mm_add_ps(_mm_mul_ps(at(y_near), y_inv), y_org);
+                let tmax_y = _mm_add_ps(_mm_mul_ps(at(y_far), y_inv), y_org);
+                let tmin_z = _mm_add_ps(_mm_mul_ps(at(z_near), z_inv), z_org);
+                let tmax_z = _mm_add_ps(_mm_mul_ps(at(z_far), z_inv), z_org);
+                let tmin = _mm_max_ps(tmin_x, _mm_max_ps(tmin_y, tmin_z));
+                let tmax = _mm_min_ps(tmax_x, _mm_min_ps(tmax_y, tmax_z));
+                let tmin = _mm_max_ps(tmin, box_tmin);
+                let tmax = _mm_min_ps(tmax, ray_tmax);
+                mask |= (_mm_movemask_ps(_mm_cmple_ps(tmin, tmax)) as u32) << (4 * half);
+            }
+        }
+        mask & self.occupied
+    }
+}
+
+/// The BVH slots of leaf child `c` of `node`.
+#[inline(always)]
+fn leaf_slots(node: &CwBvhNode, c: usize) -> std::ops::Range<usize> {
+    let meta = node.child_meta[c] as u32;
+    let first = (node.primitive_base_idx + (meta & 0x1f)) as usize;
+    first..first + ((meta >> 5) & 7).count_ones() as usize
+}
+
+/// The slot index (0..8) internal child `c` of `node` is stored under, or None for a leaf or an
+/// empty child.
+#[inline(always)]
+fn inner_slot(node: &CwBvhNode, c: usize) -> Option<u32> {
+    let meta = node.child_meta[c] as u32;
+    (node.imask as u32 >> c & 1 != 0).then(|| (meta & 0x1f) - 24)
+}
+
+/// The node index of internal child `c` of `node` (children are stored in slot order).
+#[inline(always)]
+fn inner_child(node: &CwBvhNode, c: usize) -> usize {
+    let slot = (node.child_meta[c] & 0x1f) as u32 - 24;
+    (node.child_base_idx + (node.imask as u32 & ((1u32 << slot) - 1)).count_ones()) as usize
+}
+
+/// The rays of `list` whose bit `c` is set in `inner_hits` (index-aligned with `list`), in order.
+/// Branch-free: every ray is written, and the write position advances only past the chosen ones.
+#[inline(always)]
+fn split_list<'b>(list: &[u32], inner_hits: &[u8], c: usize, scratch: &'b Bump) -> &'b [u32] {
+    let out = scratch.alloc_slice_fill_copy(list.len(), 0u32);
+    let mut w = 0;
+    for (&r, &m) in list.iter().zip(&inner_hits[..list.len()]) {
+        out[w] = r;
+        w += (m >> c & 1) as usize;
+    }
+    &out[..w]
+}
+
+/// Writes the rays of `list` whose bit `c` is set in `hits` (index-aligned with `list`) to the
+/// front of `out`, in order, and returns how many. Branch-free like `split_list`.
+#[inline(always)]
+fn split_into(list: &[u32], hits: &[u8], c: usize, out: &mut [u32]) -> usize {
+    let mut w = 0;
+    for (&r, &m) in list.iter().zip(&hits[..list.len()]) {
+        out[w] = r;
+        w += (m >> c & 1) as usize;
+    }
+    w
+}
+
+/// Iterates the set bits of `mask`, lowest first.
+#[inline(always)]
+fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let c = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            c
+        })
+    })
+}
+
+impl Accel {
+    /// `occluded[i] = self.occluded(ray i)` for every ray of the stream, by stream traversal.
+    /// `scratch` holds the per-node ray lists (about 4 bytes per ray and node reached).
+    pub fn occluded_stream(&self, rays: &[StreamRay], occluded: &mut [bool], scratch: &Bump) {
+        let occluded = &mut occluded[..rays.len()];
+        occluded.fill(false);
+        if self.is_empty() || rays.is_empty() {
+            return;
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            for (o, r) in occluded.iter_mut().zip(rays) {
+                *o = self.occluded(r.sheared.origin, r.sheared.dir, r.tmax);
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        {
+            let n = rays.len();
+            let root = BumpVec::from_iter_in(0..n as u32, scratch).into_bump_slice();
+            let mut stack = BumpVec::new_in(scratch);
+            stack.push((0usize, root));
+            let mut inner_hits = BumpVec::with_capacity_in(n, scratch);
+            let mut leaf_hits = BumpVec::with_capacity_in(n, scratch);
+            let leaf_rays = scratch.alloc_slice_fill_copy(n, 0u32);
+            while let Some((node_index, list)) = stack.pop() {
+                let node = &self.bvh.nodes[node_index];
+                let decoded = DecodedNode::of(node);
+                let imask = node.imask as u32;
+                inner_hits.clear();
+                leaf_hits.clear();
+                let mut any_leaf = 0;
+                for &r in list {
+                    let ray = &rays[r as usize];
+                    // Blocked meanwhile in a subtree visited since this list was made: done.
+                    let hits = if occluded[r as usize] {
+                        0
+                    } else {
+                        decoded.child_hits(ray, ray.tmax)
+                    };
+                    inner_hits.push((hits & imask) as u8);
+                    leaf_hits.push((hits & !imask) as u8);
+                    any_leaf |= hits & !imask;
+                }
+                for c in bits(any_leaf) {
+                    let k = split_into(list, &leaf_hits, c, leaf_rays);
+                    self.leaf_occlusion(node, c, rays, &leaf_rays[..k], occluded);
+                }
+                // Rays blocked in this node's leaves go no further.
+                let mut any_inner = 0;
+                for (m, &r) in inner_hits.iter_mut().zip(list) {
+                    *m &= (occluded[r as usize] as u8).wrapping_sub(1);
+                    any_inner |= *m as u32;
+                }
+                for c in bits(any_inner) {
+                    let rays_of_c = split_list(list, &inner_hits, c, scratch);
+                    stack.push((inner_child(node, c), rays_of_c));
+                }
+            }
+        }
+    }
+
+    /// The closest hit of every ray of the stream, by stream traversal: `hits[i]` is what
+    /// `self.closest(ray i)` returns. The hit distance is the same (the same primitive tests, and
+    /// boxes padded so culling never decides between hits); the primitive can differ only where
+    /// two primitives report exactly the same distance, which single-ray traversal breaks by visit
+    /// order and this by BVH slot order (so it does not depend on the stream's composition).
+    pub fn closest_stream(&self, rays: &[StreamRay], hits: &mut [Option<Hit>], scratch: &Bump) {
+        let hits = &mut hits[..rays.len()];
+        if self.is_empty() || rays.is_empty() {
+            hits.fill(None);
+            return;
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            for (h, r) in hits.iter_mut().zip(rays) {
+                *h = self.closest(r.sheared.origin, r.sheared.dir, r.tmax);
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        {
+            let n = rays.len();
+            // Per ray: the distance found so far (the box tests' tmax) and what was hit there.
+            let mut best = BumpVec::from_iter_in(
+                rays.iter().map(|r| ClosestSoFar {
+                    t: r.tmax,
+                    slot: u32::MAX,
+                    b1: 0.0,
+                    b2: 0.0,
+                }),
+                scratch,
+            );
+            let root = BumpVec::from_iter_in(0..n as u32, scratch).into_bump_slice();
+            let mut stack = BumpVec::new_in(scratch);
+            stack.push((0usize, root));
+            let mut inner_hits = BumpVec::with_capacity_in(n, scratch);
+            let mut leaf_hits = BumpVec::with_capacity_in(n, scratch);
+            let leaf_rays = scratch.alloc_slice_fill_copy(n, 0u32);
+            while let Some((node_index, list)) = stack.pop() {
+                let node = &self.bvh.nodes[node_index];
+                let decoded = DecodedNode::of(node);
+                let imask = node.imask as u32;
+                inner_hits.clear();
+                leaf_hits.clear();
+                let (mut any_inner, mut any_leaf) = (0, 0);
+                for &r in list {
+                    let r = r as usize;
+                    let child = decoded.child_hits(&rays[r], best[r].t);
+                    inner_hits.push((child & imask) as u8);
+                    leaf_hits.push((child & !imask) as u8);
+                    any_inner |= child & imask;
+                    any_leaf |= child & !imask;
+                }
+                for c in bits(any_leaf) {
+                    let k = split_into(list, &leaf_hits, c, leaf_rays);
+                    self.leaf_closest(node, c, rays, &leaf_rays[..k], &mut best);
+                }
+                // Children are pushed far to near for the first ray's octant (obvhs's order), so
+                // the stream tends to find near hits first and cull behind them.
+                let octant = 7 - rays[list[0] as usize].negative;
+                let mut order = [0usize; 8];
+                for (k, o) in order.iter_mut().enumerate() {
+                    *o = k;
+                }
+                order.sort_unstable_by_key(|&c| inner_slot(node, c).map_or(0, |s| s ^ octant));
+                for c in order.into_iter().filter(|&c| any_inner >> c & 1 != 0) {
+                    let rays_of_c = split_list(list, &inner_hits, c, scratch);
+                    stack.push((inner_child(node, c), rays_of_c));
+                }
+            }
+            for (h, b) in hits.iter_mut().zip(best.iter()) {
+                *h = (b.slot != u32::MAX).then(|| Hit {
+                    t: b.t,
+                    prim: self.slot_prim[b.slot as usize],
+                    b1: b.b1,
+                    b2: b.b2,
+                });
+            }
+        }
+    }
+
+    /// Marks the rays `idx` (all reaching leaf child `c` of `node`) that a primitive of the leaf
+    /// blocks: triangles four rays at a time (`lanes`), spheres and the triangle test's rare
+    /// cases one ray at a time, each lane answering as `Accel::occluded`'s test would.
+    #[cfg(target_arch = "x86_64")]
+    fn leaf_occlusion(
+        &self,
+        node: &CwBvhNode,
+        c: usize,
+        rays: &[StreamRay],
+        idx: &[u32],
+        occluded: &mut [bool],
+    ) {
+        for chunk in idx.chunks(4) {
+            let (lanes, at, valid) = gather_chunk(rays, chunk);
+            let mut open = valid;
+            for slot in leaf_slots(node, c) {
+                if open == 0 {
+                    break;
+                }
+                if self.is_sphere(slot) {
+                    for l in bits(open) {
+                        let ray = &rays[at[l]];
+                        let (mut b1, mut b2) = (0.0, 0.0);
+                        if self.slot_test(&ray.sheared, ray.tmax, false, slot, &mut b1, &mut b2)
+                            < ray.tmax
+                        {
+                            open &= !(1 << l);
+                        }
+                    }
+                    continue;
+                }
+                let tri = &self.slot_data[slot];
+                let got = lanes.triangle(tri, at.map(|r| rays[r].tmax), [false; 4]);
+                open &= !got.hit;
+                for l in bits(got.fallback & open) {
+                    let ray = &rays[at[l]];
+                    if intersect_triangle(&ray.sheared, tri, 0.0, ray.tmax).is_some() {
+                        open &= !(1 << l);
+                    }
+                }
+            }
+            for l in bits(valid & !open) {
+                occluded[at[l]] = true;
+            }
+        }
+    }
+
+    /// Updates the closest hits of the rays `idx` (all reaching leaf child `c` of `node`) with
+    /// the leaf's primitives: triangles four rays at a time (`lanes`), spheres and the triangle
+    /// test's rare cases through `closer_hit`, each lane deciding as `Accel::closest` would.
+    #[cfg(target_arch = "x86_64")]
+    fn leaf_closest(
+        &self,
+        node: &CwBvhNode,
+        c: usize,
+        rays: &[StreamRay],
+        idx: &[u32],
+        best: &mut [ClosestSoFar],
+    ) {
+        for chunk in idx.chunks(4) {
+            let (lanes, at, valid) = gather_chunk(rays, chunk);
+            for slot in leaf_slots(node, c) {
+                if self.is_sphere(slot) {
+                    for l in bits(valid) {
+                        self.closer_hit(&rays[at[l]].sheared, slot, &mut best[at[l]]);
+                    }
+                    continue;
+                }
+                let so_far = at.map(|r| best[r]);
+                let tie = so_far.map(|b| (slot as u32) < b.slot && b.slot != u32::MAX);
+                let got = lanes.triangle(&self.slot_data[slot], so_far.map(|b| b.t), tie);
+                for l in bits(got.hit & valid) {
+                    best[at[l]] = ClosestSoFar {
+                        t: got.t[l],
+                        slot: slot as u32,
+                        b1: got.b1[l],
+                        b2: got.b2[l],
+                    };
+                }
+                for l in bits(got.fallback & valid) {
+                    self.closer_hit(&rays[at[l]].sheared, slot, &mut best[at[l]]);
+                }
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn is_sphere(&self, slot: usize) -> bool {
+        self.has_spheres && self.slot_prim[slot] >= self.first_sphere
+    }
+}
+
+/// Up to four stream rays in lanes (a short chunk repeats its last ray), their indices, and the
+/// mask of lanes that hold a ray of the chunk.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn gather_chunk(rays: &[StreamRay], chunk: &[u32]) -> (Lanes, [usize; 4], u32) {
+    let last = chunk.len() - 1;
+    let at = [0, 1, 2, 3].map(|l| chunk[l.min(last)] as usize);
+    (Lanes::gather(rays, at), at, (1 << chunk.len()) - 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bvh::BvhPrimitive;
+
+    /// A deterministic scatter of triangles (some sharing edges, some degenerate) and spheres.
+    fn scene(with_spheres: bool, n: usize) -> Vec<BvhPrimitive> {
+        let mut state = 0x9e3779b97f4a7c15u64;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        };
+        let mut prims = Vec::new();
+        for i in 0..n {
+            let c = Vec3A::new(next(), next(), next()) * 4.0;
+            let a = c + Vec3A::new(next(), next(), next());
+            let b = c + Vec3A::new(next(), next(), next());
+            prims.push(BvhPrimitive::Triangle([c, a, b]));
+            // A neighbour sharing the edge (c, a), and every 7th a sliver.
+            let d = c + Vec3A::new(next(), next(), next());
+            prims.push(BvhPrimitive::Triangle([a, c, d]));
+            if i % 7 == 0 {
+                prims.push(BvhPrimitive::Triangle([c, a, a]));
+            }
+        }
+        if with_spheres {
+            for _ in 0..n / 4 {
+                prims.push(BvhPrimitive::Sphere {
+                    center: Vec3A::new(next(), next(), next()) * 4.0,
+                    radius: 0.2 + 0.5 * next().abs(),
+                });
+            }
+        }
+        prims
+    }
+
+    /// Rays from everywhere to everywhere, aimed at vertices and edges, axis-aligned, tiny and
+    /// huge, with finite and infinite tmax.
+    fn rays(prims: &[BvhPrimitive], n: usize) -> Vec<StreamRay> {
+        let mut state = 12345u64;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        };
+        let verts: Vec<Vec3A> = prims
+            .iter()
+            .flat_map(|p| match *p {
+                BvhPrimitive::Triangle(v) => v.to_vec(),
+                BvhPrimitive::Sphere { center, .. } => vec![center],
+            })
+            .collect();
+        (0..n)
+            .map(|i| {
+                let o = Vec3A::new(next(), next(), next()) * 6.0;
+                let target = match i % 4 {
+                    0 => verts[i % verts.len()],
+                    1 => (verts[i % verts.len()] + verts[(i + 1) % verts.len()]) * 0.5,
+                    _ => Vec3A::new(next(), next(), next()) * 6.0,
+                };
+                let mut dir = target - o;
+                if i % 11 == 0 {
+                    dir = Vec3A::new(0.0, 0.0, -1.0);
+                }
+                if i % 13 == 0 {
+                    dir *= 1e-3;
+                }
+                let tmax = if i % 3 == 0 {
+                    f32::INFINITY
+                } else {
+                    1.0 - 1e-4
+                };
+                StreamRay::new(o, dir, tmax)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn stream_occlusion_matches_single_ray_occlusion_exactly() {
+        for (spheres, n) in [
+            (false, 3),
+            (false, 40),
+            (true, 40),
+            (false, 900),
+            (true, 600),
+        ] {
+            let prims = scene(spheres, n);
+            let accel = Accel::build(&prims);
+            let rays = rays(&prims, 5000);
+            let mut got = vec![true; rays.len()];
+            accel.occluded_stream(&rays, &mut got, &Bump::new());
+            let mut blocked = 0;
+            for (i, (r, &g)) in rays.iter().zip(&got).enumerate() {
+                let want = accel.occluded(r.sheared.origin, r.sheared.dir, r.tmax);
+                assert_eq!(g, want, "ray {i} ({n} prims, spheres {spheres}): {r:?}");
+                blocked += want as usize;
+            }
+            // Both answers occur, so the comparison means something.
+            assert!(
+                blocked > 100 && blocked < rays.len() - 100,
+                "{blocked} blocked"
+            );
+        }
+    }
+
+    #[test]
+    fn stream_closest_hit_matches_single_ray_closest_hit_exactly() {
+        for (spheres, n) in [
+            (false, 3),
+            (false, 40),
+            (true, 40),
+            (false, 900),
+            (true, 600),
+        ] {
+            let prims = scene(spheres, n);
+            let accel = Accel::build(&prims);
+            let rays = rays(&prims, 5000);
+            let mut got = vec![None; rays.len()];
+            accel.closest_stream(&rays, &mut got, &Bump::new());
+            let mut hit = 0;
+            for (i, (r, g)) in rays.iter().zip(&got).enumerate() {
+                let want = accel.closest(r.sheared.origin, r.sheared.dir, r.tmax);
+                let bits = |h: Option<Hit>| {
+                    h.map(|h| (h.t.to_bits(), h.prim, h.b1.to_bits(), h.b2.to_bits()))
+                };
+                assert_eq!(
+                    bits(*g),
+                    bits(want),
+                    "ray {i} ({n} prims, spheres {spheres}): {r:?}"
+                );
+                hit += want.is_some() as usize;
+            }
+            assert!(hit > 100 && hit < rays.len() - 100, "{hit} hit");
+        }
+    }
+
+    /// Rays through shared vertices reach several primitives at exactly the same distance; both
+    /// traversals must pick the lowest BVH slot among them.
+    #[test]
+    fn ties_go_to_the_lowest_slot() {
+        // A fan of four triangles around the origin in the z = 0 plane, rays down -z through the
+        // shared centre vertex and along the shared edges.
+        let c = Vec3A::ZERO;
+        let corners = [Vec3A::X, Vec3A::Y, -Vec3A::X, -Vec3A::Y];
+        let prims: Vec<BvhPrimitive> = (0..4)
+            .map(|k| BvhPrimitive::Triangle([c, corners[k], corners[(k + 1) % 4]]))
+            .collect();
+        let accel = Accel::build(&prims);
+        let lowest_slot_prim = accel.slot_prim[0];
+        for target in [c, Vec3A::new(0.5, 0.0, 0.0), Vec3A::new(0.0, -0.25, 0.0)] {
+            let o = target + Vec3A::Z;
+            let want = accel.closest(o, -Vec3A::Z, f32::INFINITY).unwrap();
+            let mut got = [None];
+            let ray = [StreamRay::new(o, -Vec3A::Z, f32::INFINITY)];
+            accel.closest_stream(&ray, &mut got, &Bump::new());
+            assert_eq!(got[0], Some(want));
+            assert_eq!(want.t, 1.0);
+            // Every primitive this ray touches sits at t = 1: the winner is the lowest slot of them.
+            let touching: Vec<usize> = (0..4)
+                .filter(|&s| {
+                    let r = ShearedRay::new(o, -Vec3A::Z);
+                    intersect_triangle(&r, &accel.slot_data[s], 0.0, f32::INFINITY).is_some()
+                })
+                .collect();
+            assert!(touching.len() >= 2, "{target}: {touching:?}");
+            assert_eq!(want.prim, accel.slot_prim[touching[0]]);
+            if target == c {
+                assert_eq!(want.prim, lowest_slot_prim);
+            }
+        }
+    }
+
+    #[test]
+    fn batch_build_matches_new() {
+        // Directions with ties in |d|, zeros of both signs, tiny components, all octants.
+        let mut dirs = Vec::new();
+        let comps = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.5,
+            -0.5,
+            1e-9,
+            -1e-9,
+            2.0,
+            -3.0,
+            f32::EPSILON,
+            1e30,
+        ];
+        for &x in &comps {
+            for &y in &comps {
+                for &z in &comps {
+                    if x != 0.0 || y != 0.0 || z != 0.0 {
+                        dirs.push(Vec3A::new(x, y, z));
+                    }
+                }
+            }
+        }
+        let prims = scene(false, 10);
+        dirs.extend(rays(&prims, 3001).iter().map(|r| r.sheared.dir));
+        let n = dirs.len();
+        let origin: Vec<Vec3A> = (0..n)
+            .map(|i| Vec3A::new(i as f32, -0.5, 1e3 / (1 + i) as f32))
+            .collect();
+        let col = |v: &[Vec3A], a: usize| v.iter().map(|p| p[a]).collect::<Vec<f32>>();
+        let (ox, oy, oz) = (col(&origin, 0), col(&origin, 1), col(&origin, 2));
+        let (dx, dy, dz) = (col(&dirs, 0), col(&dirs, 1), col(&dirs, 2));
+        let tmax = |i: usize| {
+            if i % 2 == 0 {
+                1.0 - 1e-4
+            } else {
+                f32::INFINITY
+            }
+        };
+        let bump = Bump::new();
+        let built = build_rays([&ox, &oy, &oz], [&dx, &dy, &dz], tmax, &bump);
+        assert_eq!(built.len(), n);
+        let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
+        for (i, b) in built.iter().enumerate() {
+            let want = StreamRay::new(origin[i], dirs[i], tmax(i));
+            let m = |r: &StreamRay| {
+                let s = r.sheared.shear();
+                [bits(s.x_axis), bits(s.y_axis), bits(s.z_axis)]
+            };
+            let context = format!("ray {i}: dir {:?}", dirs[i].to_array());
+            assert_eq!(
+                bits(b.sheared.origin),
+                bits(want.sheared.origin),
+                "{context}"
+            );
+            assert_eq!(bits(b.sheared.dir), bits(want.sheared.dir), "{context}");
+            assert_eq!(m(b), m(&want), "{context}");
+            assert_eq!(bits(b.inv_dir), bits(want.inv_dir), "{context}");
+            assert_eq!(
+                (b.tmax.to_bits(), b.negative),
+                (want.tmax.to_bits(), want.negative),
+                "{context}"
+            );
+        }
+    }
+
+    #[test]
+    fn empty_scene_and_empty_stream() {
+        let accel = Accel::build(&[]);
+        let r = [StreamRay::new(Vec3A::ZERO, Vec3A::X, 1.0)];
+        let mut got = [true];
+        accel.occluded_stream(&r, &mut got, &Bump::new());
+        assert!(!got[0]);
+        let accel = Accel::build(&scene(false, 3));
+        accel.occluded_stream(&[], &mut [], &Bump::new());
+        accel.closest_stream(&[], &mut [], &Bump::new());
+        let accel = Accel::build(&[]);
+        let mut hit = [Some(Hit {
+            t: 1.0,
+            prim: 0,
+            b1: 0.0,
+            b2: 0.0,
+        })];
+        accel.closest_stream(&r, &mut hit, &Bump::new());
+        assert_eq!(hit[0], None);
+    }
+}
