@@ -60,19 +60,19 @@ pub fn build_rays<'b>(
 ) -> &'b [StreamRay] {
     let n = dir[0].len();
     let (origin, dir) = (origin.map(|c| &c[..n]), dir.map(|c| &c[..n]));
-    let mut out = BumpVec::with_capacity_in(n, scratch);
+    let out = scratch.alloc_slice_fill_copy(n, StreamRay::new(Vec3A::ZERO, Vec3A::X, 0.0));
     let mut i = 0;
     #[cfg(target_arch = "x86_64")]
     while i + 4 <= n {
-        // SAFETY: SSE2 is part of x86_64's baseline; loads read i..i + 4 < n.
-        unsafe { build_four(origin, dir, i, &tmax, &mut out) };
+        // SAFETY: SSE2 is part of x86_64's baseline; loads read i..i + 4 <= n.
+        unsafe { build_four(origin, dir, i, &tmax, &mut out[i..i + 4]) };
         i += 4;
     }
     for i in i..n {
         let v = |c: [&[f32]; 3]| Vec3A::new(c[0][i], c[1][i], c[2][i]);
-        out.push(StreamRay::new(v(origin), v(dir), tmax(i)));
+        out[i] = StreamRay::new(v(origin), v(dir), tmax(i));
     }
-    out.into_bump_slice()
+    out
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -82,7 +82,7 @@ unsafe fn build_four(
     dir: [&[f32]; 3],
     i: usize,
     tmax: &impl Fn(usize) -> f32,
-    out: &mut BumpVec<StreamRay>,
+    out: &mut [StreamRay],
 ) {
     use std::arch::x86_64::*;
     let load = |c: &[f32]| _mm_loadu_ps(c.as_ptr().add(i));
@@ -160,12 +160,12 @@ unsafe fn build_four(
     for l in 0..4 {
         let negative =
             (nx >> l & 1) as u32 | ((ny >> l & 1) as u32) << 1 | ((nz >> l & 1) as u32) << 2;
-        out.push(StreamRay {
+        out[l] = StreamRay {
             sheared: ShearedRay::from_parts(o[l], d[l], Mat3A::from_cols(c0[l], c1[l], c2[l])),
             inv_dir: inv[l],
             tmax: tmax(i + l),
             negative,
-        });
+        };
     }
 }
 
@@ -323,20 +323,19 @@ impl Accel {
         #[cfg(target_arch = "x86_64")]
         {
             let n = rays.len();
-            let root = BumpVec::from_iter_in(0..n as u32, scratch).into_bump_slice();
+            let root: &[u32] = scratch.alloc_slice_fill_iter(0..n as u32);
             let mut stack = BumpVec::new_in(scratch);
             stack.push((0usize, root));
-            let mut inner_hits = BumpVec::with_capacity_in(n, scratch);
-            let mut leaf_hits = BumpVec::with_capacity_in(n, scratch);
+            // Per entry of the current node's list: the internal and the leaf children it enters.
+            let inner_hits = scratch.alloc_slice_fill_copy(n, 0u8);
+            let leaf_hits = scratch.alloc_slice_fill_copy(n, 0u8);
             let leaf_rays = scratch.alloc_slice_fill_copy(n, 0u32);
             while let Some((node_index, list)) = stack.pop() {
                 let node = &self.bvh.nodes[node_index];
                 let decoded = DecodedNode::of(node);
                 let imask = node.imask as u32;
-                inner_hits.clear();
-                leaf_hits.clear();
                 let mut any_leaf = 0;
-                for &r in list {
+                for (k, &r) in list.iter().enumerate() {
                     let ray = &rays[r as usize];
                     // Blocked meanwhile in a subtree visited since this list was made: done.
                     let hits = if occluded[r as usize] {
@@ -344,8 +343,8 @@ impl Accel {
                     } else {
                         decoded.child_hits(ray, ray.tmax)
                     };
-                    inner_hits.push((hits & imask) as u8);
-                    leaf_hits.push((hits & !imask) as u8);
+                    inner_hits[k] = (hits & imask) as u8;
+                    leaf_hits[k] = (hits & !imask) as u8;
                     any_leaf |= hits & !imask;
                 }
                 for c in bits(any_leaf) {
@@ -387,39 +386,35 @@ impl Accel {
         {
             let n = rays.len();
             // Per ray: the distance found so far (the box tests' tmax) and what was hit there.
-            let mut best = BumpVec::from_iter_in(
-                rays.iter().map(|r| ClosestSoFar {
-                    t: r.tmax,
-                    slot: u32::MAX,
-                    b1: 0.0,
-                    b2: 0.0,
-                }),
-                scratch,
-            );
-            let root = BumpVec::from_iter_in(0..n as u32, scratch).into_bump_slice();
+            let best = scratch.alloc_slice_fill_iter(rays.iter().map(|r| ClosestSoFar {
+                t: r.tmax,
+                slot: u32::MAX,
+                b1: 0.0,
+                b2: 0.0,
+            }));
+            let root: &[u32] = scratch.alloc_slice_fill_iter(0..n as u32);
             let mut stack = BumpVec::new_in(scratch);
             stack.push((0usize, root));
-            let mut inner_hits = BumpVec::with_capacity_in(n, scratch);
-            let mut leaf_hits = BumpVec::with_capacity_in(n, scratch);
+            // Per entry of the current node's list: the internal and the leaf children it enters.
+            let inner_hits = scratch.alloc_slice_fill_copy(n, 0u8);
+            let leaf_hits = scratch.alloc_slice_fill_copy(n, 0u8);
             let leaf_rays = scratch.alloc_slice_fill_copy(n, 0u32);
             while let Some((node_index, list)) = stack.pop() {
                 let node = &self.bvh.nodes[node_index];
                 let decoded = DecodedNode::of(node);
                 let imask = node.imask as u32;
-                inner_hits.clear();
-                leaf_hits.clear();
                 let (mut any_inner, mut any_leaf) = (0, 0);
-                for &r in list {
+                for (k, &r) in list.iter().enumerate() {
                     let r = r as usize;
                     let child = decoded.child_hits(&rays[r], best[r].t);
-                    inner_hits.push((child & imask) as u8);
-                    leaf_hits.push((child & !imask) as u8);
+                    inner_hits[k] = (child & imask) as u8;
+                    leaf_hits[k] = (child & !imask) as u8;
                     any_inner |= child & imask;
                     any_leaf |= child & !imask;
                 }
                 for c in bits(any_leaf) {
                     let k = split_into(list, &leaf_hits, c, leaf_rays);
-                    self.leaf_closest(node, c, rays, &leaf_rays[..k], &mut best);
+                    self.leaf_closest(node, c, rays, &leaf_rays[..k], best);
                 }
                 // Children are pushed far to near for the first ray's octant (obvhs's order), so
                 // the stream tends to find near hits first and cull behind them.
@@ -759,7 +754,7 @@ mod tests {
         let (ox, oy, oz) = (col(&origin, 0), col(&origin, 1), col(&origin, 2));
         let (dx, dy, dz) = (col(&dirs, 0), col(&dirs, 1), col(&dirs, 2));
         let tmax = |i: usize| {
-            if i % 2 == 0 {
+            if i.is_multiple_of(2) {
                 1.0 - 1e-4
             } else {
                 f32::INFINITY

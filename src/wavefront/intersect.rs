@@ -5,7 +5,6 @@
 
 use super::queues::{HitQueue, PathQueue, NO_HIT};
 use crate::bvh::{build_rays, Accel};
-use bumpalo::collections::Vec as BumpVec;
 use bumpalo::Bump;
 
 #[inline(never)]
@@ -25,8 +24,8 @@ pub fn intersect_closest(
         |_| f32::INFINITY,
         scratch,
     );
-    let mut found = BumpVec::from_iter_in((0..n).map(|_| None), scratch);
-    accel.closest_stream(rays, &mut found, scratch);
+    let found = scratch.alloc_slice_fill_copy(n, None);
+    accel.closest_stream(rays, found, scratch);
     let (t, prim, b1, b2) = (
         &mut hits.t[..n],
         &mut hits.prim[..n],

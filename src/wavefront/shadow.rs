@@ -5,7 +5,6 @@
 
 use super::queues::{ShadowQueue, SHADOW_TMAX};
 use crate::bvh::{build_rays, Accel};
-use bumpalo::collections::Vec as BumpVec;
 use bumpalo::Bump;
 
 #[inline(never)]
@@ -27,8 +26,8 @@ pub fn trace_shadow_rays(
         |i| tmax[i],
         scratch,
     );
-    let mut occluded = BumpVec::from_iter_in((0..n).map(|_| false), scratch);
-    accel.occluded_stream(rays, &mut occluded, scratch);
+    let occluded = scratch.alloc_slice_fill_copy(n, false);
+    accel.occluded_stream(rays, occluded, scratch);
     for i in 0..n {
         if !occluded[i] {
             let l = &mut radiance[slot[i] as usize];
