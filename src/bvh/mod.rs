@@ -1,7 +1,9 @@
 //! The acceleration structure: an obvhs 8-wide compressed BVH (CWBVH) over every primitive, with the
 //! primitive data reordered into BVH leaf order once after the build (obvhs hands the intersection
 //! closure an index into `primitive_indices`, not into our arrays). Reads the scene's primitives at
-//! build; closest-hit and occlusion queries read rays and write hits.
+//! build; closest-hit and occlusion queries read rays and write hits: one ray at a time here (obvhs's
+//! traversal; the megakernel's queries), a whole queue at a time in `stream` (the wavefront's), with
+//! the same answers.
 
 mod lanes;
 mod stream;

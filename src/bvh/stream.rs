@@ -1,13 +1,15 @@
 //! Stream traversal: a whole queue of rays walks the BVH together, depth first over nodes, each
 //! node visited once with the list of rays that reached it. The node's quantised child planes are
-//! decoded to f32 once per visit and tested against every ray of its list, so decompression and
-//! the per-ray traversal stack are paid per node, not per ray — what a stream can share and a
-//! single path cannot.
+//! decoded to f32 once per visit and tested against every ray of its list; each leaf's triangles
+//! are tested four rays at a time (`lanes`); the rays themselves are built four at a time from the
+//! queue's columns (`build_rays`). What a stream can share and a single path cannot.
 //!
 //! The box test is obvhs's `intersect_ray_simd` operation for operation (same products, sums,
 //! min/max order and NaN behaviour), so a ray reaches exactly the leaves single-ray traversal
 //! reaches, and an any-hit answer, which does not depend on the order leaves are tested in, is
-//! identical to `Accel::occluded`'s (`tests` checks it on hostile rays).
+//! identical to `Accel::occluded`'s. Closest hits are the same too: the primitive tests are the
+//! same, the boxes are padded so culling never decides between hits, and both traversals give a
+//! tie of distances to the lower BVH slot (`tests` checks all of it on hostile rays).
 //! Reads `StreamRay`s and the BVH; writes one answer per ray.
 
 #[cfg(target_arch = "x86_64")]
