@@ -1,12 +1,13 @@
 //! Criterion: each wavefront stage on captured queues of realistic rays (camera and first-bounce
 //! rays of the shipped Cornell box and material showcase), BVH build, and closest-hit / occlusion
-//! traversal of a 20K-triangle mesh. Throughput::Elements = rays (or paths). Run:
+//! traversal of a 32K-triangle icosphere, per ray and as streams. Throughput::Elements = rays (or
+//! paths). Run:
 //! cargo bench --bench stages
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use glam::Vec3A;
 use std::hint::black_box;
 use std::path::Path;
-use wavepath::bvh::{Accel, BvhPrimitive};
+use wavepath::bvh::{build_rays, Accel, BvhPrimitive, StreamRay};
 use wavepath::film::{accumulate_wave, FilmPixel};
 use wavepath::sampling::warps::sample_uniform_sphere;
 use wavepath::wavefront::queues::{HitQueue, PathQueue, ShadowQueue};
@@ -266,6 +267,44 @@ fn bvh(c: &mut Criterion) {
             rays.iter()
                 .filter(|(o, d)| accel.occluded(*o, *d, 10.0))
                 .count()
+        })
+    });
+    // The same rays as the wavefront traces them: streams of one wave (4096 rays) each.
+    let col = |f: fn(&(Vec3A, Vec3A)) -> f32| rays.iter().map(f).collect::<Vec<f32>>();
+    let (ox, oy, oz) = (col(|r| r.0.x), col(|r| r.0.y), col(|r| r.0.z));
+    let (dx, dy, dz) = (col(|r| r.1.x), col(|r| r.1.y), col(|r| r.1.z));
+    let mut scratch = bumpalo::Bump::new();
+    let mut streams = |tmax: f32, f: &mut dyn FnMut(&[StreamRay], &bumpalo::Bump) -> usize| {
+        let mut found = 0;
+        for w in (0..n).step_by(4096) {
+            scratch.reset();
+            let r = w..w + 4096;
+            let stream = build_rays(
+                [&ox[r.clone()], &oy[r.clone()], &oz[r.clone()]],
+                [&dx[r.clone()], &dy[r.clone()], &dz[r]],
+                |_| tmax,
+                &scratch,
+            );
+            found += f(stream, &scratch);
+        }
+        found
+    };
+    g.bench_function("closest hit, the same rays as 4096-ray streams", |b| {
+        b.iter(|| {
+            streams(f32::INFINITY, &mut |rays, scratch| {
+                let hits = scratch.alloc_slice_fill_copy(rays.len(), None);
+                accel.closest_stream(rays, hits, scratch);
+                hits.iter().filter(|h| h.is_some()).count()
+            })
+        })
+    });
+    g.bench_function("occlusion, the same rays as 4096-ray streams", |b| {
+        b.iter(|| {
+            streams(10.0, &mut |rays, scratch| {
+                let blocked = scratch.alloc_slice_fill_copy(rays.len(), false);
+                accel.occluded_stream(rays, blocked, scratch);
+                blocked.iter().filter(|&&b| b).count()
+            })
         })
     });
     g.finish();
