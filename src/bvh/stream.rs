@@ -270,8 +270,10 @@ fn inner_child(node: &CwBvhNode, c: usize) -> usize {
     (node.child_base_idx + (node.imask as u32 & ((1u32 << slot) - 1)).count_ones()) as usize
 }
 
-/// The rays of `list` whose bit `c` is set in `inner_hits` (index-aligned with `list`), in order.
-/// Branch-free: every ray is written, and the write position advances only past the chosen ones.
+/// The rays of `list` whose bit `c` is set in `inner_hits` (index-aligned with `list`), in order,
+/// in a scratch slice of `list`'s length. Branch-free: every ray is written, and the write
+/// position advances only past the chosen ones. (Slices of the exact count, from one more
+/// counting pass, saved 5% of peak memory at a 262,144-path wave for 1.4% more instructions.)
 #[inline(always)]
 fn split_list<'b>(list: &[u32], inner_hits: &[u8], c: usize, scratch: &'b Bump) -> &'b [u32] {
     let out = scratch.alloc_slice_fill_copy(list.len(), 0u32);
@@ -309,7 +311,8 @@ fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
 
 impl Accel {
     /// `occluded[i] = self.occluded(ray i)` for every ray of the stream, by stream traversal.
-    /// `scratch` holds the per-node ray lists (about 4 bytes per ray and node reached).
+    /// `scratch` holds the per-node ray lists (4 bytes per ray of the parent's list for every
+    /// internal child entered) until the caller resets it.
     pub fn occluded_stream(&self, rays: &[StreamRay], occluded: &mut [bool], scratch: &Bump) {
         let occluded = &mut occluded[..rays.len()];
         occluded.fill(false);
