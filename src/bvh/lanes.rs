@@ -1,8 +1,10 @@
-//! Four rays of a stream against one triangle, one ray per SSE lane: the watertight test of
-//! `geometry::intersect_triangle_within` with the same IEEE operations in the same order, so every
-//! lane's answer is the scalar test's bit for bit. Lanes where the scalar test would take its
-//! rare paths (an edge function exactly 0, decided in f64; NaN anywhere, where `f32::max` and
-//! `maxps` differ) are reported as `fallback` for the caller to run the scalar test on.
+//! Four rays of a stream against one triangle or sphere, one ray per SSE lane: the watertight test
+//! of `geometry::intersect_triangle_within` and the sphere test of `geometry::intersect_sphere`
+//! with the same IEEE operations in the same order (glam's, where the scalar code calls glam), so
+//! every lane's answer is the scalar test's bit for bit. Lanes where the triangle test would take
+//! its rare paths (an edge function exactly 0, decided in f64; NaN anywhere, where `f32::max` and
+//! `maxps` differ) are reported as `fallback` for the caller to run the scalar test on; the
+//! sphere test has no such path (it uses no min/max, and comparisons with NaN fail alike).
 //! Reads gathered rays (`Lanes`) and triangle vertices; writes nothing.
 
 #![cfg(target_arch = "x86_64")]
@@ -57,6 +59,89 @@ impl Lanes {
                     transpose(m.map(|m| m.y_axis)),
                     transpose(m.map(|m| m.z_axis)),
                 ],
+            }
+        }
+    }
+
+    /// The directions of rays `idx` of `rays`, lane per ray (x, y, z registers).
+    #[inline(always)]
+    pub fn directions(rays: &[StreamRay], idx: [usize; 4]) -> [__m128; 3] {
+        // SAFETY: SSE is part of x86_64's baseline.
+        unsafe { transpose(idx.map(|i| rays[i].sheared.dir)) }
+    }
+
+    /// `geometry::intersect_sphere` of the sphere (center, radius) in every lane (`dir`: the lanes'
+    /// directions, from `directions`), inside (0, tmax[l]) — (0, tmax[l]] where `tie[l]`, which
+    /// the caller sets only with a finite tmax (the scalar side tests below `tmax.next_up()`).
+    /// b1 and b2 of a hit are 0, as `Accel::slot_test` reports them for spheres.
+    #[inline(always)]
+    pub fn sphere(
+        &self,
+        dir: &[__m128; 3],
+        center: Vec3A,
+        radius: f32,
+        tmax: [f32; 4],
+        tie: [bool; 4],
+    ) -> LaneHits {
+        // SAFETY: SSE is part of x86_64's baseline.
+        unsafe {
+            let zero = _mm_setzero_ps();
+            let sign = _mm_set1_ps(-0.0);
+            let (add, sub, mul, div) = (
+                |a, b| _mm_add_ps(a, b),
+                |a, b| _mm_sub_ps(a, b),
+                |a, b| _mm_mul_ps(a, b),
+                |a, b| _mm_div_ps(a, b),
+            );
+            let select = |m, a, b| _mm_or_ps(_mm_and_ps(m, a), _mm_andnot_ps(m, b));
+            let splat = _mm_set1_ps;
+            // glam's `Vec3A::dot`: (x x' + y y') + z z'.
+            let dot = |a: [__m128; 3], b: [__m128; 3]| {
+                add(add(mul(a[0], b[0]), mul(a[1], b[1])), mul(a[2], b[2]))
+            };
+            let len = _mm_sqrt_ps(dot(*dir, *dir));
+            let d = dir.map(|x| div(x, len));
+            let f = [0, 1, 2].map(|j| sub(self.origin[j], splat(center[j])));
+            let b = dot(f, d);
+            let perp = [0, 1, 2].map(|j| sub(f[j], mul(d[j], b)));
+            let r2 = splat(radius * radius);
+            let disc = sub(r2, dot(perp, perp));
+            let not_negative = _mm_cmpnlt_ps(disc, zero);
+            let c = sub(dot(f, f), r2);
+            let root = _mm_sqrt_ps(disc);
+            let root_with_b_sign = _mm_or_ps(_mm_andnot_ps(sign, root), _mm_and_ps(sign, b));
+            let q = sub(_mm_xor_ps(b, sign), root_with_b_sign);
+            let t0 = select(_mm_cmpneq_ps(q, zero), div(c, q), zero);
+            let swap = _mm_cmpgt_ps(t0, q);
+            let (near, far) = (select(swap, q, t0), select(swap, t0, q));
+            let guard = splat(1e-5 * radius);
+            let tmax = _mm_loadu_ps(tmax.as_ptr());
+            let tie = _mm_castsi128_ps(_mm_set_epi32(
+                -(tie[3] as i32),
+                -(tie[2] as i32),
+                -(tie[1] as i32),
+                -(tie[0] as i32),
+            ));
+            let accept = |t, tp| {
+                _mm_and_ps(
+                    _mm_and_ps(_mm_cmpgt_ps(t, guard), _mm_cmpgt_ps(tp, zero)),
+                    _mm_or_ps(
+                        _mm_cmplt_ps(tp, tmax),
+                        _mm_and_ps(tie, _mm_cmpeq_ps(tp, tmax)),
+                    ),
+                )
+            };
+            let (tp_near, tp_far) = (div(near, len), div(far, len));
+            let (hit_near, hit_far) = (accept(near, tp_near), accept(far, tp_far));
+            let hit = _mm_and_ps(not_negative, _mm_or_ps(hit_near, hit_far));
+            let mut t = [0.0f32; 4];
+            _mm_storeu_ps(t.as_mut_ptr(), select(hit_near, tp_near, tp_far));
+            LaneHits {
+                hit: _mm_movemask_ps(hit) as u32,
+                fallback: 0,
+                t,
+                b1: [0.0; 4],
+                b2: [0.0; 4],
             }
         }
     }
@@ -186,7 +271,81 @@ impl Lanes {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::intersect_triangle_within;
+    use crate::geometry::{intersect_sphere, intersect_triangle_within};
+
+    /// Every lane agrees with the scalar sphere test, bit for bit: rays through the centre, grazing
+    /// the silhouette, from inside, from far away, short and long directions, tie tmax.
+    #[test]
+    fn lanes_match_the_scalar_sphere_test() {
+        let mut state = 11u64;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+        };
+        let (mut hits, mut checked) = (0, 0);
+        for k in 0..4000 {
+            let scale = [1.0, 1e-3, 1e4][k % 3];
+            let center = Vec3A::new(next(), next(), next()) * scale;
+            let radius = (0.05 + next().abs()) * scale;
+            let rays: Vec<StreamRay> = (0..4)
+                .map(|l| {
+                    let o = match (k + l) % 7 {
+                        0 => center + Vec3A::new(next(), next(), next()) * 0.3 * radius,
+                        _ => Vec3A::new(next(), next(), next()) * 5.0 * scale,
+                    };
+                    let u = Vec3A::new(next(), next(), next()).normalize_or(Vec3A::X);
+                    let target = match (k + l) % 4 {
+                        0 => center,
+                        1 => center + u * radius, // the silhouette and around it
+                        2 => center + u * radius * 1.0001,
+                        _ => center + u * radius * 0.5,
+                    };
+                    let d = (target - o) * [1.0, 1e-3, 7.0][(k + l) % 3];
+                    StreamRay::new(o, d, f32::INFINITY)
+                })
+                .collect();
+            let scalar = |l: usize, tmax: f32| {
+                let r = &rays[l].sheared;
+                intersect_sphere(r.origin, r.dir, center, radius, 0.0, tmax)
+            };
+            let exact = [0, 1, 2, 3].map(|l| scalar(l, f32::INFINITY));
+            let (mut tmax, mut tie) = ([f32::INFINITY; 4], [false; 4]);
+            for l in 0..4 {
+                match (k % 4, exact[l]) {
+                    (1, Some(t)) => tmax[l] = t,
+                    (2, Some(t)) => (tmax[l], tie[l]) = (t, true),
+                    (3, Some(t)) => tmax[l] = t * 0.5,
+                    _ => {}
+                }
+            }
+            let lanes = Lanes::gather(&rays, [0, 1, 2, 3]);
+            let dirs = Lanes::directions(&rays, [0, 1, 2, 3]);
+            let got = lanes.sphere(&dirs, center, radius, tmax, tie);
+            assert_eq!(got.fallback, 0);
+            for l in 0..4 {
+                let bound = if tie[l] { tmax[l].next_up() } else { tmax[l] };
+                let want = scalar(l, bound);
+                checked += 1;
+                let hit = got.hit >> l & 1 != 0;
+                assert_eq!(
+                    hit,
+                    want.is_some(),
+                    "case {k} lane {l}: {want:?} {:?}",
+                    rays[l]
+                );
+                if let Some(t) = want {
+                    hits += 1;
+                    assert_eq!(got.t[l].to_bits(), t.to_bits(), "case {k} lane {l}");
+                }
+            }
+        }
+        assert!(
+            hits > 4000 && hits < checked - 2000,
+            "{hits} hits of {checked}"
+        );
+    }
 
     /// Every lane agrees with the scalar test, bit for bit, on rays aimed at vertices, edges and
     /// interiors, grazing and parallel rays, tiny and huge triangles, finite and tie tmax.

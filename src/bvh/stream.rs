@@ -446,8 +446,8 @@ impl Accel {
     }
 
     /// Marks the rays `idx` (all reaching leaf child `c` of `node`) that a primitive of the leaf
-    /// blocks: triangles four rays at a time (`lanes`), spheres and the triangle test's rare
-    /// cases one ray at a time, each lane answering as `Accel::occluded`'s test would.
+    /// blocks: four rays at a time (`lanes`), the triangle test's rare cases one ray at a time,
+    /// each lane answering as `Accel::occluded`'s test would.
     #[cfg(target_arch = "x86_64")]
     fn leaf_occlusion(
         &self,
@@ -465,15 +465,10 @@ impl Accel {
                     break;
                 }
                 if self.is_sphere(slot) {
-                    for l in bits(open) {
-                        let ray = &rays[at[l]];
-                        let (mut b1, mut b2) = (0.0, 0.0);
-                        if self.slot_test(&ray.sheared, ray.tmax, false, slot, &mut b1, &mut b2)
-                            < ray.tmax
-                        {
-                            open &= !(1 << l);
-                        }
-                    }
+                    let [center, r, _] = self.slot_data[slot];
+                    let dirs = Lanes::directions(rays, at);
+                    let tmax = at.map(|i| rays[i].tmax);
+                    open &= !lanes.sphere(&dirs, center, r.x, tmax, [false; 4]).hit;
                     continue;
                 }
                 let tri = &self.slot_data[slot];
@@ -493,8 +488,8 @@ impl Accel {
     }
 
     /// Updates the closest hits of the rays `idx` (all reaching leaf child `c` of `node`) with
-    /// the leaf's primitives: triangles four rays at a time (`lanes`), spheres and the triangle
-    /// test's rare cases through `closer_hit`, each lane deciding as `Accel::closest` would.
+    /// the leaf's primitives: four rays at a time (`lanes`), the triangle test's rare cases
+    /// through `closer_hit`, each lane deciding as `Accel::closest` would.
     #[cfg(target_arch = "x86_64")]
     fn leaf_closest(
         &self,
@@ -507,15 +502,16 @@ impl Accel {
         for chunk in idx.chunks(4) {
             let (lanes, at, valid) = gather_chunk(rays, chunk);
             for slot in leaf_slots(node, c) {
-                if self.is_sphere(slot) {
-                    for l in bits(valid) {
-                        self.closer_hit(&rays[at[l]].sheared, slot, &mut best[at[l]]);
-                    }
-                    continue;
-                }
                 let so_far = at.map(|r| best[r]);
+                // A lower slot wins a tie with a hit so far (whose distance is finite).
                 let tie = so_far.map(|b| (slot as u32) < b.slot && b.slot != u32::MAX);
-                let got = lanes.triangle(&self.slot_data[slot], so_far.map(|b| b.t), tie);
+                let tmax = so_far.map(|b| b.t);
+                let got = if self.is_sphere(slot) {
+                    let [center, r, _] = self.slot_data[slot];
+                    lanes.sphere(&Lanes::directions(rays, at), center, r.x, tmax, tie)
+                } else {
+                    lanes.triangle(&self.slot_data[slot], tmax, tie)
+                };
                 for l in bits(got.hit & valid) {
                     best[at[l]] = ClosestSoFar {
                         t: got.t[l],
