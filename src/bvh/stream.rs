@@ -353,7 +353,7 @@ impl Accel {
                     any_leaf |= hits & !imask;
                 }
                 for c in bits(any_leaf) {
-                    let k = split_into(list, &leaf_hits, c, leaf_rays);
+                    let k = split_into(list, leaf_hits, c, leaf_rays);
                     self.leaf_occlusion(node, c, rays, &leaf_rays[..k], occluded);
                 }
                 // Rays blocked in this node's leaves go no further.
@@ -363,7 +363,7 @@ impl Accel {
                     any_inner |= *m as u32;
                 }
                 for c in bits(any_inner) {
-                    let rays_of_c = split_list(list, &inner_hits, c, scratch);
+                    let rays_of_c = split_list(list, inner_hits, c, scratch);
                     stack.push((inner_child(node, c), rays_of_c));
                 }
             }
@@ -418,7 +418,7 @@ impl Accel {
                     any_leaf |= child & !imask;
                 }
                 for c in bits(any_leaf) {
-                    let k = split_into(list, &leaf_hits, c, leaf_rays);
+                    let k = split_into(list, leaf_hits, c, leaf_rays);
                     self.leaf_closest(node, c, rays, &leaf_rays[..k], best);
                 }
                 // Children are pushed far to near for the first ray's octant (obvhs's order), so
@@ -430,7 +430,7 @@ impl Accel {
                 }
                 order.sort_unstable_by_key(|&c| inner_slot(node, c).map_or(0, |s| s ^ octant));
                 for c in order.into_iter().filter(|&c| any_inner >> c & 1 != 0) {
-                    let rays_of_c = split_list(list, &inner_hits, c, scratch);
+                    let rays_of_c = split_list(list, inner_hits, c, scratch);
                     stack.push((inner_child(node, c), rays_of_c));
                 }
             }
