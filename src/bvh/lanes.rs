@@ -5,7 +5,7 @@
 //! its rare paths (an edge function exactly 0, decided in f64; NaN anywhere, where `f32::max` and
 //! `maxps` differ) are reported as `fallback` for the caller to run the scalar test on; the
 //! sphere test has no such path (it uses no min/max, and comparisons with NaN fail alike).
-//! Reads gathered rays (`Lanes`) and triangle vertices; writes nothing.
+//! Reads gathered rays (`Lanes`) and a primitive (triangle vertices or sphere); writes nothing.
 
 #![cfg(target_arch = "x86_64")]
 
@@ -20,7 +20,7 @@ pub struct Lanes {
     col: [[__m128; 3]; 3],
 }
 
-/// The lanes' answers for one triangle.
+/// The lanes' answers for one primitive.
 pub struct LaneHits {
     /// Bit l: lane l hits inside its (0, tmax) (or (0, tmax] where its tie flag is set).
     pub hit: u32,

@@ -1,6 +1,6 @@
 //! Stream traversal: a whole queue of rays walks the BVH together, depth first over nodes, each
 //! node visited once with the list of rays that reached it. The node's quantised child planes are
-//! decoded to f32 once per visit and tested against every ray of its list; each leaf's triangles
+//! decoded to f32 once per visit and tested against every ray of its list; each leaf's primitives
 //! are tested four rays at a time (`lanes`); the rays themselves are built four at a time from the
 //! queue's columns (`build_rays`). What a stream can share and a single path cannot.
 //!
