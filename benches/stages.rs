@@ -91,31 +91,21 @@ fn stages(c: &mut Criterion) {
                 )
             })
         });
-        g.bench_function("intersect_closest camera rays", |b| {
-            let mut h = HitQueue::with_capacity(WAVE as usize);
-            let mut scratch = bumpalo::Bump::new();
-            b.iter(|| {
-                intersect::intersect_closest(
-                    &scene.accel,
-                    black_box(&cap.camera),
-                    &mut h,
-                    &mut scratch,
-                )
-            })
-        });
-        g.throughput(Throughput::Elements(cap.bounce.len() as u64));
-        g.bench_function("intersect_closest bounce rays", |b| {
-            let mut h = HitQueue::with_capacity(WAVE as usize);
-            let mut scratch = bumpalo::Bump::new();
-            b.iter(|| {
-                intersect::intersect_closest(
-                    &scene.accel,
-                    black_box(&cap.bounce),
-                    &mut h,
-                    &mut scratch,
-                )
-            })
-        });
+        for (name, rays) in [("camera", &cap.camera), ("bounce", &cap.bounce)] {
+            g.throughput(Throughput::Elements(rays.len() as u64));
+            g.bench_function(format!("intersect_closest {name} rays"), |b| {
+                let mut h = HitQueue::with_capacity(WAVE as usize);
+                let mut scratch = bumpalo::Bump::new();
+                b.iter(|| {
+                    intersect::intersect_closest(
+                        &scene.accel,
+                        black_box(rays),
+                        &mut h,
+                        &mut scratch,
+                    )
+                })
+            });
+        }
         g.throughput(Throughput::Elements(WAVE as u64));
         g.bench_function("shade_hits camera hits", |b| {
             let mut scratch = bumpalo::Bump::new();

@@ -14,10 +14,12 @@ use crate::math::gamma;
 use glam::Vec3A;
 use std::arch::x86_64::*;
 
-/// Four rays in lanes: origins and shear matrices (`col[j][r]` = row r of column j).
+/// Four rays in lanes: origins, shear matrices (`col[j][r]` = row r of column j) and, for the
+/// sphere test, directions.
 pub struct Lanes {
     origin: [__m128; 3],
     col: [[__m128; 3]; 3],
+    dir: [__m128; 3],
 }
 
 /// The lanes' answers for one primitive.
@@ -44,10 +46,45 @@ unsafe fn transpose(v: [Vec3A; 4]) -> [__m128; 3] {
     ]
 }
 
-impl Lanes {
-    /// Rays `idx` of `rays` in lanes 0..4.
+/// The distance range of each lane: (0, tmax[l]), or (0, tmax[l]] where `tie[l]`.
+struct Range {
+    tmax: __m128,
+    tie: __m128,
+}
+
+impl Range {
     #[inline(always)]
-    pub fn gather(rays: &[StreamRay], idx: [usize; 4]) -> Lanes {
+    unsafe fn new(tmax: [f32; 4], tie: [bool; 4]) -> Range {
+        let m = |b: bool| -(b as i32);
+        Range {
+            tmax: _mm_loadu_ps(tmax.as_ptr()),
+            tie: _mm_castsi128_ps(_mm_set_epi32(m(tie[3]), m(tie[2]), m(tie[1]), m(tie[0]))),
+        }
+    }
+
+    /// The lanes whose `t` lies in the range.
+    #[inline(always)]
+    unsafe fn holds(&self, t: __m128) -> __m128 {
+        let inside = _mm_or_ps(
+            _mm_cmplt_ps(t, self.tmax),
+            _mm_and_ps(self.tie, _mm_cmpeq_ps(t, self.tmax)),
+        );
+        _mm_and_ps(_mm_cmpgt_ps(t, _mm_setzero_ps()), inside)
+    }
+}
+
+#[inline(always)]
+unsafe fn to_array(x: __m128) -> [f32; 4] {
+    let mut a = [0.0f32; 4];
+    _mm_storeu_ps(a.as_mut_ptr(), x);
+    a
+}
+
+impl Lanes {
+    /// Rays `idx` of `rays` in lanes 0..4; their directions too where `with_directions` (the
+    /// sphere test needs them, the triangle test does not).
+    #[inline(always)]
+    pub fn gather(rays: &[StreamRay], idx: [usize; 4], with_directions: bool) -> Lanes {
         let r = idx.map(|i| &rays[i].sheared);
         let m = r.map(|r| r.shear());
         // SAFETY: SSE is part of x86_64's baseline.
@@ -59,30 +96,21 @@ impl Lanes {
                     transpose(m.map(|m| m.y_axis)),
                     transpose(m.map(|m| m.z_axis)),
                 ],
+                dir: if with_directions {
+                    transpose(r.map(|r| r.dir))
+                } else {
+                    [_mm_setzero_ps(); 3]
+                },
             }
         }
     }
 
-    /// The directions of rays `idx` of `rays`, lane per ray (x, y, z registers).
-    #[inline(always)]
-    pub fn directions(rays: &[StreamRay], idx: [usize; 4]) -> [__m128; 3] {
-        // SAFETY: SSE is part of x86_64's baseline.
-        unsafe { transpose(idx.map(|i| rays[i].sheared.dir)) }
-    }
-
-    /// `geometry::intersect_sphere` of the sphere (center, radius) in every lane (`dir`: the lanes'
-    /// directions, from `directions`), inside (0, tmax[l]) — (0, tmax[l]] where `tie[l]`, which
+    /// `geometry::intersect_sphere` of the sphere (center, radius) in every lane (gathered with
+    /// directions), inside (0, tmax[l]) — (0, tmax[l]] where `tie[l]`, which
     /// the caller sets only with a finite tmax (the scalar side tests below `tmax.next_up()`).
     /// b1 and b2 of a hit are 0, as `Accel::slot_test` reports them for spheres.
     #[inline(always)]
-    pub fn sphere(
-        &self,
-        dir: &[__m128; 3],
-        center: Vec3A,
-        radius: f32,
-        tmax: [f32; 4],
-        tie: [bool; 4],
-    ) -> LaneHits {
+    pub fn sphere(&self, center: Vec3A, radius: f32, tmax: [f32; 4], tie: [bool; 4]) -> LaneHits {
         // SAFETY: SSE is part of x86_64's baseline.
         unsafe {
             let zero = _mm_setzero_ps();
@@ -99,8 +127,8 @@ impl Lanes {
             let dot = |a: [__m128; 3], b: [__m128; 3]| {
                 add(add(mul(a[0], b[0]), mul(a[1], b[1])), mul(a[2], b[2]))
             };
-            let len = _mm_sqrt_ps(dot(*dir, *dir));
-            let d = dir.map(|x| div(x, len));
+            let len = _mm_sqrt_ps(dot(self.dir, self.dir));
+            let d = self.dir.map(|x| div(x, len));
             let f = [0, 1, 2].map(|j| sub(self.origin[j], splat(center[j])));
             let b = dot(f, d);
             let perp = [0, 1, 2].map(|j| sub(f[j], mul(d[j], b)));
@@ -115,31 +143,15 @@ impl Lanes {
             let swap = _mm_cmpgt_ps(t0, q);
             let (near, far) = (select(swap, q, t0), select(swap, t0, q));
             let guard = splat(1e-5 * radius);
-            let tmax = _mm_loadu_ps(tmax.as_ptr());
-            let tie = _mm_castsi128_ps(_mm_set_epi32(
-                -(tie[3] as i32),
-                -(tie[2] as i32),
-                -(tie[1] as i32),
-                -(tie[0] as i32),
-            ));
-            let accept = |t, tp| {
-                _mm_and_ps(
-                    _mm_and_ps(_mm_cmpgt_ps(t, guard), _mm_cmpgt_ps(tp, zero)),
-                    _mm_or_ps(
-                        _mm_cmplt_ps(tp, tmax),
-                        _mm_and_ps(tie, _mm_cmpeq_ps(tp, tmax)),
-                    ),
-                )
-            };
+            let range = Range::new(tmax, tie);
+            let accept = |t, tp| _mm_and_ps(_mm_cmpgt_ps(t, guard), range.holds(tp));
             let (tp_near, tp_far) = (div(near, len), div(far, len));
             let (hit_near, hit_far) = (accept(near, tp_near), accept(far, tp_far));
             let hit = _mm_and_ps(not_negative, _mm_or_ps(hit_near, hit_far));
-            let mut t = [0.0f32; 4];
-            _mm_storeu_ps(t.as_mut_ptr(), select(hit_near, tp_near, tp_far));
             LaneHits {
                 hit: _mm_movemask_ps(hit) as u32,
                 fallback: 0,
-                t,
+                t: to_array(select(hit_near, tp_near, tp_far)),
                 b1: [0.0; 4],
                 b2: [0.0; 4],
             }
@@ -201,20 +213,8 @@ impl Lanes {
             let t_scaled = add(add(mul(u, az), mul(vv, bz)), mul(w, cz));
             let inv_det = _mm_div_ps(splat(1.0), det);
             let t = mul(t_scaled, inv_det);
-            let tmax = _mm_loadu_ps(tmax.as_ptr());
-            let tie = _mm_castsi128_ps(_mm_set_epi32(
-                -(tie[3] as i32),
-                -(tie[2] as i32),
-                -(tie[1] as i32),
-                -(tie[0] as i32),
-            ));
-            let in_range = _mm_and_ps(
-                _mm_cmpgt_ps(t, zero),
-                or(
-                    _mm_cmplt_ps(t, tmax),
-                    _mm_and_ps(tie, _mm_cmpeq_ps(t, tmax)),
-                ),
-            );
+            let range = Range::new(tmax, tie);
+            let in_range = range.holds(t);
             // The conservative bound on t's error, as in the scalar test (no NaN here: those
             // lanes fell back).
             let max_zt = max(max(abs(az), abs(bz)), abs(cz));
@@ -252,17 +252,12 @@ impl Lanes {
                 _mm_and_ps(in_range, _mm_cmpgt_ps(t, delta_t)),
             );
             let fallback_bits = _mm_movemask_ps(fallback) as u32;
-            let store = |x| {
-                let mut a = [0.0f32; 4];
-                _mm_storeu_ps(a.as_mut_ptr(), x);
-                a
-            };
             LaneHits {
                 hit: _mm_movemask_ps(accept) as u32 & !fallback_bits,
                 fallback: fallback_bits,
-                t: store(t),
-                b1: store(mul(vv, inv_det)),
-                b2: store(mul(w, inv_det)),
+                t: to_array(t),
+                b1: to_array(mul(vv, inv_det)),
+                b2: to_array(mul(w, inv_det)),
             }
         }
     }
@@ -273,17 +268,26 @@ mod tests {
     use super::*;
     use crate::geometry::{intersect_sphere, intersect_triangle_within};
 
+    /// The lanes' ranges for case `k`, from the scalar hit distances `exact`: infinity, the hit
+    /// distance itself without and with the tie flag, or half of it (0.5 without a hit).
+    fn ranges(k: usize, exact: [Option<f32>; 4]) -> ([f32; 4], [bool; 4]) {
+        let (mut tmax, mut tie) = ([f32::INFINITY; 4], [false; 4]);
+        for l in 0..4 {
+            match (k % 4, exact[l]) {
+                (1, Some(t)) => tmax[l] = t,
+                (2, Some(t)) => (tmax[l], tie[l]) = (t, true),
+                (3, t) => tmax[l] = t.map_or(0.5, |t| t * 0.5),
+                _ => {}
+            }
+        }
+        (tmax, tie)
+    }
+
     /// Every lane agrees with the scalar sphere test, bit for bit: rays through the centre, grazing
     /// the silhouette, from inside, from far away, short and long directions, tie tmax.
     #[test]
     fn lanes_match_the_scalar_sphere_test() {
-        let mut state = 11u64;
-        let mut next = move || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-        };
+        let mut next = crate::bvh::test_numbers(1);
         let (mut hits, mut checked) = (0, 0);
         for k in 0..4000 {
             let scale = [1.0, 1e-3, 1e4][k % 3];
@@ -311,18 +315,9 @@ mod tests {
                 intersect_sphere(r.origin, r.dir, center, radius, 0.0, tmax)
             };
             let exact = [0, 1, 2, 3].map(|l| scalar(l, f32::INFINITY));
-            let (mut tmax, mut tie) = ([f32::INFINITY; 4], [false; 4]);
-            for l in 0..4 {
-                match (k % 4, exact[l]) {
-                    (1, Some(t)) => tmax[l] = t,
-                    (2, Some(t)) => (tmax[l], tie[l]) = (t, true),
-                    (3, Some(t)) => tmax[l] = t * 0.5,
-                    _ => {}
-                }
-            }
-            let lanes = Lanes::gather(&rays, [0, 1, 2, 3]);
-            let dirs = Lanes::directions(&rays, [0, 1, 2, 3]);
-            let got = lanes.sphere(&dirs, center, radius, tmax, tie);
+            let (tmax, tie) = ranges(k, exact);
+            let lanes = Lanes::gather(&rays, [0, 1, 2, 3], true);
+            let got = lanes.sphere(center, radius, tmax, tie);
             assert_eq!(got.fallback, 0);
             for l in 0..4 {
                 let bound = if tie[l] { tmax[l].next_up() } else { tmax[l] };
@@ -351,13 +346,7 @@ mod tests {
     /// interiors, grazing and parallel rays, tiny and huge triangles, finite and tie tmax.
     #[test]
     fn lanes_match_the_scalar_triangle_test() {
-        let mut state = 7u64;
-        let mut next = move || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-        };
+        let mut next = crate::bvh::test_numbers(2);
         let (mut hits, mut fallbacks, mut checked) = (0, 0, 0);
         for k in 0..4000 {
             let scale = [1.0, 1e-3, 1e4][k % 3];
@@ -379,23 +368,13 @@ mod tests {
                     StreamRay::new(o, d, f32::INFINITY)
                 })
                 .collect();
-            let lanes = Lanes::gather(&rays, [0, 1, 2, 3]);
-            // tmax: infinity, the scalar hit distance itself (with and without ties), or short.
+            let lanes = Lanes::gather(&rays, [0, 1, 2, 3], false);
             let scalar = |l: usize, tmax: f32, tie: bool| {
                 intersect_triangle_within(&rays[l].sheared, &v, 0.0, tmax, tie)
             };
             let exact: [Option<f32>; 4] =
                 [0, 1, 2, 3].map(|l| scalar(l, f32::INFINITY, false).map(|h| h.t));
-            let mut tmax = [f32::INFINITY; 4];
-            let mut tie = [false; 4];
-            for l in 0..4 {
-                match (k % 4, exact[l]) {
-                    (1, Some(t)) => tmax[l] = t,
-                    (2, Some(t)) => (tmax[l], tie[l]) = (t, true),
-                    (3, _) => tmax[l] = 0.5,
-                    _ => {}
-                }
-            }
+            let (tmax, tie) = ranges(k, exact);
             let got = lanes.triangle(&v, tmax, tie);
             for l in 0..4 {
                 let want = scalar(l, tmax[l], tie[l]);

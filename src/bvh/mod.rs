@@ -273,6 +273,16 @@ impl Accel {
     }
 }
 
+/// Deterministic numbers in [-1, 1) for the BVH tests: the project's `mix64` over a counter.
+#[cfg(test)]
+pub(crate) fn test_numbers(seed: u64) -> impl FnMut() -> f32 {
+    let mut k = seed << 32;
+    move || {
+        k += 1;
+        (crate::sampling::rng::mix64(k) >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -13,7 +13,7 @@
 //! Reads `StreamRay`s and the BVH; writes one answer per ray.
 
 #[cfg(target_arch = "x86_64")]
-use super::lanes::Lanes;
+use super::lanes::{LaneHits, Lanes};
 use super::{Accel, ClosestSoFar, Hit};
 use crate::geometry::{intersect_triangle, ShearedRay};
 use bumpalo::collections::Vec as BumpVec;
@@ -271,22 +271,18 @@ fn inner_child(node: &CwBvhNode, c: usize) -> usize {
 }
 
 /// The rays of `list` whose bit `c` is set in `inner_hits` (index-aligned with `list`), in order,
-/// in a scratch slice of `list`'s length. Branch-free: every ray is written, and the write
-/// position advances only past the chosen ones. (Slices of the exact count, from one more
-/// counting pass, saved 5% of peak memory at a 262,144-path wave for 1.4% more instructions.)
+/// in a scratch slice of `list`'s length (`split_into`). Slices of the exact count, from one more
+/// counting pass, saved 5% of peak memory at a 262,144-path wave for 1.4% more instructions.
 #[inline(always)]
 fn split_list<'b>(list: &[u32], inner_hits: &[u8], c: usize, scratch: &'b Bump) -> &'b [u32] {
     let out = scratch.alloc_slice_fill_copy(list.len(), 0u32);
-    let mut w = 0;
-    for (&r, &m) in list.iter().zip(&inner_hits[..list.len()]) {
-        out[w] = r;
-        w += (m >> c & 1) as usize;
-    }
-    &out[..w]
+    let k = split_into(list, inner_hits, c, out);
+    &out[..k]
 }
 
 /// Writes the rays of `list` whose bit `c` is set in `hits` (index-aligned with `list`) to the
-/// front of `out`, in order, and returns how many. Branch-free like `split_list`.
+/// front of `out`, in order, and returns how many. Branch-free: every ray is written, and the
+/// write position advances only past the chosen ones.
 #[inline(always)]
 fn split_into(list: &[u32], hits: &[u8], c: usize, out: &mut [u32]) -> usize {
     let mut w = 0;
@@ -309,6 +305,76 @@ fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
     })
 }
 
+/// What a stream query does with the rays and leaves `Accel::traverse_stream` brings it.
+#[cfg(target_arch = "x86_64")]
+trait StreamQuery {
+    /// Internal children are pushed near first for the first ray of their list.
+    const NEAR_FIRST: bool;
+    /// A ray can be finished by a leaf (then `finished` is asked after the node's leaves).
+    const CAN_FINISH: bool;
+    /// The tmax of ray `r`'s box tests, or None when the ray needs no more work.
+    fn box_tmax(&self, rays: &[StreamRay], r: usize) -> Option<f32>;
+    /// Tests leaf child `c` of `node` against the rays `idx`.
+    fn leaf(&mut self, accel: &Accel, node: &CwBvhNode, c: usize, rays: &[StreamRay], idx: &[u32]);
+    /// Ray `r` is answered and enters no more nodes.
+    fn finished(&self, r: usize) -> bool;
+}
+
+/// Any-hit: a ray is finished once blocked; the order of the leaves does not matter.
+#[cfg(target_arch = "x86_64")]
+struct Occlusion<'a> {
+    occluded: &'a mut [bool],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl StreamQuery for Occlusion<'_> {
+    const NEAR_FIRST: bool = false;
+    const CAN_FINISH: bool = true;
+
+    #[inline(always)]
+    fn box_tmax(&self, rays: &[StreamRay], r: usize) -> Option<f32> {
+        // Blocked meanwhile in a subtree visited since this list was made: done.
+        (!self.occluded[r]).then(|| rays[r].tmax)
+    }
+
+    #[inline(always)]
+    fn leaf(&mut self, accel: &Accel, node: &CwBvhNode, c: usize, rays: &[StreamRay], idx: &[u32]) {
+        accel.leaf_occlusion(node, c, rays, idx, self.occluded);
+    }
+
+    #[inline(always)]
+    fn finished(&self, r: usize) -> bool {
+        self.occluded[r]
+    }
+}
+
+/// Closest hit: boxes are culled behind the hit found so far, so near leaves first pay.
+#[cfg(target_arch = "x86_64")]
+struct Closest<'a> {
+    best: &'a mut [ClosestSoFar],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl StreamQuery for Closest<'_> {
+    const NEAR_FIRST: bool = true;
+    const CAN_FINISH: bool = false;
+
+    #[inline(always)]
+    fn box_tmax(&self, _: &[StreamRay], r: usize) -> Option<f32> {
+        Some(self.best[r].t)
+    }
+
+    #[inline(always)]
+    fn leaf(&mut self, accel: &Accel, node: &CwBvhNode, c: usize, rays: &[StreamRay], idx: &[u32]) {
+        accel.leaf_closest(node, c, rays, idx, self.best);
+    }
+
+    #[inline(always)]
+    fn finished(&self, _: usize) -> bool {
+        false
+    }
+}
+
 impl Accel {
     /// `occluded[i] = self.occluded(ray i)` for every ray of the stream, by stream traversal.
     /// `scratch` holds the per-node ray lists (4 bytes per ray of the parent's list for every
@@ -320,54 +386,11 @@ impl Accel {
             return;
         }
         #[cfg(not(target_arch = "x86_64"))]
-        {
-            for (o, r) in occluded.iter_mut().zip(rays) {
-                *o = self.occluded(r.sheared.origin, r.sheared.dir, r.tmax);
-            }
+        for (o, r) in occluded.iter_mut().zip(rays) {
+            *o = self.occluded(r.sheared.origin, r.sheared.dir, r.tmax);
         }
         #[cfg(target_arch = "x86_64")]
-        {
-            let n = rays.len();
-            let root: &[u32] = scratch.alloc_slice_fill_iter(0..n as u32);
-            let mut stack = BumpVec::new_in(scratch);
-            stack.push((0usize, root));
-            // Per entry of the current node's list: the internal and the leaf children it enters.
-            let inner_hits = scratch.alloc_slice_fill_copy(n, 0u8);
-            let leaf_hits = scratch.alloc_slice_fill_copy(n, 0u8);
-            let leaf_rays = scratch.alloc_slice_fill_copy(n, 0u32);
-            while let Some((node_index, list)) = stack.pop() {
-                let node = &self.bvh.nodes[node_index];
-                let decoded = DecodedNode::of(node);
-                let imask = node.imask as u32;
-                let mut any_leaf = 0;
-                for (k, &r) in list.iter().enumerate() {
-                    let ray = &rays[r as usize];
-                    // Blocked meanwhile in a subtree visited since this list was made: done.
-                    let hits = if occluded[r as usize] {
-                        0
-                    } else {
-                        decoded.child_hits(ray, ray.tmax)
-                    };
-                    inner_hits[k] = (hits & imask) as u8;
-                    leaf_hits[k] = (hits & !imask) as u8;
-                    any_leaf |= hits & !imask;
-                }
-                for c in bits(any_leaf) {
-                    let k = split_into(list, leaf_hits, c, leaf_rays);
-                    self.leaf_occlusion(node, c, rays, &leaf_rays[..k], occluded);
-                }
-                // Rays blocked in this node's leaves go no further.
-                let mut any_inner = 0;
-                for (m, &r) in inner_hits.iter_mut().zip(list) {
-                    *m &= (occluded[r as usize] as u8).wrapping_sub(1);
-                    any_inner |= *m as u32;
-                }
-                for c in bits(any_inner) {
-                    let rays_of_c = split_list(list, inner_hits, c, scratch);
-                    stack.push((inner_child(node, c), rays_of_c));
-                }
-            }
-        }
+        self.traverse_stream(rays, &mut Occlusion { occluded }, scratch);
     }
 
     /// The closest hit of every ray of the stream, by stream traversal: `hits[i]` is what
@@ -382,14 +405,11 @@ impl Accel {
             return;
         }
         #[cfg(not(target_arch = "x86_64"))]
-        {
-            for (h, r) in hits.iter_mut().zip(rays) {
-                *h = self.closest(r.sheared.origin, r.sheared.dir, r.tmax);
-            }
+        for (h, r) in hits.iter_mut().zip(rays) {
+            *h = self.closest(r.sheared.origin, r.sheared.dir, r.tmax);
         }
         #[cfg(target_arch = "x86_64")]
         {
-            let n = rays.len();
             // Per ray: the distance found so far (the box tests' tmax) and what was hit there.
             let best = scratch.alloc_slice_fill_iter(rays.iter().map(|r| ClosestSoFar {
                 t: r.tmax,
@@ -397,43 +417,7 @@ impl Accel {
                 b1: 0.0,
                 b2: 0.0,
             }));
-            let root: &[u32] = scratch.alloc_slice_fill_iter(0..n as u32);
-            let mut stack = BumpVec::new_in(scratch);
-            stack.push((0usize, root));
-            // Per entry of the current node's list: the internal and the leaf children it enters.
-            let inner_hits = scratch.alloc_slice_fill_copy(n, 0u8);
-            let leaf_hits = scratch.alloc_slice_fill_copy(n, 0u8);
-            let leaf_rays = scratch.alloc_slice_fill_copy(n, 0u32);
-            while let Some((node_index, list)) = stack.pop() {
-                let node = &self.bvh.nodes[node_index];
-                let decoded = DecodedNode::of(node);
-                let imask = node.imask as u32;
-                let (mut any_inner, mut any_leaf) = (0, 0);
-                for (k, &r) in list.iter().enumerate() {
-                    let r = r as usize;
-                    let child = decoded.child_hits(&rays[r], best[r].t);
-                    inner_hits[k] = (child & imask) as u8;
-                    leaf_hits[k] = (child & !imask) as u8;
-                    any_inner |= child & imask;
-                    any_leaf |= child & !imask;
-                }
-                for c in bits(any_leaf) {
-                    let k = split_into(list, leaf_hits, c, leaf_rays);
-                    self.leaf_closest(node, c, rays, &leaf_rays[..k], best);
-                }
-                // Children are pushed far to near for the first ray's octant (obvhs's order), so
-                // the stream tends to find near hits first and cull behind them.
-                let octant = 7 - rays[list[0] as usize].negative;
-                let mut order = [0usize; 8];
-                for (k, o) in order.iter_mut().enumerate() {
-                    *o = k;
-                }
-                order.sort_unstable_by_key(|&c| inner_slot(node, c).map_or(0, |s| s ^ octant));
-                for c in order.into_iter().filter(|&c| any_inner >> c & 1 != 0) {
-                    let rays_of_c = split_list(list, inner_hits, c, scratch);
-                    stack.push((inner_child(node, c), rays_of_c));
-                }
-            }
+            self.traverse_stream(rays, &mut Closest { best: &mut *best }, scratch);
             for (h, b) in hits.iter_mut().zip(best.iter()) {
                 *h = (b.slot != u32::MAX).then(|| Hit {
                     t: b.t,
@@ -445,10 +429,65 @@ impl Accel {
         }
     }
 
+    /// The traversal both queries share: depth first from the root, each node visited once with
+    /// the rays that reached it; the node's leaf children go to `query` at once, its internal
+    /// children are pushed with the rays that entered them and are not finished.
+    #[cfg(target_arch = "x86_64")]
+    fn traverse_stream<Q: StreamQuery>(&self, rays: &[StreamRay], query: &mut Q, scratch: &Bump) {
+        let n = rays.len();
+        let root: &[u32] = scratch.alloc_slice_fill_iter(0..n as u32);
+        let mut stack = BumpVec::new_in(scratch);
+        stack.push((0usize, root));
+        // Per entry of the current node's list: the internal and the leaf children it enters.
+        let inner_hits = scratch.alloc_slice_fill_copy(n, 0u8);
+        let leaf_hits = scratch.alloc_slice_fill_copy(n, 0u8);
+        let leaf_rays = scratch.alloc_slice_fill_copy(n, 0u32);
+        while let Some((node_index, list)) = stack.pop() {
+            let node = &self.bvh.nodes[node_index];
+            let decoded = DecodedNode::of(node);
+            let imask = node.imask as u32;
+            let (mut any_inner, mut any_leaf) = (0, 0);
+            for (k, &r) in list.iter().enumerate() {
+                let r = r as usize;
+                let hits = query
+                    .box_tmax(rays, r)
+                    .map_or(0, |tmax| decoded.child_hits(&rays[r], tmax));
+                inner_hits[k] = (hits & imask) as u8;
+                leaf_hits[k] = (hits & !imask) as u8;
+                any_inner |= hits & imask;
+                any_leaf |= hits & !imask;
+            }
+            for c in bits(any_leaf) {
+                let k = split_into(list, leaf_hits, c, leaf_rays);
+                query.leaf(self, node, c, rays, &leaf_rays[..k]);
+            }
+            if Q::CAN_FINISH && any_leaf != 0 {
+                // Rays finished in this node's leaves go no further.
+                any_inner = 0;
+                for (m, &r) in inner_hits.iter_mut().zip(list) {
+                    *m &= (query.finished(r as usize) as u8).wrapping_sub(1);
+                    any_inner |= *m as u32;
+                }
+            }
+            let mut order = [0, 1, 2, 3, 4, 5, 6, 7];
+            if Q::NEAR_FIRST && any_inner != 0 {
+                // Far to near for the first ray's octant (obvhs's order, popped near first), so
+                // the stream tends to find near hits first and cull behind them.
+                let octant = 7 - rays[list[0] as usize].negative;
+                order.sort_unstable_by_key(|&c| inner_slot(node, c).map_or(0, |s| s ^ octant));
+            }
+            for c in order.into_iter().filter(|&c| any_inner >> c & 1 != 0) {
+                let rays_of_c = split_list(list, inner_hits, c, scratch);
+                stack.push((inner_child(node, c), rays_of_c));
+            }
+        }
+    }
+
     /// Marks the rays `idx` (all reaching leaf child `c` of `node`) that a primitive of the leaf
     /// blocks: four rays at a time (`lanes`), the triangle test's rare cases one ray at a time,
     /// each lane answering as `Accel::occluded`'s test would.
     #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
     fn leaf_occlusion(
         &self,
         node: &CwBvhNode,
@@ -458,25 +497,20 @@ impl Accel {
         occluded: &mut [bool],
     ) {
         for chunk in idx.chunks(4) {
-            let (lanes, at, valid) = gather_chunk(rays, chunk);
+            let (lanes, at, valid) = self.gather_chunk(rays, chunk);
+            let tmax = at.map(|i| rays[i].tmax);
             let mut open = valid;
             for slot in leaf_slots(node, c) {
                 if open == 0 {
                     break;
                 }
-                if self.is_sphere(slot) {
-                    let [center, r, _] = self.slot_data[slot];
-                    let dirs = Lanes::directions(rays, at);
-                    let tmax = at.map(|i| rays[i].tmax);
-                    open &= !lanes.sphere(&dirs, center, r.x, tmax, [false; 4]).hit;
-                    continue;
-                }
-                let tri = &self.slot_data[slot];
-                let got = lanes.triangle(tri, at.map(|r| rays[r].tmax), [false; 4]);
+                let got = self.lane_test(&lanes, slot, tmax, [false; 4]);
                 open &= !got.hit;
                 for l in bits(got.fallback & open) {
                     let ray = &rays[at[l]];
-                    if intersect_triangle(&ray.sheared, tri, 0.0, ray.tmax).is_some() {
+                    if intersect_triangle(&ray.sheared, &self.slot_data[slot], 0.0, ray.tmax)
+                        .is_some()
+                    {
                         open &= !(1 << l);
                     }
                 }
@@ -491,6 +525,7 @@ impl Accel {
     /// the leaf's primitives: four rays at a time (`lanes`), the triangle test's rare cases
     /// through `closer_hit`, each lane deciding as `Accel::closest` would.
     #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
     fn leaf_closest(
         &self,
         node: &CwBvhNode,
@@ -500,18 +535,12 @@ impl Accel {
         best: &mut [ClosestSoFar],
     ) {
         for chunk in idx.chunks(4) {
-            let (lanes, at, valid) = gather_chunk(rays, chunk);
+            let (lanes, at, valid) = self.gather_chunk(rays, chunk);
             for slot in leaf_slots(node, c) {
                 let so_far = at.map(|r| best[r]);
                 // A lower slot wins a tie with a hit so far (whose distance is finite).
                 let tie = so_far.map(|b| (slot as u32) < b.slot && b.slot != u32::MAX);
-                let tmax = so_far.map(|b| b.t);
-                let got = if self.is_sphere(slot) {
-                    let [center, r, _] = self.slot_data[slot];
-                    lanes.sphere(&Lanes::directions(rays, at), center, r.x, tmax, tie)
-                } else {
-                    lanes.triangle(&self.slot_data[slot], tmax, tie)
-                };
+                let got = self.lane_test(&lanes, slot, so_far.map(|b| b.t), tie);
                 for l in bits(got.hit & valid) {
                     best[at[l]] = ClosestSoFar {
                         t: got.t[l],
@@ -527,20 +556,32 @@ impl Accel {
         }
     }
 
+    /// BVH slot `slot` against the four rays of `lanes`, within each lane's range.
+    #[cfg(target_arch = "x86_64")]
     #[inline(always)]
-    fn is_sphere(&self, slot: usize) -> bool {
-        self.has_spheres && self.slot_prim[slot] >= self.first_sphere
+    fn lane_test(&self, lanes: &Lanes, slot: usize, tmax: [f32; 4], tie: [bool; 4]) -> LaneHits {
+        let data = &self.slot_data[slot];
+        if self.has_spheres && self.slot_prim[slot] >= self.first_sphere {
+            lanes.sphere(data[0], data[1].x, tmax, tie)
+        } else {
+            lanes.triangle(data, tmax, tie)
+        }
     }
-}
 
-/// Up to four stream rays in lanes (a short chunk repeats its last ray), their indices, and the
-/// mask of lanes that hold a ray of the chunk.
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn gather_chunk(rays: &[StreamRay], chunk: &[u32]) -> (Lanes, [usize; 4], u32) {
-    let last = chunk.len() - 1;
-    let at = [0, 1, 2, 3].map(|l| chunk[l.min(last)] as usize);
-    (Lanes::gather(rays, at), at, (1 << chunk.len()) - 1)
+    /// Up to four stream rays in lanes (a short chunk repeats its last ray; directions only when
+    /// there are spheres to test), their indices, and the mask of lanes that hold a ray of the
+    /// chunk.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn gather_chunk(&self, rays: &[StreamRay], chunk: &[u32]) -> (Lanes, [usize; 4], u32) {
+        let last = chunk.len() - 1;
+        let at = [0, 1, 2, 3].map(|l| chunk[l.min(last)] as usize);
+        (
+            Lanes::gather(rays, at, self.has_spheres),
+            at,
+            (1 << chunk.len()) - 1,
+        )
+    }
 }
 
 #[cfg(test)]
@@ -550,13 +591,7 @@ mod tests {
 
     /// A deterministic scatter of triangles (some sharing edges, some degenerate) and spheres.
     fn scene(with_spheres: bool, n: usize) -> Vec<BvhPrimitive> {
-        let mut state = 0x9e3779b97f4a7c15u64;
-        let mut next = move || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-        };
+        let mut next = crate::bvh::test_numbers(3);
         let mut prims = Vec::new();
         for i in 0..n {
             let c = Vec3A::new(next(), next(), next()) * 4.0;
@@ -584,13 +619,7 @@ mod tests {
     /// Rays from everywhere to everywhere, aimed at vertices and edges, axis-aligned, tiny and
     /// huge, with finite and infinite tmax.
     fn rays(prims: &[BvhPrimitive], n: usize) -> Vec<StreamRay> {
-        let mut state = 12345u64;
-        let mut next = move || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-        };
+        let mut next = crate::bvh::test_numbers(4);
         let verts: Vec<Vec3A> = prims
             .iter()
             .flat_map(|p| match *p {
@@ -623,15 +652,18 @@ mod tests {
             .collect()
     }
 
+    /// (with spheres, triangle count) of the test scenes: one leaf to a few hundred.
+    const SCENES: [(bool, usize); 5] = [
+        (false, 3),
+        (false, 40),
+        (true, 40),
+        (false, 900),
+        (true, 600),
+    ];
+
     #[test]
     fn stream_occlusion_matches_single_ray_occlusion_exactly() {
-        for (spheres, n) in [
-            (false, 3),
-            (false, 40),
-            (true, 40),
-            (false, 900),
-            (true, 600),
-        ] {
+        for (spheres, n) in SCENES {
             let prims = scene(spheres, n);
             let accel = Accel::build(&prims);
             let rays = rays(&prims, 5000);
@@ -653,13 +685,7 @@ mod tests {
 
     #[test]
     fn stream_closest_hit_matches_single_ray_closest_hit_exactly() {
-        for (spheres, n) in [
-            (false, 3),
-            (false, 40),
-            (true, 40),
-            (false, 900),
-            (true, 600),
-        ] {
+        for (spheres, n) in SCENES {
             let prims = scene(spheres, n);
             let accel = Accel::build(&prims);
             let rays = rays(&prims, 5000);
