@@ -39,6 +39,7 @@ enum Command {
 }
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 struct ConvergeArgs {
     scene: PathBuf,
     /// Reference EXR; without it one is rendered at --ref-spp (independent seed) and cached.
@@ -73,6 +74,7 @@ struct ConvergeArgs {
 }
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 struct BenchArgs {
     /// Scene files (default: every .toml in scenes/).
     scenes: Vec<PathBuf>,
@@ -117,6 +119,7 @@ struct BenchArgs {
 }
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 struct RenderArgs {
     /// Scene file (TOML, see scenes/README.md).
     scene: PathBuf,
@@ -148,7 +151,7 @@ struct RenderArgs {
     #[arg(long)]
     wave_size: Option<usize>,
     /// PNG exposure in stops (the EXR is always written unscaled).
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, value_parser = finite)]
     exposure: f32,
     /// PNG tone mapping.
     #[arg(long, value_enum, default_value_t = ToneMap::Clamp)]
@@ -163,10 +166,10 @@ struct RenderArgs {
     #[arg(long)]
     no_environment: bool,
     /// Fixed Russian-roulette survival probability (default: the throughput rule).
-    #[arg(long)]
+    #[arg(long, value_parser = probability)]
     rr_survival: Option<f32>,
     /// Clamp each sample's luminance (biased: trades fireflies for energy).
-    #[arg(long)]
+    #[arg(long, value_parser = positive)]
     clamp: Option<f32>,
     /// Random numbers: independent, or Owen-scrambled Sobol.
     #[arg(long, value_enum)]
@@ -203,6 +206,119 @@ fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
     Ok((w, h))
 }
 
+fn finite(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("'{s}' is not a finite number")),
+    }
+}
+
+fn positive(s: &str) -> Result<f32, String> {
+    match finite(s) {
+        Ok(v) if v > 0.0 => Ok(v),
+        _ => Err(format!("'{s}' must be a finite number > 0")),
+    }
+}
+
+fn probability(s: &str) -> Result<f32, String> {
+    match finite(s) {
+        Ok(v) if v > 0.0 && v <= 1.0 => Ok(v),
+        _ => Err(format!("'{s}' must be a probability in (0, 1]")),
+    }
+}
+
+/// Prints to stdout; a closed or broken stdout (`| head`, `| true`) is not an error worth losing
+/// a render over, so failures are ignored.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
+/// `say!` for stderr.
+macro_rules! tell {
+    ($($t:tt)*) => {{
+        use std::io::Write;
+        let _ = writeln!(std::io::stderr(), $($t)*);
+    }};
+}
+
+/// Prints `error: ...` and returns a failing exit code.
+fn fail(msg: impl std::fmt::Display) -> ExitCode {
+    tell!("error: {msg}");
+    ExitCode::FAILURE
+}
+
+/// A trace file sink that never panics: tracing-chrome unwraps every write, so errors (a full
+/// disk, say) are recorded here and reported after the render instead.
+struct TraceSink {
+    file: std::io::BufWriter<std::fs::File>,
+    error: Arc<std::sync::Mutex<Option<String>>>,
+}
+
+impl TraceSink {
+    fn record(&self, e: std::io::Error) {
+        let mut slot = self.error.lock().unwrap_or_else(|p| p.into_inner());
+        slot.get_or_insert_with(|| e.to_string());
+    }
+
+    fn failed(&self) -> bool {
+        self.error
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .is_some()
+    }
+}
+
+impl std::io::Write for TraceSink {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        if !self.failed() {
+            if let Err(e) = self.file.write_all(buf) {
+                self.record(e);
+            }
+        }
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        if !self.failed() {
+            if let Err(e) = self.file.flush().and_then(|()| self.file.get_ref().sync_all()) {
+                self.record(e);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A trace being written to a temporary file, renamed over `target` when the render is done.
+struct Trace {
+    target: PathBuf,
+    tmp: PathBuf,
+    error: Arc<std::sync::Mutex<Option<String>>>,
+    guard: Option<tracing_chrome::FlushGuard>,
+}
+
+impl Trace {
+    /// Flushes the trace and moves it into place; the message says what went wrong.
+    fn finish(mut self) -> Result<(), String> {
+        drop(self.guard.take());
+        let error = self
+            .error
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .clone();
+        let result = match error {
+            Some(e) => Err(e),
+            None => std::fs::rename(&self.tmp, &self.target).map_err(|e| e.to_string()),
+        };
+        if result.is_err() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+        result.map_err(|e| format!("--trace '{}': {e}", self.target.display()))
+    }
+}
+
 fn main() -> ExitCode {
     use tracing_subscriber::prelude::*;
     let cli = Cli::parse();
@@ -211,27 +327,46 @@ fn main() -> ExitCode {
     let fmt = tracing_subscriber::fmt::layer()
         .with_writer(std::io::stderr)
         .with_filter(filter());
-    // The chrome layer sees every stage span (one per stage per wave); the guard flushes on drop.
-    let trace_file = match &cli.command {
-        Command::Render(a) => a.trace.clone(),
-        _ => None,
-    };
-    let (chrome, _guard) = match trace_file {
-        Some(f) => {
+    // The chrome layer sees every stage span (one per stage per wave).
+    let mut trace = None;
+    if let Command::Render(a) = &cli.command {
+        if let Some(target) = &a.trace {
+            if let Err(e) = wavepath::output::check_output(target, "--trace", &["json"]) {
+                return fail(e);
+            }
+            let name = target.file_name().unwrap_or_default().to_string_lossy();
+            let tmp = target.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+            let file = match std::fs::File::create(&tmp) {
+                Ok(f) => f,
+                Err(e) => return fail(format!("--trace '{}': {e}", target.display())),
+            };
+            let error = Arc::new(std::sync::Mutex::new(None));
+            let sink = TraceSink {
+                file: std::io::BufWriter::new(file),
+                error: error.clone(),
+            };
             let (layer, guard) = tracing_chrome::ChromeLayerBuilder::new()
-                .file(f)
+                .writer(sink)
                 .include_args(true)
                 .build();
-            (
-                Some(layer.with_filter(tracing_subscriber::filter::LevelFilter::TRACE)),
-                Some(guard),
-            )
+            trace = Some((
+                layer.with_filter(tracing_subscriber::filter::LevelFilter::TRACE),
+                Trace {
+                    target: target.clone(),
+                    tmp,
+                    error,
+                    guard: Some(guard),
+                },
+            ));
         }
+    }
+    let (chrome, trace) = match trace {
+        Some((layer, t)) => (Some(layer), Some(t)),
         None => (None, None),
     };
     tracing_subscriber::registry().with(fmt).with(chrome).init();
     match cli.command {
-        Command::Render(args) => run_render(args),
+        Command::Render(args) => run_render(args, trace),
         Command::Bench(args) => run_bench(args),
         Command::Diff {
             image,
@@ -242,7 +377,55 @@ fn main() -> ExitCode {
     }
 }
 
+/// A 64-bit FNV-1a hash, for cache keys (stable across runs and builds, unlike `DefaultHasher`).
+fn fnv1a(h: u64, bytes: &[u8]) -> u64 {
+    bytes
+        .iter()
+        .fold(h, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
+/// The cache key of a reference render: the bytes of every file the scene was read from, every
+/// setting that changes the image, and the renderer's version.
+fn reference_key(scene: &wavepath::Scene) -> Result<u64, String> {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for input in &scene.inputs {
+        h = fnv1a(h, input.to_string_lossy().as_bytes());
+        match std::fs::read(input) {
+            Ok(bytes) => h = fnv1a(h, &bytes),
+            // A file that could not be read (an optional MTL) keys as absent.
+            Err(_) => h = fnv1a(h, b"<absent>"),
+        }
+    }
+    let settings = wavepath::scene::RenderSettings {
+        threads: 0,
+        wave_size: 0,
+        ..scene.settings.clone()
+    };
+    h = fnv1a(h, format!("{settings:?}").as_bytes());
+    Ok(fnv1a(h, env!("CARGO_PKG_VERSION").as_bytes()))
+}
+
 fn run_converge(a: ConvergeArgs) -> ExitCode {
+    if a.start_spp == 0 || a.ref_spp == 0 {
+        return fail("--start-spp and --ref-spp must be >= 1");
+    }
+    if a.max_spp < a.start_spp {
+        return fail(format!(
+            "--max-spp {} is below --start-spp {}: no step would run",
+            a.max_spp, a.start_spp
+        ));
+    }
+    for (p, what, ext) in [
+        (&a.plot, "--plot", "svg"),
+        (&a.csv, "--csv", "csv"),
+        (&a.json, "--json", "json"),
+    ] {
+        if let Some(p) = p {
+            if let Err(e) = wavepath::output::check_output(p, what, &[ext]) {
+                return fail(e);
+            }
+        }
+    }
     let o = Overrides {
         width: a.resolution.map(|r| r.0),
         height: a.resolution.map(|r| r.1),
@@ -250,51 +433,58 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
         threads: a.threads,
         ..Default::default()
     };
+    let settings = match &a.sweep {
+        Some(spec) => match wavepath::converge::sweep(spec, &Overrides { sampler: a.sampler, ..o.clone() }) {
+            Ok(v) => v,
+            Err(e) => return fail(e),
+        },
+        None => vec![(
+            "default".to_string(),
+            Overrides {
+                sampler: a.sampler,
+                ..o.clone()
+            },
+        )],
+    };
     let reference = match &a.reference {
         Some(p) => match wavepath::output::read_exr(p) {
             Ok((_, _, px)) => {
-                eprintln!("reference: {}", p.display());
+                tell!("reference: {}", p.display());
                 px
             }
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::FAILURE;
-            }
+            Err(e) => return fail(e),
         },
         None => {
+            let o = Overrides {
+                spp: Some(a.ref_spp),
+                seed: Some(0x5eed_0f_5eed),
+                ..o.clone()
+            };
+            let scene = match load_scene(&a.scene, &o) {
+                Ok(s) => s,
+                Err(e) => return fail(e),
+            };
+            let key = match reference_key(&scene) {
+                Ok(k) => k,
+                Err(e) => return fail(e),
+            };
             let stem = a
                 .scene
                 .file_stem()
                 .map_or("scene".into(), |s| s.to_string_lossy().to_string());
-            let res = a
-                .resolution
-                .map_or("file".into(), |r| format!("{}x{}", r.0, r.1));
-            let depth = a.max_depth.map_or("file".into(), |d| d.to_string());
             let cache = PathBuf::from("target/wavepath-references")
-                .join(format!("{stem}-{res}-d{depth}-{}spp.exr", a.ref_spp));
+                .join(format!("{stem}-{}spp-{key:016x}.exr", a.ref_spp));
             match wavepath::output::read_exr(&cache) {
-                Ok((_, _, px)) => {
-                    eprintln!("reference: cached {}", cache.display());
+                Ok((w, h, px)) if (w as u32, h as u32) == (scene.settings.width, scene.settings.height) => {
+                    tell!("reference: cached {}", cache.display());
                     px
                 }
-                Err(_) => {
-                    eprintln!(
+                _ => {
+                    tell!(
                         "reference: rendering {} spp (independent seed), caching it as {}",
                         a.ref_spp,
                         cache.display()
                     );
-                    let o = Overrides {
-                        spp: Some(a.ref_spp),
-                        seed: Some(0x5eed_0f_5eed),
-                        ..o.clone()
-                    };
-                    let scene = match load_scene(&a.scene, &o) {
-                        Ok(s) => s,
-                        Err(e) => {
-                            eprintln!("error: {e}");
-                            return ExitCode::FAILURE;
-                        }
-                    };
                     let out = render(
                         &scene,
                         &RenderOptions {
@@ -302,37 +492,23 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
                             ..Default::default()
                         },
                     );
-                    let _ = std::fs::create_dir_all(cache.parent().unwrap());
+                    if let Some(e) = &out.error {
+                        return fail(e);
+                    }
+                    let _ = std::fs::create_dir_all(cache.parent().unwrap_or(std::path::Path::new(".")));
                     if let Err(e) = write_image(&cache, &out.film, 0.0, ToneMap::Clamp) {
-                        eprintln!("warning: reference not cached: {e}");
+                        tell!("warning: reference not cached: {e}");
                     }
                     out.film.to_rgb()
                 }
             }
         }
     };
-    let o = Overrides {
-        sampler: a.sampler,
-        ..o
-    };
-    let settings = match &a.sweep {
-        Some(spec) => match wavepath::converge::sweep(spec, &o) {
-            Ok(v) => v,
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::FAILURE;
-            }
-        },
-        None => vec![("default".to_string(), o.clone())],
-    };
     let mut curves = Vec::new();
     for (label, o) in &settings {
         match wavepath::converge::run(&a.scene, o, &reference, a.start_spp, a.max_spp, 1) {
             Ok(steps) => curves.push((label.clone(), steps)),
-            Err(e) => {
-                eprintln!("error: {label}: {e}");
-                return ExitCode::FAILURE;
-            }
+            Err(e) => return fail(format!("{label}: {e}")),
         }
     }
     let mut table = String::from("setting,spp,seconds,mse,relmse,efficiency,flip\n");
@@ -341,54 +517,73 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
             table += &format!("{label},{line}\n");
         }
     }
-    print!("{table}");
+    say!("{}", table.trim_end());
     if let Some(p) = &a.plot {
         let title = format!("{}: relMSE against time", a.scene.display());
-        if let Err(e) = wavepath::converge::plot_svg(&curves, &title, p) {
-            eprintln!("error: plot: {e}");
-            return ExitCode::FAILURE;
+        let written = wavepath::output::write_atomic(p, |tmp| {
+            wavepath::converge::plot_svg(&curves, &title, tmp)
+        });
+        if let Err(e) = written {
+            return fail(format!("--plot: {e}"));
         }
-        eprintln!("wrote {}", p.display());
+        tell!("wrote {}", p.display());
     }
     let steps = curves.last().map(|c| c.1.clone()).unwrap_or_default();
     // The slope below is of the last setting's curve.
     let pts: Vec<(f64, f64)> = steps.iter().map(|s| (s.spp as f64, s.mse)).collect();
     if pts.len() > 1 {
-        eprintln!(
+        tell!(
             "slope of log MSE against log spp: {:.3} (independent samples: -1)",
             wavepath::converge::log_log_slope(&pts)
         );
     }
     if let Some(p) = &a.csv {
-        if let Err(e) = std::fs::write(p, &table) {
-            eprintln!("error: cannot write '{}': {e}", p.display());
-            return ExitCode::FAILURE;
+        if let Err(e) = wavepath::output::write_text(p, &table) {
+            return fail(format!("--csv: {e}"));
         }
     }
     if let Some(p) = &a.json {
-        if let Err(e) = std::fs::write(
-            p,
-            serde_json::to_string_pretty(&curves).expect("steps serialise"),
-        ) {
-            eprintln!("error: cannot write '{}': {e}", p.display());
-            return ExitCode::FAILURE;
+        let text = serde_json::to_string_pretty(&curves).unwrap_or_default();
+        if let Err(e) = wavepath::output::write_text(p, &text) {
+            return fail(format!("--json: {e}"));
         }
     }
     ExitCode::SUCCESS
 }
 
+/// Pixels that are NaN or infinite in either image are set to zero in both (so they count as
+/// equal) and reported, instead of turning every metric into NaN.
+fn drop_nonfinite(a: &mut [[f32; 3]], b: &mut [[f32; 3]]) -> usize {
+    let mut n = 0;
+    for (p, q) in a.iter_mut().zip(b.iter_mut()) {
+        if !(p.iter().chain(q.iter()).all(|c| c.is_finite())) {
+            *p = [0.0; 3];
+            *q = [0.0; 3];
+            n += 1;
+        }
+    }
+    n
+}
+
 fn run_diff(image: &std::path::Path, reference: &std::path::Path, block: u32) -> ExitCode {
     let read = |p: &std::path::Path| wavepath::output::read_exr(p);
     if block == 0 {
-        eprintln!("error: --block must be >= 1");
-        return ExitCode::FAILURE;
+        return fail("--block must be >= 1");
     }
     match (read(image), read(reference)) {
-        (Ok((w, h, a)), Ok((rw, rh, r))) if (w, h) == (rw, rh) => {
+        (Ok((w, h, mut a)), Ok((rw, rh, mut r))) if (w, h) == (rw, rh) => {
+            let bad = drop_nonfinite(&mut a, &mut r);
+            if bad > 0 {
+                tell!(
+                    "warning: {bad} pixel(s) are NaN or infinite in '{}' or '{}'; they are left out of the error (counted as equal)",
+                    image.display(),
+                    reference.display()
+                );
+            }
             let e = wavepath::metrics::errors(&a, &r);
             let f = wavepath::metrics::flip(&a, &r, w as u32, h as u32);
             let b = wavepath::metrics::block_difference(&a, &r, w as u32, h as u32, block);
-            println!(
+            say!(
                 "mse {:.6e} relmse {:.6e} flip {:.4} block{block} mean {:.4} max {:.4} mean-ratio r {:.4} g {:.4} b {:.4} ({}x{})",
                 e.mse,
                 e.rel_mse,
@@ -403,30 +598,53 @@ fn run_diff(image: &std::path::Path, reference: &std::path::Path, block: u32) ->
             );
             ExitCode::SUCCESS
         }
-        (Ok((w, h, _)), Ok((rw, rh, _))) => {
-            eprintln!(
-                "error: '{}' is {w}x{h} but the reference '{}' is {rw}x{rh}",
-                image.display(),
-                reference.display()
-            );
-            ExitCode::FAILURE
-        }
-        (Err(e), _) | (_, Err(e)) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
-        }
+        (Ok((w, h, _)), Ok((rw, rh, _))) => fail(format!(
+            "'{}' is {w}x{h} but the reference '{}' is {rw}x{rh}",
+            image.display(),
+            reference.display()
+        )),
+        (Err(e), _) | (_, Err(e)) => fail(e),
     }
 }
 
 fn run_bench(a: BenchArgs) -> ExitCode {
+    if a.reps == 0 {
+        return fail("--reps must be >= 1");
+    }
+    if a.threads.is_empty() || a.wave_size.is_empty() {
+        return fail("--threads and --wave-size need at least one value");
+    }
+    if let Some(w) = a.wave_size.iter().find(|&&w| w == 0 || w > 1 << 24) {
+        return fail(format!("--wave-size {w} must be in 1..=16777216"));
+    }
+    for (p, what, ext) in [(&a.json, "--json", "json"), (&a.csv, "--csv", "csv")] {
+        if let Some(p) = p {
+            if let Err(e) = wavepath::output::check_output(p, what, &[ext]) {
+                return fail(e);
+            }
+        }
+    }
+    if let Some(dir) = &a.charts {
+        let folder = if dir.is_dir() {
+            dir.clone()
+        } else {
+            dir.parent()
+                .filter(|p| !p.as_os_str().is_empty())
+                .map_or(PathBuf::from("."), PathBuf::from)
+        };
+        if let Err(e) =
+            wavepath::output::check_folder_writable(&folder, &format!("--charts '{}'", dir.display()))
+        {
+            return fail(e);
+        }
+    }
     let scenes = if a.scenes.is_empty() {
         wavepath::bench::shipped_scenes(std::path::Path::new("scenes"))
     } else {
         a.scenes.clone()
     };
     if scenes.is_empty() {
-        eprintln!("error: no scenes given and none found in scenes/");
-        return ExitCode::FAILURE;
+        return fail("no scenes given and none found in scenes/");
     }
     let cfg = wavepath::bench::BenchConfig {
         scenes,
@@ -446,8 +664,24 @@ fn run_bench(a: BenchArgs) -> ExitCode {
         },
         megakernel: !a.no_megakernel,
     };
+    // Every scene is loaded (and refused) before the first timed render.
+    for scene in &cfg.scenes {
+        match load_scene(scene, &cfg.overrides) {
+            Ok(s) => {
+                let outputs = [(&a.json, "--json"), (&a.csv, "--csv")];
+                for (p, what) in outputs {
+                    if let Some(p) = p {
+                        if let Err(e) = wavepath::output::check_not_input(p, what, &s.inputs) {
+                            return fail(e);
+                        }
+                    }
+                }
+            }
+            Err(e) => return fail(e),
+        }
+    }
     let report = match wavepath::bench::run_bench(&cfg, |r| {
-        eprintln!(
+        tell!(
             "  {} {:?} {} threads wave {}: {:.3} M samples/s",
             r.scene,
             r.integrator,
@@ -457,20 +691,17 @@ fn run_bench(a: BenchArgs) -> ExitCode {
         )
     }) {
         Ok(r) => r,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::FAILURE;
-        }
+        Err(e) => return fail(e),
     };
-    print!("{}", wavepath::bench::to_table(&report));
-    let write = |path: &PathBuf, text: String| -> bool {
-        match std::fs::write(path, text) {
+    say!("{}", wavepath::bench::to_table(&report).trim_end());
+    let write = |path: &PathBuf, what: &str, text: String| -> bool {
+        match wavepath::output::write_text(path, &text) {
             Ok(()) => {
-                eprintln!("wrote {}", path.display());
+                tell!("wrote {}", path.display());
                 true
             }
             Err(e) => {
-                eprintln!("error: cannot write '{}': {e}", path.display());
+                tell!("error: {what}: {e}");
                 false
             }
         }
@@ -479,29 +710,28 @@ fn run_bench(a: BenchArgs) -> ExitCode {
     if let Some(p) = &a.json {
         ok &= write(
             p,
-            serde_json::to_string_pretty(&report).expect("report serialises"),
+            "--json",
+            serde_json::to_string_pretty(&report).unwrap_or_default(),
         );
     }
     if let Some(p) = &a.csv {
-        ok &= write(p, wavepath::bench::to_csv(&report));
+        ok &= write(p, "--csv", wavepath::bench::to_csv(&report));
     }
     if let Some(dir) = &a.charts {
-        let _ = std::fs::create_dir_all(dir);
-        let charts = [
-            (
-                "stage-breakdown.svg",
-                wavepath::charts::stage_breakdown_svg(&report, &dir.join("stage-breakdown.svg")),
-            ),
-            (
-                "thread-scaling.svg",
-                wavepath::charts::thread_scaling_svg(&report, &dir.join("thread-scaling.svg")),
-            ),
+        if let Err(e) = std::fs::create_dir_all(dir) {
+            return fail(format!("--charts '{}': {e}", dir.display()));
+        }
+        type Chart = fn(&wavepath::bench::BenchReport, &std::path::Path) -> Result<(), String>;
+        let charts: [(&str, Chart); 2] = [
+            ("stage-breakdown.svg", wavepath::charts::stage_breakdown_svg),
+            ("thread-scaling.svg", wavepath::charts::thread_scaling_svg),
         ];
-        for (name, result) in charts {
-            match result {
-                Ok(()) => eprintln!("wrote {}", dir.join(name).display()),
+        for (name, draw) in charts {
+            let path = dir.join(name);
+            match wavepath::output::write_atomic(&path, |tmp| draw(&report, tmp)) {
+                Ok(()) => tell!("wrote {}", path.display()),
                 Err(e) => {
-                    eprintln!("error: chart {name}: {e}");
+                    tell!("error: chart {name}: {e}");
                     ok = false;
                 }
             }
@@ -514,7 +744,45 @@ fn run_bench(a: BenchArgs) -> ExitCode {
     }
 }
 
-fn run_render(a: RenderArgs) -> ExitCode {
+/// What the process is doing when a stop signal arrives.
+const LOADING: u8 = 0;
+const RENDERING: u8 = 1;
+const WRITING: u8 = 2;
+
+/// SIGINT, SIGTERM and SIGHUP: during loading, exit at once (nothing has been written); while
+/// rendering, stop after the waves in flight and write what is done; a second signal exits at
+/// once. Output files are only ever replaced by a rename, so an exit leaves them intact.
+fn install_stop_handler(phase: Arc<std::sync::atomic::AtomicU8>, stop: Arc<AtomicBool>) {
+    let installed = ctrlc::set_handler(move || {
+        let second = stop.swap(true, Ordering::SeqCst);
+        match phase.load(Ordering::SeqCst) {
+            LOADING => {
+                tell!("\nstopped while loading the scene: nothing was rendered or written");
+                std::process::exit(130);
+            }
+            _ if second => {
+                tell!("\nstopped again: exiting now; existing output files are left as they were");
+                std::process::exit(130);
+            }
+            RENDERING => tell!(
+                "\nstopping: finishing the waves in flight and writing what is done (signal again to exit at once)"
+            ),
+            _ => tell!("\nstopping: the image is being written (signal again to exit at once)"),
+        }
+    });
+    if let Err(e) = installed {
+        tell!("warning: cannot catch stop signals ({e}); an interrupted render will be lost");
+    }
+}
+
+fn run_render(a: RenderArgs, trace: Option<Trace>) -> ExitCode {
+    let phase = Arc::new(std::sync::atomic::AtomicU8::new(LOADING));
+    let interrupt = Arc::new(AtomicBool::new(false));
+    install_stop_handler(phase.clone(), interrupt.clone());
+    let image_exts = wavepath::output::IMAGE_EXTENSIONS;
+    if let Err(e) = wavepath::output::check_output(&a.output, "-o", image_exts) {
+        return fail(e);
+    }
     let (width, height) = match a.resolution {
         Some((w, h)) => (Some(w), Some(h)),
         None => (a.width, a.height),
@@ -540,17 +808,27 @@ fn run_render(a: RenderArgs) -> ExitCode {
     let load_start = std::time::Instant::now();
     let scene = match load_scene(&a.scene, &overrides) {
         Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::FAILURE;
-        }
+        Err(e) => return fail(e),
     };
+    let mut outputs = vec![(a.output.clone(), "-o")];
+    if let Some(t) = &trace {
+        outputs.push((t.target.clone(), "--trace"));
+    }
+    for (p, what) in &outputs {
+        if let Err(e) = wavepath::output::check_not_input(p, what, &scene.inputs) {
+            return fail(e);
+        }
+    }
     for w in &scene.warnings {
-        eprintln!("warning: {w}");
+        tell!("warning: {w}");
+    }
+    let (threads, capped) = wavepath::render::worker_threads(scene.settings.threads);
+    if let Some(c) = capped {
+        tell!("warning: {c}");
     }
     let s = &scene.settings;
-    eprintln!(
-        "{}: {} primitives, {} emitters, BVH {:.1} ms, loaded in {:.1} ms; {}x{} at {} spp, max_depth {}, wave {}",
+    tell!(
+        "{}: {} primitives, {} emitters, BVH {:.1} ms, loaded in {:.1} ms; {}x{} at {} spp, max_depth {}, wave {}, {threads} threads",
         a.scene.display(),
         scene.primitive_count(),
         scene.lights.emitters.len(),
@@ -562,16 +840,9 @@ fn run_render(a: RenderArgs) -> ExitCode {
         s.max_depth.map_or("unlimited".to_string(), |d| d.to_string()),
         s.wave_size
     );
-    let interrupt = Arc::new(AtomicBool::new(false));
-    {
-        let flag = interrupt.clone();
-        let _ = ctrlc::set_handler(move || {
-            if flag.swap(true, Ordering::SeqCst) {
-                std::process::exit(130);
-            }
-            eprintln!("\ninterrupted: finishing the waves in flight and writing what is done (Ctrl-C again to abort)");
-        });
-    }
+    // A stop that arrived while loading was handled by the handler (exit); from here on it
+    // stops the render.
+    phase.store(RENDERING, Ordering::SeqCst);
     let out = render(
         &scene,
         &RenderOptions {
@@ -580,23 +851,32 @@ fn run_render(a: RenderArgs) -> ExitCode {
             interrupt: Some(interrupt),
         },
     );
-    println!("{}", out.summary());
+    phase.store(WRITING, Ordering::SeqCst);
     let mut code = ExitCode::SUCCESS;
     if out.interrupted || out.error.is_some() || !out.complete(&scene) {
         let total =
             scene.settings.width as u64 * scene.settings.height as u64 * scene.settings.spp as u64;
         let (lo, hi) = out.film.sample_range();
         let why = out.error.clone().unwrap_or_else(|| "interrupted".into());
-        eprintln!(
+        tell!(
             "{why}: writing the {} of {total} samples that finished ({lo}..{hi} per pixel)",
             out.film.samples()
         );
         code = ExitCode::FAILURE;
     }
     if let Err(e) = write_image(&a.output, &out.film, a.exposure, a.tonemap) {
-        eprintln!("error: {e}");
-        return ExitCode::FAILURE;
+        return fail(e);
     }
-    eprintln!("wrote {}", a.output.display());
+    tell!("wrote {}", a.output.display());
+    if let Some(t) = trace {
+        match t.finish() {
+            Ok(()) => tell!("wrote {}", outputs[1].0.display()),
+            Err(e) => {
+                tell!("error: {e}");
+                code = ExitCode::FAILURE;
+            }
+        }
+    }
+    say!("{}", out.summary());
     code
 }

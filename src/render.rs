@@ -72,15 +72,49 @@ impl RenderOutput {
     }
 }
 
+/// Most worker threads a render starts per core: beyond that, threads only add scheduling,
+/// memory and start-up time.
+pub const MAX_THREADS_PER_CORE: usize = 4;
+
+/// The worker threads a render of `requested` threads (0 = one per core) starts, and a warning
+/// when the request was capped at `MAX_THREADS_PER_CORE` per core.
+pub fn worker_threads(requested: usize) -> (usize, Option<String>) {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cap = cores * MAX_THREADS_PER_CORE;
+    match requested {
+        0 => (cores, None),
+        n if n > cap => (
+            cap,
+            Some(format!(
+                "{n} threads is far above the {cores} core(s) of this machine: using {cap}"
+            )),
+        ),
+        n => (n, None),
+    }
+}
+
 pub fn render(scene: &Scene, opts: &RenderOptions) -> RenderOutput {
     let settings = &scene.settings;
     let plan = RenderPlan::new(scene);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(settings.threads)
-        .build()
-        .expect("cannot start worker threads");
-    let threads = pool.current_num_threads();
     let mut film = Film::new(settings.width, settings.height);
+    let pool = match rayon::ThreadPoolBuilder::new()
+        .num_threads(worker_threads(settings.threads).0)
+        .build()
+    {
+        Ok(p) => p,
+        Err(e) => {
+            return RenderOutput {
+                film,
+                stats: RenderStats::default(),
+                wall: Duration::ZERO,
+                threads: 0,
+                interrupted: false,
+                error: Some(format!("cannot start the worker threads: {e}")),
+                queue_bytes_per_worker: 0,
+            }
+        }
+    };
+    let threads = pool.current_num_threads();
     let wave = settings.wave_size.min(film.pixels.len()).max(1);
     let total = film.pixels.len() as u64 * settings.spp as u64;
     let bar = if opts.progress {

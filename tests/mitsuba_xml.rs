@@ -335,7 +335,7 @@ fn malformed_xml_and_scene_level_problems() {
         "<scene version=\"3.0.0\"><include filename=\"loop.xml\"/></scene>",
     );
     let e = load_scene(&p, &Overrides::default()).unwrap_err().0;
-    assert!(e.contains("deeper than 16"), "{e}");
+    assert!(e.contains("form a cycle") && e.contains("loop.xml (line 1)"), "{e}");
 }
 
 #[test]

@@ -199,38 +199,76 @@ impl EnvMap {
         what: &str,
         warnings: &mut Vec<String>,
     ) -> Result<EnvMap, String> {
+        use rayon::prelude::*;
         let w = p.width.max(8);
         let h = w / 2;
+        if w >= 4096 {
+            eprintln!("{what}: rasterising the {w}x{h} sky and its sampling table");
+        }
         let sun_cos = (p.sun_angle_degrees.to_radians() * 0.5).cos();
         let sun = p.sun_direction.normalize();
-        let mut texels = Vec::with_capacity(w as usize * h as usize);
-        for row in 0..h {
-            for col in 0..w {
-                let mut c = Vec3A::ZERO;
-                for sy in 0..4 {
-                    for sx in 0..4 {
-                        let theta = PI * (row as f32 + (sy as f32 + 0.5) / 4.0) / h as f32;
-                        let phi = 2.0 * PI * (col as f32 + (sx as f32 + 0.5) / 4.0) / w as f32;
-                        let d = Vec3A::new(
-                            theta.sin() * phi.sin(),
-                            theta.cos(),
-                            theta.sin() * phi.cos(),
-                        );
-                        let base = if d.y >= 0.0 {
-                            p.horizon.lerp(p.zenith, d.y.sqrt())
-                        } else {
-                            p.ground
-                        };
-                        c += if d.dot(sun) >= sun_cos {
-                            p.sun_radiance
-                        } else {
-                            base
-                        };
+        // The 4x4 sub-sample directions of a texel, as the angles' sines and cosines: theta
+        // depends on the row only, phi on the column only.
+        let sub = |i: u32, n: u32, span: f32| -> [(f32, f32); 4] {
+            std::array::from_fn(|s| {
+                let a = span * (i as f32 + (s as f32 + 0.5) / 4.0) / n as f32;
+                (a.sin(), a.cos())
+            })
+        };
+        let phis: Vec<[(f32, f32); 4]> = (0..w).map(|col| sub(col, w, 2.0 * PI)).collect();
+        // A texel whose centre lies farther from the sun than the sun's radius plus the texel's
+        // diagonal cannot see the sun: its value is the gradient's, which depends on the row only.
+        let reach = (p.sun_angle_degrees.to_radians() as f64 * 0.5
+            + 2.0 * std::f64::consts::PI * (1.0 / h as f64 + 2.0 / w as f64))
+            .min(std::f64::consts::PI);
+        let near_cos = reach.cos();
+        let mut texels = vec![Vec3A::ZERO; w as usize * h as usize];
+        texels
+            .par_chunks_mut(w as usize)
+            .enumerate()
+            .for_each(|(row, out)| {
+                let thetas = sub(row as u32, h, PI);
+                let base_of = |cos_theta: f32| {
+                    if cos_theta >= 0.0 {
+                        p.horizon.lerp(p.zenith, cos_theta.sqrt())
+                    } else {
+                        p.ground
+                    }
+                };
+                // The same sum, in the same order, as the per-sample loop below.
+                let mut gradient = Vec3A::ZERO;
+                for (_, cos_t) in thetas {
+                    for _ in 0..4 {
+                        gradient += base_of(cos_t);
                     }
                 }
-                texels.push(c / 16.0);
-            }
-        }
+                let centre_theta = PI * (row as f32 + 0.5) / h as f32;
+                for (col, texel) in out.iter_mut().enumerate() {
+                    let centre_phi = 2.0 * PI * (col as f32 + 0.5) / w as f32;
+                    let centre = glam::DVec3::new(
+                        (centre_theta.sin() * centre_phi.sin()) as f64,
+                        centre_theta.cos() as f64,
+                        (centre_theta.sin() * centre_phi.cos()) as f64,
+                    );
+                    let to_sun = glam::DVec3::new(sun.x as f64, sun.y as f64, sun.z as f64);
+                    if centre.dot(to_sun) < near_cos {
+                        *texel = gradient / 16.0;
+                        continue;
+                    }
+                    let mut c = Vec3A::ZERO;
+                    for &(sin_t, cos_t) in &thetas {
+                        for &(sin_p, cos_p) in &phis[col] {
+                            let d = Vec3A::new(sin_t * sin_p, cos_t, sin_t * cos_p);
+                            c += if d.dot(sun) >= sun_cos {
+                                p.sun_radiance
+                            } else {
+                                base_of(d.y)
+                            };
+                        }
+                    }
+                    *texel = c / 16.0;
+                }
+            });
         EnvMap::new(w, h, texels, scale, rotation_degrees, what, warnings)
     }
 

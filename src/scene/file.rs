@@ -3,8 +3,9 @@
 //! the meshes it names; writes a `Scene`.
 
 use super::environment::{EnvMap, Environment, SkyParams};
-use super::mesh::{load_obj, ObjOptions, Placement};
-use super::{CameraDesc, Emission, RenderSettings, Scene, SceneBuilder, SceneError};
+use super::mesh::{add_placed_mesh, load_obj, ObjOptions, Placement};
+use super::ply::load_ply;
+use super::{CameraDesc, Emission, LineIndex, RenderSettings, Scene, SceneBuilder, SceneError};
 use crate::materials::{texture::Texture, Material, MetallicRoughness};
 use glam::{DMat4, DQuat, DVec3, Vec3A};
 use serde::Deserialize;
@@ -181,6 +182,15 @@ enum ShapeSection {
         #[serde(default)]
         two_sided: bool,
     },
+    Ply {
+        file: String,
+        #[serde(default)]
+        transform: Option<TransformSection>,
+        material: Option<String>,
+        emission: Option<[f64; 3]>,
+        #[serde(default)]
+        two_sided: bool,
+    },
     Quad {
         corner: [f64; 3],
         edge1: [f64; 3],
@@ -260,15 +270,13 @@ pub fn load_scene(path: &Path, overrides: &Overrides) -> Result<Scene, SceneErro
         .parent()
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("."));
-    parse_scene(&src, &path.display().to_string(), &base, overrides)
+    let mut scene = parse_scene(&src, &path.display().to_string(), &base, overrides)?;
+    scene.inputs.insert(0, path.to_path_buf());
+    Ok(scene)
 }
 
 fn line_of(src: &str, offset: usize) -> usize {
-    src[..offset.min(src.len())]
-        .bytes()
-        .filter(|&b| b == b'\n')
-        .count()
-        + 1
+    LineIndex::new(src).line(offset) as usize
 }
 
 pub(crate) fn depth_from(v: i64, ctx: &str) -> Result<Option<u32>, SceneError> {
@@ -408,7 +416,8 @@ pub fn parse_scene(
             .unwrap_or_default();
         SceneError(format!("{name}{line}: {}", e.message()))
     })?;
-    let at = |span: std::ops::Range<usize>| format!("line {}", line_of(src, span.start));
+    let lines = LineIndex::new(src);
+    let at = |span: std::ops::Range<usize>| format!("line {}", lines.line(span.start));
 
     // Settings: file, then command line.
     let render_ctx = file
@@ -498,6 +507,7 @@ pub fn parse_scene(
                 rotation_degrees,
             } => {
                 let scale = positive(scale, "scale")?;
+                b.inputs.push(base.join(&file));
                 Environment::Map(Box::new(
                     EnvMap::load(
                         &base.join(&file),
@@ -568,12 +578,13 @@ pub fn parse_scene(
         let mat = match m.get_ref() {
             MaterialSection::Diffuse { albedo, texture } => {
                 let texture = match texture {
-                    Some(file) => Some(
+                    Some(file) => Some({
+                        b.inputs.push(base.join(file));
                         b.add_texture(
                             Texture::load(&base.join(file), &format!("{ctx}: texture"))
                                 .map_err(SceneError)?,
-                        ),
-                    ),
+                        )
+                    }),
                     None => None,
                 };
                 Material::Diffuse {
@@ -680,6 +691,49 @@ pub fn parse_scene(
                     no_emission: no_area_lights,
                 };
                 load_obj(&mut b, &base.join(mesh_file), &opts)?;
+            }
+            ShapeSection::Ply {
+                file: mesh_file,
+                transform,
+                material,
+                emission,
+                two_sided,
+            } => {
+                let ctx = format!("{name}: shapes[{i}] (ply, {line})");
+                let world_from_object = match transform {
+                    Some(t) => transform_matrix(t, &ctx)?,
+                    None => DMat4::IDENTITY,
+                };
+                let emission_declared = emission.is_some();
+                let emission = emission_of(*emission, *two_sided, &ctx)?;
+                let material = match lookup(material, emission_declared, &ctx, &mut b)? {
+                    Some(m) => m,
+                    None => b.add_material(Material::Diffuse {
+                        albedo: Vec3A::splat(0.8),
+                        texture: None,
+                    }),
+                };
+                let path = base.join(mesh_file);
+                if !path.is_file() {
+                    return Err(SceneError(format!(
+                        "{ctx}: mesh file '{}' does not exist or is not a file",
+                        path.display()
+                    )));
+                }
+                b.inputs.push(path.clone());
+                let mesh = load_ply(&path, &ctx).map_err(SceneError)?;
+                let kept = add_placed_mesh(
+                    &mut b,
+                    &format!("{ctx}: '{}'", path.display()),
+                    &mesh,
+                    &Placement::at(world_from_object),
+                    material,
+                    emission,
+                )?;
+                if kept == 0 {
+                    b.warnings
+                        .push(format!("{ctx}: '{}' has no usable triangle", path.display()));
+                }
             }
             ShapeSection::Quad {
                 corner,

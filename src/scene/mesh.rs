@@ -123,7 +123,8 @@ pub fn load_obj(
         ignore_points: true,
         ignore_lines: true,
     };
-    check_mtl_colours(path, ctx)?;
+    builder.inputs.push(path.to_path_buf());
+    check_mtl_colours(path, ctx, builder, opts.material.is_none())?;
     // tobj 4.0.5 panics on some malformed MTL lines (an `Ke` with one number, found by fuzzing);
     // `check_mtl_colours` refuses the known ones with a line number, this catches the rest.
     let loaded = std::panic::catch_unwind(|| tobj::load_obj(path, &load)).map_err(|_| {
@@ -132,8 +133,10 @@ pub fn load_obj(
             path.display()
         ))
     })?;
-    let (models, materials) = loaded
-        .map_err(|e| SceneError(format!("{ctx}: cannot load mesh '{}': {e}", path.display())))?;
+    let (models, materials) = loaded.map_err(|e| {
+        let detail = bad_face_line(path).unwrap_or_else(|| e.to_string());
+        SceneError(format!("{ctx}: cannot load mesh '{}': {detail}", path.display()))
+    })?;
     let mtl = match materials {
         Ok(m) => m,
         Err(e) => {
@@ -219,14 +222,58 @@ pub fn load_obj(
     Ok(kept)
 }
 
+/// An MTL colour under the limits the scene formats apply (finite, >= 0, at most 1e30).
 fn checked_rgb(c: [f32; 3], what: &str) -> Result<Vec3A, SceneError> {
-    if c.iter().all(|x| x.is_finite() && *x >= 0.0) {
+    let max = super::file::MAX_RADIANCE as f32;
+    if c.iter().all(|x| x.is_finite() && *x >= 0.0 && *x <= max) {
         Ok(Vec3A::from(c))
     } else {
         Err(SceneError(format!(
-            "{what} is {c:?}: values must be finite and >= 0"
+            "{what} is {c:?}: values must be finite, >= 0 and at most 1e30"
         )))
     }
+}
+
+/// The first face line of an OBJ that refers to a vertex, texture coordinate or normal that does
+/// not exist (OBJ indices are 1-based; negative ones count back from the last element read).
+fn bad_face_line(obj: &Path) -> Option<String> {
+    let text = std::fs::read(obj).ok()?;
+    let text = String::from_utf8_lossy(&text);
+    let (mut v, mut vt, mut vn) = (0i64, 0i64, 0i64);
+    for (n, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("v") => v += 1,
+            Some("vt") => vt += 1,
+            Some("vn") => vn += 1,
+            Some("f") => {
+                for corner in words {
+                    for (k, part) in corner.split('/').enumerate() {
+                        if part.is_empty() && k > 0 {
+                            continue;
+                        }
+                        let (what, count) = [("vertex", v), ("texture coordinate", vt), ("normal", vn)]
+                            .get(k)
+                            .copied()
+                            .unwrap_or(("index", 0));
+                        let ok = match part.parse::<i64>() {
+                            Ok(i) if i > 0 => i <= count,
+                            Ok(i) if i < 0 => -i <= count,
+                            _ => false,
+                        };
+                        if !ok {
+                            return Some(format!(
+                                "line {}: face corner '{corner}' refers to {what} {part}, but {count} {what}(s) come before it",
+                                n + 1
+                            ));
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    None
 }
 
 /// Maps one MTL material (documented in scenes/README.md):
@@ -312,9 +359,12 @@ fn mtl_material(
         }));
     }
     let texture = match &m.diffuse_texture {
-        Some(file) => Some(builder.add_texture(
-            Texture::load(&dir.join(file.trim()), &what("map_Kd")).map_err(SceneError)?,
-        )),
+        Some(file) => {
+            builder.inputs.push(dir.join(file.trim()));
+            Some(builder.add_texture(
+                Texture::load(&dir.join(file.trim()), &what("map_Kd")).map_err(SceneError)?,
+            ))
+        }
         None => None,
     };
     Ok(Material::Diffuse {
@@ -325,21 +375,39 @@ fn mtl_material(
 
 /// tobj unwraps colour triples it cannot read: refuse, by file and line, any MTL colour key
 /// (Ka, Kd, Ks, Ke, Kt, Tf) of the OBJ's `mtllib`s that does not hold three numbers.
-fn check_mtl_colours(obj: &Path, ctx: &str) -> Result<(), SceneError> {
+/// Also warns (when `warn_missing`) about every `mtllib` that cannot be read, naming the OBJ line.
+fn check_mtl_colours(
+    obj: &Path,
+    ctx: &str,
+    builder: &mut SceneBuilder,
+    warn_missing: bool,
+) -> Result<(), SceneError> {
     let Ok(text) = std::fs::read(obj) else {
         return Ok(());
     };
     let text = String::from_utf8_lossy(&text);
     let dir = obj.parent().unwrap_or(Path::new("."));
-    for line in text.lines() {
+    for (obj_line, line) in text.lines().enumerate() {
         let mut words = line.split_whitespace();
         if words.next() != Some("mtllib") {
             continue;
         }
         for name in words {
             let mtl = dir.join(name);
-            let Ok(bytes) = std::fs::read(&mtl) else {
-                continue;
+            builder.inputs.push(mtl.clone());
+            let bytes = match std::fs::read(&mtl) {
+                Ok(b) => b,
+                Err(e) => {
+                    if warn_missing {
+                        builder.warnings.push(format!(
+                            "{ctx}: '{}' line {}: cannot read the MTL '{}' ({e}); its faces use the default grey diffuse material",
+                            obj.display(),
+                            obj_line + 1,
+                            mtl.display()
+                        ));
+                    }
+                    continue;
+                }
             };
             for (n, l) in String::from_utf8_lossy(&bytes).lines().enumerate() {
                 let mut w = l.split_whitespace();

@@ -7,7 +7,9 @@
 use super::environment::EnvMap;
 use super::file::{apply_overrides, depth_from, radiance, reflectance, Overrides};
 use super::mesh::{add_placed_mesh, load_obj, ObjOptions, ObjectMesh, Placement};
-use super::{CameraDesc, Emission, Environment, RenderSettings, Scene, SceneBuilder, SceneError};
+use super::{
+    CameraDesc, Emission, Environment, LineIndex, RenderSettings, Scene, SceneBuilder, SceneError,
+};
 use crate::materials::{texture::Texture, Material, MetallicRoughness};
 use glam::{DMat3, DMat4, DVec3, Mat3A, Vec3A};
 use std::collections::{BTreeMap, HashMap, HashSet};
@@ -16,12 +18,17 @@ use std::rc::Rc;
 
 type Result<T> = std::result::Result<T, SceneError>;
 
-/// One XML element with its origin, owned so that included files can be spliced in.
+/// Deepest element nesting accepted (published scenes nest fewer than ten levels); deeper trees
+/// are refused rather than recursed into.
+pub const MAX_XML_DEPTH: u32 = 256;
+
+/// One XML element with its origin, owned so that included files can be spliced in. Children are
+/// shared (`Rc`): an id lookup or a ref hands out the element without copying its subtree.
 #[derive(Clone, Debug)]
 struct Elem {
     tag: String,
     attrs: Vec<(String, String)>,
-    children: Vec<Elem>,
+    children: Vec<Rc<Elem>>,
     file: Rc<str>,
     line: u32,
 }
@@ -58,31 +65,46 @@ impl Elem {
     }
 }
 
-fn convert(node: roxmltree::Node, doc: &roxmltree::Document, file: &Rc<str>) -> Elem {
-    Elem {
+fn convert(node: roxmltree::Node, lines: &LineIndex, file: &Rc<str>, depth: u32) -> Result<Elem> {
+    let line = lines.line(node.range().start);
+    if depth > MAX_XML_DEPTH {
+        return Err(SceneError(format!(
+            "{file} (line {line}): <{}>: elements nest deeper than {MAX_XML_DEPTH} levels",
+            node.tag_name().name()
+        )));
+    }
+    let mut children = Vec::new();
+    for c in node.children().filter(|c| c.is_element()) {
+        children.push(Rc::new(convert(c, lines, file, depth + 1)?));
+    }
+    Ok(Elem {
         tag: node.tag_name().name().to_string(),
         attrs: node
             .attributes()
             .map(|a| (a.name().to_string(), a.value().to_string()))
             .collect(),
-        children: node
-            .children()
-            .filter(|c| c.is_element())
-            .map(|c| convert(c, doc, file))
-            .collect(),
+        children,
         file: file.clone(),
-        line: doc.text_pos_at(node.range().start).row,
-    }
+        line,
+    })
 }
 
-/// Parses `path` and splices `<include>`d files into it (relative to the including file).
-fn read_tree(path: &Path, depth: u32) -> Result<Elem> {
+/// Parses `path` and splices `<include>`d files into it (relative to the including file);
+/// records every file read in `inputs`. `stack` holds the files whose includes are being read.
+fn read_tree(path: &Path, stack: &[PathBuf], inputs: &mut Vec<PathBuf>) -> Result<Elem> {
+    let depth = stack.len();
     let name: Rc<str> = path.display().to_string().into();
+    inputs.push(path.to_path_buf());
     let text = std::fs::read_to_string(path)
         .map_err(|e| SceneError(format!("{name}: cannot read the scene file: {e}")))?;
-    let doc = roxmltree::Document::parse(&text)
+    let options = roxmltree::ParsingOptions {
+        allow_dtd: false,
+        nodes_limit: 1 << 24,
+        ..Default::default()
+    };
+    let doc = roxmltree::Document::parse_with_options(&text, options)
         .map_err(|e| SceneError(format!("{name}: malformed XML: {e}")))?;
-    let mut root = convert(doc.root_element(), &doc, &name);
+    let mut root = convert(doc.root_element(), &LineIndex::new(&text), &name, 0)?;
     if root.tag != "scene" {
         return root.err("the root element must be <scene>");
     }
@@ -105,7 +127,15 @@ fn read_tree(path: &Path, depth: u32) -> Result<Elem> {
                 return c.err("includes nest deeper than 16 (a cycle?)");
             }
             let f = c.required("filename")?;
-            let inc = read_tree(&base.join(f), depth + 1)
+            let target = base.join(f);
+            if stack.iter().chain([&path.to_path_buf()]).any(|p| same_file(p, &target)) {
+                return c.err(format!(
+                    "'{f}' is already being read: the includes form a cycle"
+                ));
+            }
+            let mut inner = stack.to_vec();
+            inner.push(path.to_path_buf());
+            let inc = read_tree(&target, &inner, inputs)
                 .map_err(|e| SceneError(format!("{}: {}", c.at(), e.0)))?;
             children.extend(inc.children);
         } else {
@@ -114,6 +144,13 @@ fn read_tree(path: &Path, depth: u32) -> Result<Elem> {
     }
     root.children = children;
     Ok(root)
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    }
 }
 
 /// Replaces `$name` in every attribute by the `<default>` values (longest names first).
@@ -131,7 +168,7 @@ fn substitute(e: &mut Elem, params: &[(String, String)]) -> Result<()> {
         ));
     }
     for c in &mut e.children {
-        substitute(c, params)?;
+        substitute(Rc::make_mut(c), params)?;
     }
     Ok(())
 }
@@ -259,9 +296,9 @@ struct Params<'a> {
     owner: &'a Elem,
     values: BTreeMap<String, (Value, &'a Elem)>,
     /// Named child objects (textures and texture refs).
-    objects: BTreeMap<String, &'a Elem>,
+    objects: BTreeMap<String, &'a Rc<Elem>>,
     /// Unnamed child objects (bsdf, emitter, film, sampler, rfilter, ref).
-    nested: Vec<&'a Elem>,
+    nested: Vec<&'a Rc<Elem>>,
     used: HashSet<String>,
 }
 
@@ -377,7 +414,7 @@ impl<'a> Params<'a> {
         }
     }
 
-    fn object(&mut self, k: &str) -> Option<&'a Elem> {
+    fn object(&mut self, k: &str) -> Option<&'a Rc<Elem>> {
         self.used.insert(k.to_string());
         self.objects.get(k).copied()
     }
@@ -468,7 +505,9 @@ fn internal_diffuse_fresnel(eta: f64) -> f64 {
 
 struct Importer {
     base: PathBuf,
-    ids: HashMap<String, Elem>,
+    ids: HashMap<String, Rc<Elem>>,
+    /// Ids of the BSDFs being converted (a ref back to one of them is a cycle).
+    in_progress: Vec<String>,
     materials: HashMap<String, u32>,
     builder: SceneBuilder,
     overrides: Overrides,
@@ -482,12 +521,12 @@ impl Importer {
         }
     }
 
-    fn resolve<'b>(&'b self, r: &'b Elem) -> Result<&'b Elem> {
+    fn resolve(&self, r: &Rc<Elem>) -> Result<Rc<Elem>> {
         if r.tag != "ref" {
-            return Ok(r);
+            return Ok(r.clone());
         }
         let id = r.required("id")?;
-        self.ids.get(id).ok_or_else(|| {
+        self.ids.get(id).cloned().ok_or_else(|| {
             SceneError(format!(
                 "{}: unknown id '{id}' (no element has id=\"{id}\")",
                 r.at()
@@ -599,8 +638,8 @@ impl Importer {
         self.reflectance(f0 * spec, e, "conductor reflectance")
     }
 
-    fn bsdf(&mut self, e: &Elem) -> Result<u32> {
-        let e = self.resolve(e)?.clone();
+    fn bsdf(&mut self, r: &Rc<Elem>) -> Result<u32> {
+        let e = self.resolve(r)?;
         if e.tag != "bsdf" {
             return e.err("expected a <bsdf>");
         }
@@ -608,8 +647,19 @@ impl Importer {
             if let Some(&m) = self.materials.get(id) {
                 return Ok(m);
             }
+            if self.in_progress.iter().any(|p| p == id) {
+                let chain = self.in_progress.join(" -> ");
+                return r.err(format!(
+                    "reference cycle: bsdf '{id}' contains itself ({chain} -> {id})"
+                ));
+            }
+            self.in_progress.push(id.to_string());
         }
-        let m = self.bsdf_uncached(&e)?;
+        let m = self.bsdf_uncached(&e);
+        if e.attr("id").is_some() {
+            self.in_progress.pop();
+        }
+        let m = m?;
         if let Some(id) = e.attr("id") {
             self.materials.insert(id.to_string(), m);
         }
@@ -741,8 +791,8 @@ impl Importer {
         Ok(self.builder.add_material(material))
     }
 
-    fn texture(&mut self, t: &Elem) -> Result<u32> {
-        let t = self.resolve(t)?.clone();
+    fn texture(&mut self, t: &Rc<Elem>) -> Result<u32> {
+        let t = self.resolve(t)?;
         if t.tag != "texture" || t.attr("type") != Some("bitmap") {
             return t.err("only <texture type=\"bitmap\"> is supported");
         }
@@ -770,13 +820,14 @@ impl Importer {
             return t.err("to_uv is not supported");
         }
         p.finish(&mut self.builder.warnings);
+        self.builder.inputs.push(self.base.join(&file));
         let tex = Texture::load(&self.base.join(&file), &t.at()).map_err(SceneError)?;
         Ok(self.builder.add_texture(tex))
     }
 
     /// An area emitter (a shape's child or a ref to one).
-    fn area_emitter(&mut self, e: &Elem) -> Result<Option<Emission>> {
-        let e = self.resolve(e)?.clone();
+    fn area_emitter(&mut self, e: &Rc<Elem>) -> Result<Option<Emission>> {
+        let e = self.resolve(e)?;
         if e.attr("type") != Some("area") {
             return e.err("a shape's emitter must be type=\"area\"");
         }
@@ -801,9 +852,9 @@ impl Importer {
         let ctx = e.at();
         let mut material = None;
         let mut emission = None;
-        let nested: Vec<Elem> = p.nested.iter().map(|&c| c.clone()).collect();
+        let nested: Vec<Rc<Elem>> = p.nested.iter().map(|&c| c.clone()).collect();
         for c in &nested {
-            let target = self.resolve(c)?.clone();
+            let target = self.resolve(c)?;
             match target.tag.as_str() {
                 "bsdf" if material.is_none() => material = Some(self.bsdf(&target)?),
                 "emitter" if emission.is_none() => emission = Some(self.area_emitter(&target)?),
@@ -853,6 +904,7 @@ impl Importer {
                             path.display()
                         ));
                     }
+                    self.builder.inputs.push(path.clone());
                     let mesh = super::ply::load_ply(&path, &ctx).map_err(SceneError)?;
                     let kept = add_placed_mesh(
                         &mut self.builder,
@@ -1028,6 +1080,7 @@ impl Importer {
                     return e.err("an envmap's to_world must be a rotation");
                 }
                 if !skip {
+                    self.builder.inputs.push(self.base.join(&file));
                     let mut map = EnvMap::load(
                         &self.base.join(&file),
                         scale as f32,
@@ -1254,7 +1307,8 @@ fn integrator(e: &Elem, s: &mut RenderSettings, warnings: &mut Vec<String>) -> R
 /// Loads a Mitsuba 3 XML scene.
 pub fn load_mitsuba(path: &Path, overrides: &Overrides) -> Result<Scene> {
     let name = path.display().to_string();
-    let mut root = read_tree(path, 0)?;
+    let mut inputs = Vec::new();
+    let mut root = read_tree(path, &[], &mut inputs)?;
     let mut params: Vec<(String, String)> = Vec::new();
     for d in root.children.iter().filter(|c| c.tag == "default") {
         let k = d.required("name")?.to_string();
@@ -1269,12 +1323,13 @@ pub fn load_mitsuba(path: &Path, overrides: &Overrides) -> Result<Scene> {
     let mut im = Importer {
         base: path.parent().unwrap_or(Path::new(".")).to_path_buf(),
         ids: HashMap::new(),
+        in_progress: Vec::new(),
         materials: HashMap::new(),
         builder: SceneBuilder::new(),
         overrides: overrides.clone(),
         warned: HashSet::new(),
     };
-    fn collect_ids(e: &Elem, ids: &mut HashMap<String, Elem>) -> Result<()> {
+    fn collect_ids(e: &Elem, ids: &mut HashMap<String, Rc<Elem>>) -> Result<()> {
         for c in &e.children {
             if c.tag != "ref" {
                 if let Some(id) = c.attr("id") {
@@ -1287,6 +1342,7 @@ pub fn load_mitsuba(path: &Path, overrides: &Overrides) -> Result<Scene> {
         }
         Ok(())
     }
+    im.builder.inputs = inputs;
     collect_ids(&root, &mut im.ids)?;
 
     let mut s = RenderSettings::default();
@@ -1359,7 +1415,7 @@ mod tests {
 
     fn elem(xml: &str) -> Elem {
         let doc = roxmltree::Document::parse(xml).unwrap();
-        convert(doc.root_element(), &doc, &Rc::from("t.xml"))
+        convert(doc.root_element(), &LineIndex::new(xml), &Rc::from("t.xml"), 0).unwrap()
     }
 
     fn close(a: DMat4, b: DMat4) -> bool {

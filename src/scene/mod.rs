@@ -197,6 +197,24 @@ impl CameraDesc {
 #[derive(Debug, Clone, PartialEq)]
 pub struct SceneError(pub String);
 
+/// Line numbers of byte offsets in a text, by binary search over the line starts, so that naming
+/// the line of every element of a file stays linear in its size.
+pub(crate) struct LineIndex(Vec<usize>);
+
+impl LineIndex {
+    pub(crate) fn new(text: &str) -> LineIndex {
+        let starts = std::iter::once(0)
+            .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+            .collect();
+        LineIndex(starts)
+    }
+
+    /// The 1-based line holding byte `offset`.
+    pub(crate) fn line(&self, offset: usize) -> u32 {
+        self.0.partition_point(|&s| s <= offset) as u32
+    }
+}
+
 impl fmt::Display for SceneError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(&self.0)
@@ -219,11 +237,17 @@ pub struct SceneBuilder {
     tri_uvs: Vec<[Vec2; 3]>,
     tri_material: Vec<u32>,
     tri_emission: Vec<Option<Emission>>,
+    /// Index into `sources` of the file or shape each triangle came from (for warnings).
+    tri_source: Vec<u32>,
+    sources: Vec<String>,
     spheres: Vec<(DVec3, f64, u32, Option<Emission>)>,
     materials: Vec<Material>,
+    material_ids: std::collections::HashMap<String, u32>,
     textures: Vec<Texture>,
     environment: Option<Environment>,
     pub warnings: Vec<String>,
+    /// Every file the scene was read from (scene file, includes, meshes, MTLs, textures, maps).
+    pub inputs: Vec<std::path::PathBuf>,
 }
 
 impl SceneBuilder {
@@ -231,12 +255,16 @@ impl SceneBuilder {
         Self::default()
     }
 
+    /// Adds a material, or returns the id of an identical one (hashed, so adding stays O(1)).
     pub fn add_material(&mut self, m: Material) -> u32 {
-        if let Some(i) = self.materials.iter().position(|x| *x == m) {
-            return i as u32;
+        let key = format!("{m:?}");
+        if let Some(&i) = self.material_ids.get(&key) {
+            return i;
         }
         self.materials.push(m);
-        (self.materials.len() - 1) as u32
+        let id = (self.materials.len() - 1) as u32;
+        self.material_ids.insert(key, id);
+        id
     }
 
     pub fn add_texture(&mut self, t: Texture) -> u32 {
@@ -274,6 +302,13 @@ impl SceneBuilder {
             )));
         }
         let (mut non_finite, mut degenerate, mut kept) = (0usize, 0usize, 0usize);
+        let source_id = match self.sources.last() {
+            Some(s) if s == source => self.sources.len() as u32 - 1,
+            _ => {
+                self.sources.push(source.to_string());
+                self.sources.len() as u32 - 1
+            }
+        };
         for (ti, tri) in indices.chunks_exact(3).enumerate() {
             let mut v = [DVec3::ZERO; 3];
             for k in 0..3 {
@@ -326,6 +361,7 @@ impl SceneBuilder {
             );
             self.tri_material.push(material);
             self.tri_emission.push(emission);
+            self.tri_source.push(source_id);
             kept += 1;
         }
         if non_finite > 0 {
@@ -418,34 +454,9 @@ impl SceneBuilder {
     ) -> Result<Scene, SceneError> {
         settings.validate().map_err(SceneError)?;
         validate_camera(&camera)?;
-        // Normalising frame: centre the geometry, scale it by a power of two to unit size.
-        let mut lo = DVec3::splat(f64::INFINITY);
-        let mut hi = DVec3::splat(f64::NEG_INFINITY);
-        for t in &self.tris {
-            for p in t {
-                lo = lo.min(*p);
-                hi = hi.max(*p);
-            }
-        }
-        for (c, r, ..) in &self.spheres {
-            lo = lo.min(*c - *r);
-            hi = hi.max(*c + *r);
-        }
-        let (center, scale) = if lo.x <= hi.x {
-            let extent = (hi - lo).max_element();
-            let scale = if extent > 0.0 {
-                (2.0f64).powi(-(extent.log2().round() as i32))
-            } else {
-                1.0
-            };
-            ((lo + hi) * 0.5, scale)
-        } else {
-            (DVec3::ZERO, 1.0)
-        };
-        let to_local = |p: DVec3| -> Vec3A {
-            let q = (p - center) * scale;
-            Vec3A::new(q.x as f32, q.y as f32, q.z as f32)
-        };
+        let frame = self.normalising_frame();
+        let (center, scale) = (frame.center, frame.scale);
+        let to_local = |p: DVec3| frame.to_local(p);
 
         let n_tris = self.tris.len();
         let mut tri_verts = Vec::with_capacity(n_tris);
@@ -455,14 +466,12 @@ impl SceneBuilder {
         let mut prim_material = Vec::with_capacity(n_tris + self.spheres.len());
         let mut prim_emitter = Vec::with_capacity(n_tris + self.spheres.len());
         let mut emitters = Vec::new();
-        let mut dropped_after_rounding = 0;
+        let mut dropped_after_rounding = vec![0usize; self.sources.len()];
         let mut zero_power = 0;
         for (i, t) in self.tris.iter().enumerate() {
             let v = [to_local(t[0]), to_local(t[1]), to_local(t[2])];
-            if triangle_double_area(&v) <= 0.0
-                || (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero() == Vec3A::ZERO
-            {
-                dropped_after_rounding += 1;
+            if !representable(&v) {
+                dropped_after_rounding[self.tri_source[i] as usize] += 1;
                 continue;
             }
             let n_face = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
@@ -478,18 +487,26 @@ impl SceneBuilder {
                 self.tri_emission[i],
             ));
         }
-        if dropped_after_rounding > 0 {
-            self.warnings.push(format!(
-                "skipped {dropped_after_rounding} triangle(s) that became degenerate in f32"
-            ));
+        for (source, &n) in self.sources.iter().zip(&dropped_after_rounding) {
+            if n > 0 {
+                self.warnings.push(format!(
+                    "{source}: skipped {n} triangle(s) too small or too far away to represent in \
+                     f32 beside the rest of the scene"
+                ));
+            }
         }
         let mut spheres = Vec::with_capacity(self.spheres.len());
+        let mut far_spheres = 0;
         for &(c, r, material, emission) in &self.spheres {
             let (c, r) = (to_local(c), (r * scale) as f32);
             if !(r > 0.0 && r.is_finite()) {
                 return Err(SceneError(format!(
                     "sphere of radius {r} cannot be represented in f32"
                 )));
+            }
+            if !(c.is_finite() && c.abs().max_element() + r <= MAX_LOCAL_COORDINATE) {
+                far_spheres += 1;
+                continue;
             }
             spheres.push((c, r));
             prims.push(BvhPrimitive::Sphere {
@@ -505,6 +522,11 @@ impl SceneBuilder {
                     radius: r,
                 },
                 emission,
+            ));
+        }
+        if far_spheres > 0 {
+            self.warnings.push(format!(
+                "skipped {far_spheres} sphere(s) too far away to represent in f32 beside the rest of the scene"
             ));
         }
         if zero_power > 0 {
@@ -535,11 +557,7 @@ impl SceneBuilder {
                 }
             );
         }
-        let bounding_radius = if lo.x <= hi.x {
-            ((hi - lo).length() * 0.5 * scale).max(1e-3)
-        } else {
-            1.0
-        };
+        let bounding_radius = (frame.radius * scale).max(1e-3);
         let environment_power = self.environment.as_ref().map(|e| {
             std::f64::consts::PI * bounding_radius * bounding_radius * e.luminance_integral()
         });
@@ -564,7 +582,13 @@ impl SceneBuilder {
         if !features.emitters && !features.environment {
             self.warnings.push("the scene has no light (no emitter and a black background): the image will be black".into());
         }
-        let accel = Accel::build(&prims);
+        // obvhs indexes out of bounds on some extreme inputs; that is an error, not a crash.
+        let accel = std::panic::catch_unwind(|| Accel::build(&prims)).map_err(|_| {
+            SceneError(format!(
+                "the BVH builder failed on this scene's {} primitive(s) (extreme coordinates?)",
+                prims.len()
+            ))
+        })?;
         let mut cam = Camera::look_at(
             to_local(camera.position),
             to_local(camera.position) + to_f32(camera.look_at - camera.position).normalize(),
@@ -598,7 +622,145 @@ impl SceneBuilder {
             world_center: center,
             world_scale: scale,
             warnings: self.warnings,
+            inputs: self.inputs,
         })
+    }
+}
+
+/// The normalised frame: local = (world - center) * scale, scale a power of two.
+#[derive(Clone, Copy, Debug)]
+struct Frame {
+    center: DVec3,
+    scale: f64,
+    /// Radius (world units) of the region the frame was fitted to.
+    radius: f64,
+}
+
+impl Frame {
+    /// Centred on the box [lo, hi], scaled by the power of two nearest to 1 / its extent.
+    fn fitting(lo: DVec3, hi: DVec3, center: DVec3) -> Frame {
+        if !(lo.x <= hi.x) {
+            return Frame {
+                center: DVec3::ZERO,
+                scale: 1.0,
+                radius: 1.0,
+            };
+        }
+        let extent = (hi - lo).max_element();
+        let scale = if extent > 0.0 {
+            (2.0f64).powi(-(extent.log2().round() as i32))
+        } else {
+            1.0
+        };
+        Frame {
+            center,
+            scale,
+            radius: (hi - lo).length() * 0.5,
+        }
+    }
+
+    fn to_local(&self, p: DVec3) -> Vec3A {
+        let q = (p - self.center) * self.scale;
+        Vec3A::new(q.x as f32, q.y as f32, q.z as f32)
+    }
+}
+
+/// Largest coordinate (in the normalised frame, where the scene's bulk has size ~1) a primitive
+/// may have: the squared length of a cross product of two edges (a coordinate to the fourth
+/// power), which normalising a face normal forms, stays finite in f32.
+const MAX_LOCAL_COORDINATE: f32 = (1u64 << 30) as f32;
+
+/// A triangle the f32 intersection and shading code can use: finite and within
+/// `MAX_LOCAL_COORDINATE`, with a non-zero area and a normal that normalises.
+fn representable(v: &[Vec3A; 3]) -> bool {
+    v.iter()
+        .all(|p| p.is_finite() && p.abs().max_element() <= MAX_LOCAL_COORDINATE)
+        && triangle_double_area(v) > 0.0
+        && (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero() != Vec3A::ZERO
+}
+
+/// The `q`-quantile of `v` (reorders `v`).
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    let k = ((v.len() - 1) as f64 * q).round() as usize;
+    *v.select_nth_unstable_by(k, f64::total_cmp).1
+}
+
+impl SceneBuilder {
+    /// How many triangles `frame` would lose to f32 rounding or represent poorly: with a
+    /// rounding step (one ulp of the largest local coordinate) above 2^-13 of the longest edge,
+    /// so that hit points, normals and ray offsets are off by a visible fraction of the triangle.
+    fn poorly_represented_in(&self, frame: &Frame) -> usize {
+        self.tris
+            .iter()
+            .filter(|t| {
+                let v = t.map(|p| frame.to_local(p));
+                if !representable(&v) {
+                    return true;
+                }
+                let magnitude = v.iter().map(|p| p.abs().max_element()).fold(0.0, f32::max);
+                let edge = ((t[1] - t[0]).length_squared())
+                    .max((t[2] - t[1]).length_squared())
+                    .max((t[0] - t[2]).length_squared())
+                    .sqrt()
+                    * frame.scale;
+                magnitude as f64 * f32::EPSILON as f64 > edge * (2.0f64).powi(-13)
+            })
+            .count()
+    }
+
+    /// The frame the scene is normalised into. The default centres the bounding box and scales
+    /// its extent to about 1, which keeps a scene's numbers the same at any scale or offset. One
+    /// far-away triangle would make that box huge and round everything else to a point, so when
+    /// the box frame represents triangles poorly, frames fitted to the bulk of the geometry (its
+    /// inter-quartile box, centred or at the origin) are tried and the one that represents the
+    /// most triangles well is kept.
+    fn normalising_frame(&self) -> Frame {
+        let mut lo = DVec3::splat(f64::INFINITY);
+        let mut hi = DVec3::splat(f64::NEG_INFINITY);
+        for t in &self.tris {
+            for p in t {
+                lo = lo.min(*p);
+                hi = hi.max(*p);
+            }
+        }
+        for (c, r, ..) in &self.spheres {
+            lo = lo.min(*c - *r);
+            hi = hi.max(*c + *r);
+        }
+        let bbox = Frame::fitting(lo, hi, (lo + hi) * 0.5);
+        let lost = self.poorly_represented_in(&bbox);
+        if lost == 0 {
+            return bbox;
+        }
+        let points: Vec<DVec3> = self
+            .tris
+            .iter()
+            .flatten()
+            .copied()
+            .chain(self.spheres.iter().map(|s| s.0))
+            .collect();
+        let mut q_lo = DVec3::ZERO;
+        let mut q_hi = DVec3::ZERO;
+        let mut axis: Vec<f64> = Vec::with_capacity(points.len());
+        for k in 0..3 {
+            axis.clear();
+            axis.extend(points.iter().map(|p| p[k]));
+            q_lo[k] = quantile(&mut axis, 0.25);
+            q_hi[k] = quantile(&mut axis, 0.75);
+        }
+        if q_lo.x > q_hi.x || (q_hi - q_lo).max_element() <= 0.0 {
+            return bbox;
+        }
+        let bulk = Frame::fitting(q_lo, q_hi, (q_lo + q_hi) * 0.5);
+        let at_origin = Frame {
+            center: DVec3::ZERO,
+            ..bulk
+        };
+        [bulk, at_origin]
+            .into_iter()
+            .map(|f| (self.poorly_represented_in(&f), f))
+            .fold((lost, bbox), |best, c| if c.0 < best.0 { c } else { best })
+            .1
     }
 }
 
@@ -696,6 +858,8 @@ pub struct Scene {
     pub world_center: DVec3,
     pub world_scale: f64,
     pub warnings: Vec<String>,
+    /// Every file the scene was read from, so that no output overwrites one of them.
+    pub inputs: Vec<std::path::PathBuf>,
 }
 
 impl fmt::Debug for Scene {
