@@ -178,6 +178,29 @@ fn envmap_follows_mitsubas_lookup_convention() {
     assert!(env.radiance(local).x < 2.0);
 }
 
+#[test]
+fn envmap_rows_lie_on_the_poles_and_are_interpolated_as_in_mitsuba() {
+    // Mitsuba 3 puts map row r at theta = r pi / (H - 1) and interpolates bilinearly. A 4 x 4 map
+    // whose first row differs tells that layout from texel centres ((r + 0.5) pi / H): at
+    // theta = pi / 3 Mitsuba reads row 1 exactly (1.0), centres would give 1/6 of row 0 (8.17).
+    write_hdr("first-row.hdr", 4, 4, |_, y| if y == 0 { 64.0 } else { 1.0 });
+    let path = scene_with(
+        "first-row.xml",
+        r#"<emitter type="envmap"><string name="filename" value="first-row.hdr"/></emitter>
+           <shape type="sphere"><float name="radius" value="0.1"/></shape>"#,
+    );
+    let s = load_scene(&path, &Overrides::default()).unwrap();
+    let env = s.environment.as_ref().unwrap();
+    let at = |theta: f32| Vec3A::new(theta.sin() * 0.6, theta.cos(), theta.sin() * 0.8);
+    let pi = std::f32::consts::PI;
+    let close = |got: Vec3A, want: f32| (got.x - want).abs() < 1e-3 * want;
+    assert!(close(env.radiance(Vec3A::Y), 64.0), "{}", env.radiance(Vec3A::Y));
+    assert!(close(env.radiance(at(pi / 3.0)), 1.0), "{}", env.radiance(at(pi / 3.0)));
+    // Halfway between rows 0 and 1 (theta = pi / 6): their mean.
+    assert!(close(env.radiance(at(pi / 6.0)), 32.5), "{}", env.radiance(at(pi / 6.0)));
+    assert!(close(env.radiance(-Vec3A::Y), 1.0));
+}
+
 /// Loads `body` in a scene and returns the error message.
 fn error_of(name: &str, body: &str) -> String {
     let p = scene_with(name, body);

@@ -7,8 +7,18 @@
 //! u = phi / (2 pi), v = 1 - theta / pi; the image's row 0 (top) is +y and column 0 is phi = 0,
 //! where w(theta, 0) lies in the y-z plane on the +z side. In pixels:
 //! column = u W, row = (1 - v) H = theta H / pi. `rotation_degrees` turns the map about +y.
-//! Lookups and sampling use the same piecewise-constant function (nearest texel), so the radiance
-//! and the pdf agree exactly.
+//! Texel centres: column c at u = (c + 0.5) / W; row r at theta = (r + 0.5) pi / H
+//! (`RowLayout::Centres`, wavepath's and pbrt's) or at theta = r pi / (H - 1), the first and last
+//! rows on the poles (`RowLayout::Poles`, Mitsuba 3's).
+//!
+//! Radiance is looked up bilinearly between texel centres (the default; `EnvFilter::Nearest`
+//! takes the nearest texel). Sampling picks a cell of the W x H grid (cell (r, c) spans
+//! theta in [r, r + 1] pi / H, phi in [c, c + 1] 2 pi / W) through an alias table and a point
+//! uniformly in it; the pdf is that piecewise-constant density, and the radiance of a sampled or
+//! hit direction is always the lookup, so both MIS strategies see the same radiance and pdf. A
+//! cell's weight is the mean luminance of the lookup over it (exact for bilinear lookups between
+//! centres, by the trapezoid rule at the cell's corners, edge midpoints and centre), times
+//! sin theta: positive wherever the lookup is.
 
 use crate::math::luminance;
 use crate::sampling::{warps, AliasTable};
@@ -16,11 +26,34 @@ use glam::{Mat3A, Vec2, Vec3A};
 use std::f32::consts::PI;
 use std::path::Path;
 
+/// How radiance is read between texels.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EnvFilter {
+    /// Bilinear between texel centres (Mitsuba, pbrt and Cycles do this).
+    #[default]
+    Bilinear,
+    /// The nearest texel.
+    Nearest,
+}
+
+/// Where a map's rows lie in theta (see the module header).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RowLayout {
+    /// Row r centred at theta = (r + 0.5) pi / H.
+    #[default]
+    Centres,
+    /// Row r at theta = r pi / (H - 1): Mitsuba 3's envmap.
+    Poles,
+}
+
 /// A lat-long radiance map with its sampling table.
 #[derive(Clone, Debug)]
 pub struct EnvMap {
     pub width: u32,
     pub height: u32,
+    pub filter: EnvFilter,
+    pub layout: RowLayout,
     /// Linear RGB radiance (already scaled), row-major from the top row.
     pub texels: Vec<Vec3A>,
     table: AliasTable,
@@ -103,35 +136,136 @@ impl EnvMap {
             let (x, y) = first_bad.unwrap();
             warnings.push(format!("{what}: {bad} texel(s) were NaN, infinite or negative (first at column {x}, row {y}); set to zero"));
         }
-        let (w, h) = (width as usize, height as usize);
-        let mut weights = Vec::with_capacity(w * h);
-        let mut integral = 0.0f64;
-        let texel_solid_angle_factor =
-            (2.0 * std::f64::consts::PI / w as f64) * (std::f64::consts::PI / h as f64);
-        for row in 0..h {
-            let sin_theta = ((row as f64 + 0.5) / h as f64 * std::f64::consts::PI).sin();
-            for col in 0..w {
-                let l = luminance(texels[row * w + col]) as f64;
-                weights.push(l * sin_theta);
-                integral += l * sin_theta * texel_solid_angle_factor;
-            }
-        }
-        let table = AliasTable::new(&weights).map_err(|e| {
-            format!("{what}: environment map cannot be sampled: {e} (is it black?)")
-        })?;
         let r = rotation_degrees.to_radians();
         let (c, s) = (r.cos(), r.sin());
         let map_from_world =
             Mat3A::from_cols(Vec3A::new(c, 0.0, s), Vec3A::Y, Vec3A::new(-s, 0.0, c));
-        Ok(EnvMap {
+        let mut map = EnvMap {
             width,
             height,
+            filter: EnvFilter::default(),
+            layout: RowLayout::default(),
             texels,
-            table,
+            table: AliasTable::new(&[1.0]).expect("a one-entry table"),
             map_from_world,
             world_from_map: map_from_world.transpose(),
-            luminance_integral: integral,
-        })
+            luminance_integral: 0.0,
+        };
+        map.build_table(what)?;
+        Ok(map)
+    }
+
+    /// Chooses the lookup and the row layout, and rebuilds the sampling table to match.
+    pub fn set_lookup(
+        &mut self,
+        filter: EnvFilter,
+        layout: RowLayout,
+        what: &str,
+    ) -> Result<(), String> {
+        if layout == RowLayout::Poles && self.height < 2 {
+            return Err(format!(
+                "{what}: a map with its rows on the poles needs at least 2 rows, got {}",
+                self.height
+            ));
+        }
+        self.filter = filter;
+        self.layout = layout;
+        self.build_table(what)
+    }
+
+    /// The sampling weights (mean luminance of the lookup over each cell, times sin theta) and
+    /// the luminance integral.
+    fn build_table(&mut self, what: &str) -> Result<(), String> {
+        use rayon::prelude::*;
+        let (w, h) = (self.width as usize, self.height as usize);
+        let cell_solid_angle_factor =
+            (2.0 * std::f64::consts::PI / w as f64) * (std::f64::consts::PI / h as f64);
+        let exact_texels = self.filter == EnvFilter::Nearest && self.layout == RowLayout::Centres;
+        let map: &EnvMap = self;
+        let weights: Vec<f64> = (0..h)
+            .into_par_iter()
+            .flat_map_iter(|row| {
+                let sin_theta = ((row as f64 + 0.5) / h as f64 * std::f64::consts::PI).sin();
+                (0..w).map(move |col| {
+                    let mean = if exact_texels {
+                        luminance(map.texels[row * w + col]) as f64
+                    } else {
+                        map.cell_mean_luminance(col, row)
+                    };
+                    mean * sin_theta
+                })
+            })
+            .collect();
+        self.luminance_integral = weights.iter().sum::<f64>() * cell_solid_angle_factor;
+        self.table = AliasTable::new(&weights).map_err(|e| {
+            format!("{what}: environment map cannot be sampled: {e} (is it black?)")
+        })?;
+        Ok(())
+    }
+
+    /// Mean luminance of the lookup over grid cell (col, row), by the tensor trapezoid rule on the
+    /// cell's corners, edge midpoints and centre.
+    fn cell_mean_luminance(&self, col: usize, row: usize) -> f64 {
+        const WEIGHT: [f64; 3] = [0.25, 0.5, 0.25];
+        let mut sum = 0.0;
+        for (j, wy) in WEIGHT.iter().enumerate() {
+            let v = (row as f32 + 0.5 * j as f32) / self.height as f32;
+            for (i, wx) in WEIGHT.iter().enumerate() {
+                let u = (col as f32 + 0.5 * i as f32) / self.width as f32;
+                sum += wx * wy * luminance(self.lookup_uv(u, v)) as f64;
+            }
+        }
+        sum
+    }
+
+    /// Radiance at map coordinates u = phi / (2 pi) in [0, 1] (wrapping) and v = theta / pi in
+    /// [0, 1], by the map's filter and layout.
+    #[inline(always)]
+    fn lookup_uv(&self, u: f32, v: f32) -> Vec3A {
+        let (w, h) = (self.width as usize, self.height as usize);
+        let x = u * w as f32 - 0.5;
+        let y = match self.layout {
+            RowLayout::Centres => v * h as f32 - 0.5,
+            RowLayout::Poles => v * (h - 1) as f32,
+        }
+        .clamp(0.0, (h - 1) as f32);
+        match self.filter {
+            EnvFilter::Nearest => {
+                let col = (x + 0.5).floor().rem_euclid(w as f32) as usize % w;
+                let row = match self.layout {
+                    RowLayout::Centres => (y + 0.5).floor(),
+                    RowLayout::Poles => y.round(),
+                } as usize;
+                self.texels[row.min(h - 1) * w + col]
+            }
+            EnvFilter::Bilinear => {
+                let (x0, y0) = (x.floor(), y.floor());
+                let (fx, fy) = (x - x0, y - y0);
+                let c0 = (x0 as i64).rem_euclid(w as i64) as usize;
+                let c1 = (c0 + 1) % w;
+                let r0 = (y0 as usize).min(h - 1);
+                let r1 = (r0 + 1).min(h - 1);
+                let t = |r: usize, c: usize| self.texels[r * w + c];
+                let top = t(r0, c0) * (1.0 - fx) + t(r0, c1) * fx;
+                let bottom = t(r1, c0) * (1.0 - fx) + t(r1, c1) * fx;
+                top * (1.0 - fy) + bottom * fy
+            }
+        }
+    }
+
+    /// Radiance toward map direction `m` (unit), with the cell `texel_of` finds for it.
+    #[inline(always)]
+    fn lookup(&self, m: Vec3A, cell: (usize, usize)) -> Vec3A {
+        if self.filter == EnvFilter::Nearest && self.layout == RowLayout::Centres {
+            return self.texels[cell.1 * self.width as usize + cell.0];
+        }
+        let sin_theta = (m.x * m.x + m.z * m.z).sqrt();
+        let theta = sin_theta.atan2(m.y);
+        let mut phi = m.x.atan2(m.z);
+        if phi < 0.0 {
+            phi += 2.0 * PI;
+        }
+        self.lookup_uv(phi / (2.0 * PI), theta / PI)
     }
 
     /// Loads .exr (first RGB(A) layer) or .hdr.
@@ -308,7 +442,7 @@ impl EnvMap {
     #[inline(always)]
     pub fn radiance(&self, w: Vec3A) -> Vec3A {
         let (c, r, _) = self.texel_of(w);
-        self.texels[r * self.width as usize + c]
+        self.lookup(self.to_map(w), (c, r))
     }
 
     /// Solid-angle density of `sample` at direction `w`.
@@ -333,7 +467,7 @@ impl EnvMap {
         } else {
             0.0
         };
-        (self.texels[i], pdf)
+        (self.lookup(self.to_map(w), (c, r)), pdf)
     }
 
     /// A direction by the alias table: (unit world direction, radiance, solid-angle pdf).
@@ -350,7 +484,7 @@ impl EnvMap {
         }
         let m = Vec3A::new(sin_theta * phi.sin(), theta.cos(), sin_theta * phi.cos());
         let pdf = p * (w as f32 * h as f32) / (2.0 * PI * PI * sin_theta);
-        Some((self.to_world(m).normalize(), self.texels[i], pdf))
+        Some((self.to_world(m).normalize(), self.lookup(m, (col, row)), pdf))
     }
 
     /// Bytes held by the texels and the table.
@@ -449,12 +583,81 @@ mod tests {
     fn rotation_turns_the_map_about_y() {
         let mut texels = vec![Vec3A::ZERO; 8 * 4];
         texels[2 * 8] = Vec3A::ONE; // row 2, column 0: just below the horizon at +z
-        let m = EnvMap::new(8, 4, texels, 1.0, 90.0, "t", &mut Vec::new()).unwrap();
+        let mut m = EnvMap::new(8, 4, texels, 1.0, 90.0, "t", &mut Vec::new()).unwrap();
+        m.set_lookup(EnvFilter::Nearest, RowLayout::Centres, "t").unwrap();
         // +z rotated by 90 degrees about +y is +x.
         let d = Vec3A::new(1.0, -0.2, -0.1).normalize();
         assert_eq!(m.radiance(d), Vec3A::ONE);
         let (dir, l, pdf) = m.sample(0.5, 0.5, Vec2::splat(0.5)).unwrap();
         assert!(dir.x > 0.8 && l == Vec3A::ONE && (pdf - m.pdf(dir)).abs() < 1e-3 * pdf);
+    }
+
+    /// The unit direction at polar angle `theta` (from +y), phi = 1 (any: the test maps have
+    /// constant rows).
+    fn at_theta(theta: f32) -> Vec3A {
+        Vec3A::new(theta.sin() * 1f32.sin(), theta.cos(), theta.sin() * 1f32.cos())
+    }
+
+    #[test]
+    fn bilinear_lookup_and_the_two_row_layouts() {
+        // Row r holds the value r + 1 (H = 5 rows).
+        let h = 5u32;
+        let mut m = map(8, h, |_, r| r as f32 + 1.0);
+        let close = |a: Vec3A, b: f32| (a.y - b).abs() < 1e-4;
+        // Centres: row r at theta = (r + 0.5) pi / H, linear in between, clamped at the poles.
+        for r in 0..h {
+            assert!(close(m.radiance(at_theta((r as f32 + 0.5) * PI / h as f32)), r as f32 + 1.0));
+        }
+        assert!(close(m.radiance(at_theta(PI / h as f32)), 1.5));
+        assert!(close(m.radiance(Vec3A::Y), 1.0) && close(m.radiance(-Vec3A::Y), 5.0));
+        // Poles (Mitsuba 3): row r at theta = r pi / (H - 1), first and last rows on the poles.
+        m.set_lookup(EnvFilter::Bilinear, RowLayout::Poles, "t").unwrap();
+        for r in 0..h {
+            assert!(close(m.radiance(at_theta(r as f32 * PI / (h - 1) as f32)), r as f32 + 1.0));
+        }
+        assert!(close(m.radiance(at_theta(0.5 * PI / (h - 1) as f32)), 1.5));
+        // The two layouts differ off the poles: theta = pi / (H - 1) reads row 1 exactly in one,
+        // 1 + (H / (H - 1) - 0.5) = 1.75 in the other.
+        let d = at_theta(PI / (h - 1) as f32);
+        assert!(close(m.radiance(d), 2.0));
+        m.set_lookup(EnvFilter::Bilinear, RowLayout::Centres, "t").unwrap();
+        assert!(close(m.radiance(d), 1.75));
+        // Nearest: the texel whose cell holds the direction.
+        m.set_lookup(EnvFilter::Nearest, RowLayout::Centres, "t").unwrap();
+        assert!(close(m.radiance(at_theta(1.9 * PI / h as f32)), 2.0));
+        m.set_lookup(EnvFilter::Nearest, RowLayout::Poles, "t").unwrap();
+        assert!(close(m.radiance(at_theta(0.6 * PI / (h - 1) as f32)), 2.0));
+    }
+
+    #[test]
+    fn the_pdf_is_positive_wherever_the_lookup_is_and_the_integral_matches() {
+        // One bright texel: bilinear lookup spreads it into the neighbouring cells, whose
+        // sampling weights must then be positive (else light sampling alone would be biased).
+        for layout in [RowLayout::Centres, RowLayout::Poles] {
+            let mut m = map(16, 8, |c, r| if (c, r) == (5, 3) { 100.0 } else { 0.0 });
+            m.set_lookup(EnvFilter::Bilinear, layout, "t").unwrap();
+            let mut state = 0x9e37_79b9_7f4a_7c15u64;
+            let mut next = || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 40) as f32 / (1u64 << 24) as f32
+            };
+            let n = 200_000;
+            let mut integral = 0.0f64;
+            for _ in 0..n {
+                let d = warps::sample_uniform_sphere(Vec2::new(next(), next()));
+                let (l, pdf) = m.radiance_pdf(d);
+                assert!(l.y <= 0.0 || pdf > 0.0, "{layout:?}: radiance {l} with pdf 0 at {d}");
+                integral += luminance(l) as f64 / warps::UNIFORM_SPHERE_PDF as f64;
+            }
+            integral /= n as f64;
+            // The table's integral (cell means by the trapezoid rule x sin theta at the cell
+            // centre) against a Monte Carlo estimate; 200,000 uniform directions put ~2,000 in
+            // the lit cells, so 10% is about 4 standard errors.
+            let rel = (m.luminance_integral / integral - 1.0).abs();
+            assert!(rel < 0.1, "{layout:?}: {} vs {integral}", m.luminance_integral);
+        }
     }
 
     #[test]

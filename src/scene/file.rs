@@ -2,7 +2,7 @@
 //! name the file, the element and its line, and the command-line overrides. Reads the scene file and
 //! the meshes it names; writes a `Scene`.
 
-use super::environment::{EnvMap, Environment, SkyParams};
+use super::environment::{EnvFilter, EnvMap, Environment, RowLayout, SkyParams};
 use super::mesh::{add_placed_mesh, load_obj, ObjOptions, Placement};
 use super::ply::load_ply;
 use super::{CameraDesc, Emission, LineIndex, RenderSettings, Scene, SceneBuilder, SceneError};
@@ -84,6 +84,8 @@ enum EnvironmentSection {
         scale: f64,
         #[serde(default)]
         rotation_degrees: f64,
+        #[serde(default)]
+        filter: EnvFilter,
     },
     Sky {
         #[serde(default = "sun_default")]
@@ -104,6 +106,8 @@ enum EnvironmentSection {
         scale: f64,
         #[serde(default)]
         rotation_degrees: f64,
+        #[serde(default)]
+        filter: EnvFilter,
     },
 }
 
@@ -275,8 +279,30 @@ pub fn load_scene(path: &Path, overrides: &Overrides) -> Result<Scene, SceneErro
     Ok(scene)
 }
 
-fn line_of(src: &str, offset: usize) -> usize {
-    LineIndex::new(src).line(offset) as usize
+/// ` (line n, key 'k' in [table])` for a byte offset of a TOML text: the line, the key its line
+/// assigns and the table header above it, whichever are there.
+fn where_in_toml(src: &str, offset: usize) -> String {
+    let offset = offset.min(src.len());
+    let line = LineIndex::new(src).line(offset);
+    let start = src[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let text = src[start..].lines().next().unwrap_or("");
+    let mut at = format!(" (line {line}");
+    if let Some((key, _)) = text.split_once('=') {
+        let key = key.trim();
+        if !key.is_empty() && !key.starts_with('[') && !key.starts_with('#') {
+            at += &format!(", key '{key}'");
+        }
+    }
+    let table = src[..start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['));
+    if let Some(t) = table {
+        let t = t.split('#').next().unwrap_or(t).trim();
+        at += &format!(" in {t}");
+    }
+    at + ")"
 }
 
 pub(crate) fn depth_from(v: i64, ctx: &str) -> Result<Option<u32>, SceneError> {
@@ -287,6 +313,14 @@ pub(crate) fn depth_from(v: i64, ctx: &str) -> Result<Option<u32>, SceneError> {
             "{ctx}: max_depth {d} must be -1 (unlimited) or in 0..={}",
             super::DEPTH_HARD_LIMIT
         ))),
+    }
+}
+
+fn finite_f32(v: f64, what: &str) -> Result<f32, SceneError> {
+    if v.is_finite() && v.abs() <= f32::MAX as f64 {
+        Ok(v as f32)
+    } else {
+        Err(SceneError(format!("{what} must be a finite number, got {v}")))
     }
 }
 
@@ -410,11 +444,8 @@ pub fn parse_scene(
     overrides: &Overrides,
 ) -> Result<Scene, SceneError> {
     let file: SceneFile = toml::from_str(src).map_err(|e| {
-        let line = e
-            .span()
-            .map(|s| format!(" (line {})", line_of(src, s.start)))
-            .unwrap_or_default();
-        SceneError(format!("{name}{line}: {}", e.message()))
+        let at = e.span().map(|s| where_in_toml(src, s.start)).unwrap_or_default();
+        SceneError(format!("{name}{at}: {}", e.message()))
     })?;
     let lines = LineIndex::new(src);
     let at = |span: std::ops::Range<usize>| format!("line {}", lines.line(span.start));
@@ -472,6 +503,7 @@ pub fn parse_scene(
             "{cam_ctx}: aperture_radius > 0 needs a focus_distance"
         )));
     }
+    super::validate_camera(&camera, &cam_ctx)?;
 
     let mut b = SceneBuilder::new();
     if let Some(bg) = file.background.filter(|_| !overrides.no_environment) {
@@ -505,19 +537,23 @@ pub fn parse_scene(
                 file,
                 scale,
                 rotation_degrees,
+                filter,
             } => {
                 let scale = positive(scale, "scale")?;
                 b.inputs.push(base.join(&file));
-                Environment::Map(Box::new(
-                    EnvMap::load(
-                        &base.join(&file),
-                        scale,
-                        rotation_degrees as f32,
-                        &ctx,
-                        &mut b.warnings,
-                    )
-                    .map_err(SceneError)?,
-                ))
+                let mut map = EnvMap::load(
+                    &base.join(&file),
+                    scale,
+                    finite_f32(rotation_degrees, &format!("{ctx}: rotation_degrees"))?,
+                    &ctx,
+                    &mut b.warnings,
+                )
+                .map_err(SceneError)?;
+                if filter != EnvFilter::default() {
+                    map.set_lookup(filter, RowLayout::Centres, &ctx)
+                        .map_err(SceneError)?;
+                }
+                Environment::Map(Box::new(map))
             }
             EnvironmentSection::Sky {
                 sun_direction,
@@ -529,6 +565,7 @@ pub fn parse_scene(
                 width,
                 scale,
                 rotation_degrees,
+                filter,
             } => {
                 let dir = finite3(sun_direction, &format!("{ctx}: sun_direction"))?;
                 if dir.length() == 0.0 {
@@ -548,16 +585,19 @@ pub fn parse_scene(
                     sun_angle_degrees: positive(sun_angle_degrees, "sun_angle_degrees")?,
                     width,
                 };
-                Environment::Map(Box::new(
-                    EnvMap::sky(
-                        &p,
-                        positive(scale, "scale")?,
-                        rotation_degrees as f32,
-                        &ctx,
-                        &mut b.warnings,
-                    )
-                    .map_err(SceneError)?,
-                ))
+                let mut map = EnvMap::sky(
+                    &p,
+                    positive(scale, "scale")?,
+                    finite_f32(rotation_degrees, &format!("{ctx}: rotation_degrees"))?,
+                    &ctx,
+                    &mut b.warnings,
+                )
+                .map_err(SceneError)?;
+                if filter != EnvFilter::default() {
+                    map.set_lookup(filter, RowLayout::Centres, &ctx)
+                        .map_err(SceneError)?;
+                }
+                Environment::Map(Box::new(map))
             }
         };
         b.set_environment(environment);

@@ -4,7 +4,7 @@
 //! element; whatever lies outside the subset is a warning when ignoring it leaves the image as
 //! Mitsuba would render it, and an error otherwise.
 
-use super::environment::EnvMap;
+use super::environment::{EnvFilter, EnvMap, RowLayout};
 use super::file::{apply_overrides, depth_from, radiance, reflectance, Overrides};
 use super::mesh::{add_placed_mesh, load_obj, ObjOptions, ObjectMesh, Placement};
 use super::{
@@ -1093,6 +1093,9 @@ impl Importer {
                     // direction; wavepath's map uses atan2(x, z): mirror z after undoing to_world.
                     let mirror = DMat3::from_diagonal(DVec3::new(1.0, 1.0, -1.0));
                     map.set_frame(Mat3A::from((mirror * r.transpose()).as_mat3()));
+                    // Mitsuba 3 puts the first and last rows on the poles and interpolates.
+                    map.set_lookup(EnvFilter::Bilinear, RowLayout::Poles, &e.at())
+                        .map_err(SceneError)?;
                     self.builder
                         .set_environment(Environment::Map(Box::new(map)));
                 }
@@ -1207,7 +1210,10 @@ fn sensor(
     if p.opt_number("focal_length")?.is_some() || p.string("focal_length")?.is_some() {
         return e.err("focal_length is not supported; give fov");
     }
-    let fov = p.number("fov", f64::NAN)?;
+    let fov = match p.opt_number("fov")? {
+        Some(f) => f,
+        None => return e.err("needs a fov (degrees)"),
+    };
     if !(fov > 0.0 && fov < 180.0) {
         return e.err(format!("fov must be in (0, 180) degrees, got {fov}"));
     }

@@ -453,7 +453,7 @@ impl SceneBuilder {
         settings: RenderSettings,
     ) -> Result<Scene, SceneError> {
         settings.validate().map_err(SceneError)?;
-        validate_camera(&camera)?;
+        validate_camera(&camera, "camera")?;
         let frame = self.normalising_frame();
         let (center, scale) = (frame.center, frame.scale);
         let to_local = |p: DVec3| frame.to_local(p);
@@ -788,44 +788,45 @@ fn push_emitter(
     }
 }
 
-fn validate_camera(c: &CameraDesc) -> Result<(), SceneError> {
+/// Refuses a camera no render can use; `ctx` names it in the message.
+pub(crate) fn validate_camera(c: &CameraDesc, ctx: &str) -> Result<(), SceneError> {
     if !(c.position.is_finite() && c.look_at.is_finite() && c.up.is_finite()) {
-        return Err(SceneError(
-            "camera: position, look_at and up must be finite".into(),
-        ));
+        return Err(SceneError(format!(
+            "{ctx}: position, look_at and up must be finite"
+        )));
     }
     let forward = c.look_at - c.position;
     if forward.length() == 0.0 {
-        return Err(SceneError(
-            "camera: look_at equals position, so there is no view direction".into(),
-        ));
+        return Err(SceneError(format!(
+            "{ctx}: look_at equals position, so there is no view direction"
+        )));
     }
     if forward.normalize().cross(c.up.normalize_or_zero()).length() < 1e-6 {
-        return Err(SceneError(
-            "camera: up is zero or parallel to the view direction".into(),
-        ));
+        return Err(SceneError(format!(
+            "{ctx}: up is zero or parallel to the view direction"
+        )));
     }
     if !(c.aperture_radius.is_finite() && c.aperture_radius >= 0.0) {
         return Err(SceneError(format!(
-            "camera: aperture_radius must be a finite number >= 0, got {}",
+            "{ctx}: aperture_radius must be a finite number >= 0, got {}",
             c.aperture_radius
         )));
     }
     if c.aperture_radius > 0.0 && !(c.focus_distance.is_finite() && c.focus_distance > 0.0) {
         return Err(SceneError(format!(
-            "camera: focus_distance must be a finite number > 0, got {}",
+            "{ctx}: focus_distance must be a finite number > 0, got {}",
             c.focus_distance
         )));
     }
     if !(c.near_clip.is_finite() && c.near_clip >= 0.0) {
         return Err(SceneError(format!(
-            "camera: near_clip must be a finite number >= 0, got {}",
+            "{ctx}: near_clip must be a finite number >= 0, got {}",
             c.near_clip
         )));
     }
     if !(c.fov_y_degrees > 0.0 && c.fov_y_degrees < 180.0) {
         return Err(SceneError(format!(
-            "camera: fov must be in (0, 180) degrees, got {}",
+            "{ctx}: fov must be in (0, 180) degrees, got {}",
             c.fov_y_degrees
         )));
     }
