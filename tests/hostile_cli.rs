@@ -94,6 +94,8 @@ struct Case {
     args: Vec<String>,
     ok: bool,
     says: Vec<String>,
+    /// Strings stderr must not contain (parser internals, debug dumps).
+    never: Vec<String>,
     keep: Vec<String>,
     makes: Vec<String>,
 }
@@ -105,6 +107,7 @@ fn case(name: &str) -> Case {
         args: Vec::new(),
         ok: false,
         says: Vec::new(),
+        never: ["ParseError", "LineCol", "Error {", "Os {"].map(String::from).to_vec(),
         keep: Vec::new(),
         makes: Vec::new(),
     }
@@ -212,6 +215,11 @@ fn check(cases: Vec<Case>, tag: &str) -> Vec<String> {
         for s in &c.says {
             if !err.contains(s.as_str()) {
                 problems.push(format!("stderr lacks '{s}'"));
+            }
+        }
+        for s in &c.never {
+            if err.contains(s.as_str()) {
+                problems.push(format!("stderr shows internals: '{s}'"));
             }
         }
         for k in &c.keep {
@@ -557,7 +565,10 @@ fn bad_meshes_maps_and_textures_name_the_file() {
         case("ply missing").file("s.toml", ply_scene("none.ply")).run(r).fails(&["shapes[1]", "none.ply"]),
         case("ply truncated").file("s.toml", ply_scene("m.ply")).file("m.ply", format!("{ply_head}-1 -1 0\n1 -1 0\n0 1\n")).run(r).fails(&["shapes[1]", "m.ply"]),
         case("ply face out of range").file("s.toml", ply_scene("m.ply")).file("m.ply", format!("{ply_head}-1 -1 0\n1 -1 0\n0 1 0\n3 0 1 7\n")).run(r).fails(&["m.ply", "face 0", "vertex 7"]),
-        case("ply not a ply").file("s.toml", ply_scene("m.ply")).file("m.ply", "hello\n").run(r).fails(&["m.ply"]),
+        case("ply not a ply").file("s.toml", ply_scene("m.ply")).file("m.ply", "hello\n").run(r).fails(&["m.ply", "line 1", "magic number"]),
+        case("ply header with a bad count").file("s.toml", ply_scene("m.ply")).file("m.ply", "ply\nformat ascii 1.0\nelement vertex abc\nend_header\n").run(r).fails(&["m.ply", "line 3", "element vertex abc"]),
+        case("ply with an unknown property type").file("s.toml", ply_scene("m.ply")).file("m.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty blob x\nend_header\n1\n").run(r).fails(&["m.ply", "line 4", "property blob x"]),
+        case("binary ply cut short").file("s.toml", ply_scene("m.ply")).file("m.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\nabc").run(r).fails(&["m.ply", "end of file"]),
         case("env map missing").file("s.toml", env_scene("none.exr")).run(r).fails(&["[environment]", "none.exr"]),
         case("env map empty").file("s.toml", env_scene("e.exr")).file("e.exr", "").run(r).fails(&["[environment]", "e.exr", "empty"]),
         case("env map truncated").file("s.toml", env_scene("e.exr")).file("e.exr", exr_bytes()[..60].to_vec()).run(r).fails(&["[environment]", "e.exr", "damaged"]),

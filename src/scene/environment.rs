@@ -182,20 +182,23 @@ impl EnvMap {
             (2.0 * std::f64::consts::PI / w as f64) * (std::f64::consts::PI / h as f64);
         let exact_texels = self.filter == EnvFilter::Nearest && self.layout == RowLayout::Centres;
         let map: &EnvMap = self;
-        let weights: Vec<f64> = (0..h)
-            .into_par_iter()
-            .flat_map_iter(|row| {
+        let mut weights = vec![0.0f64; w * h];
+        weights
+            .par_chunks_mut(w)
+            .enumerate()
+            .for_each(|(row, out)| {
                 let sin_theta = ((row as f64 + 0.5) / h as f64 * std::f64::consts::PI).sin();
-                (0..w).map(move |col| {
+                for (col, weight) in out.iter_mut().enumerate() {
                     let mean = if exact_texels {
                         luminance(map.texels[row * w + col]) as f64
+                    } else if map.layout == RowLayout::Centres {
+                        map.cell_mean_luminance_centres(col, row)
                     } else {
                         map.cell_mean_luminance(col, row)
                     };
-                    mean * sin_theta
-                })
-            })
-            .collect();
+                    *weight = mean * sin_theta;
+                }
+            });
         self.luminance_integral = weights.iter().sum::<f64>() * cell_solid_angle_factor;
         self.table = AliasTable::new(&weights).map_err(|e| {
             format!("{what}: environment map cannot be sampled: {e} (is it black?)")
@@ -213,6 +216,23 @@ impl EnvMap {
             for (i, wx) in WEIGHT.iter().enumerate() {
                 let u = (col as f32 + 0.5 * i as f32) / self.width as f32;
                 sum += wx * wy * luminance(self.lookup_uv(u, v)) as f64;
+            }
+        }
+        sum
+    }
+
+    /// `cell_mean_luminance` for bilinear lookups between centres in closed form: the trapezoid
+    /// rule's nine points reduce to the separable filter [1/8, 3/4, 1/8] over the texel and its
+    /// neighbours (columns wrap, rows clamp), without nine lookups per cell.
+    fn cell_mean_luminance_centres(&self, col: usize, row: usize) -> f64 {
+        const TAP: [f64; 3] = [0.125, 0.75, 0.125];
+        let (w, h) = (self.width as usize, self.height as usize);
+        let mut sum = 0.0;
+        for (dy, wy) in TAP.iter().enumerate() {
+            let r = (row + dy).saturating_sub(1).min(h - 1);
+            for (dx, wx) in TAP.iter().enumerate() {
+                let c = (col + w + dx - 1) % w;
+                sum += wy * wx * luminance(self.texels[r * w + c]) as f64;
             }
         }
         sum
@@ -657,6 +677,17 @@ mod tests {
             // the lit cells, so 10% is about 4 standard errors.
             let rel = (m.luminance_integral / integral - 1.0).abs();
             assert!(rel < 0.1, "{layout:?}: {} vs {integral}", m.luminance_integral);
+        }
+    }
+
+    #[test]
+    fn the_closed_form_cell_mean_is_the_trapezoid_rule() {
+        let m = map(7, 5, |c, r| ((c * 13 + r * 7) % 11) as f32 + 0.5);
+        for row in 0..5 {
+            for col in 0..7 {
+                let (a, b) = (m.cell_mean_luminance(col, row), m.cell_mean_luminance_centres(col, row));
+                assert!((a - b).abs() < 1e-5 * a, "({col}, {row}): {a} vs {b}");
+            }
         }
     }
 

@@ -33,6 +33,27 @@ fn index_list(p: &Property) -> Option<Vec<i64>> {
     })
 }
 
+/// The PLY reader's message without its parser internals: "Line 3: Couldn't parse line.
+/// String: '...' Error: ParseError { ... }" becomes "Line 3: couldn't parse 'element vertex x'".
+fn plain(message: &str) -> String {
+    let mut lines = message.split('\n');
+    let head = lines.next().unwrap_or("").trim().trim_end_matches('.').to_string();
+    let rest: Vec<&str> = lines.collect();
+    let rest = rest.join("\n");
+    let mut out = head.replace("Couldn't", "couldn't");
+    if let Some(s) = rest.split("String: '").nth(1) {
+        let text = s.split('\'').next().unwrap_or("").trim();
+        out += &format!(": '{text}'");
+    }
+    if let Some(e) = rest.split("Error: ").nth(1) {
+        let e = e.lines().next().unwrap_or("").trim().trim_end_matches('.');
+        if !e.starts_with("ParseError") && !e.is_empty() {
+            out += &format!(" ({e})");
+        }
+    }
+    out
+}
+
 /// Loads `path`; `what` names the referring element in errors.
 pub fn load_ply(path: &Path, what: &str) -> Result<ObjectMesh, String> {
     let file = std::fs::File::open(path)
@@ -48,7 +69,7 @@ pub fn load_ply(path: &Path, what: &str) -> Result<ObjectMesh, String> {
             path.display()
         )
     })?
-    .map_err(|e| format!("{what}: cannot read PLY '{}': {e}", path.display()))?;
+    .map_err(|e| format!("{what}: cannot read PLY '{}': {}", path.display(), plain(&e.to_string())))?;
     let bad = |m: String| format!("{what}: PLY '{}': {m}", path.display());
     let vertices = ply
         .payload

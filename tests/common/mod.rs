@@ -18,20 +18,26 @@ pub fn green_mean_se(f: &Film) -> (f64, f64) {
     (m, v.sqrt())
 }
 
-/// Green-channel irradiance on an upward plane from a piecewise-constant map: per texel, L x the
-/// exact integral of cos(theta) over it, dphi x (sin^2 theta1 - sin^2 theta0) / 2, for rows above
-/// the horizon (the map must not be rotated).
+/// Green-channel irradiance on an upward plane from a map: the integral of the map's own lookup
+/// (bilinear or nearest, whatever the map uses) times cos(theta) over the upper hemisphere, by the
+/// midpoint rule on 6 x 6 points per texel (for a piecewise-constant map this converges to the
+/// exact per-texel sum L x dphi x (sin^2 theta1 - sin^2 theta0) / 2).
 pub fn plane_irradiance(m: &EnvMap) -> f64 {
-    let (w, h) = (m.width as usize, m.height as usize);
+    use glam::Vec3A;
+    const SUB: usize = 6;
+    let (w, h) = (m.width as usize * SUB, m.height as usize * SUB);
+    let (dt, dp) = (std::f64::consts::PI / h as f64, 2.0 * std::f64::consts::PI / w as f64);
     let mut e = 0.0;
     for r in 0..h / 2 {
-        let (t0, t1) = (
-            std::f64::consts::PI * r as f64 / h as f64,
-            std::f64::consts::PI * (r + 1) as f64 / h as f64,
-        );
-        let band =
-            (t1.sin().powi(2) - t0.sin().powi(2)) * 0.5 * 2.0 * std::f64::consts::PI / w as f64;
-        e += (0..w).map(|c| m.texels[r * w + c].y as f64).sum::<f64>() * band;
+        let theta = (r as f64 + 0.5) * dt;
+        let (st, ct) = theta.sin_cos();
+        let mut row = 0.0;
+        for c in 0..w {
+            let phi = (c as f64 + 0.5) * dp;
+            let d = Vec3A::new((st * phi.sin()) as f32, ct as f32, (st * phi.cos()) as f32);
+            row += m.radiance(d).y as f64;
+        }
+        e += row * st * ct * dt * dp;
     }
     e
 }
