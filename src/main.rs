@@ -291,7 +291,19 @@ impl std::io::Write for TraceSink {
     }
 }
 
-/// A trace being written to a temporary file, renamed over `target` when the render is done.
+/// The trace's temporary file, removed by an exit on a signal.
+static TRACE_TMP: std::sync::Mutex<Option<PathBuf>> = std::sync::Mutex::new(None);
+
+fn remove_trace_tmp() {
+    if let Ok(mut t) = TRACE_TMP.try_lock() {
+        if let Some(p) = t.take() {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}
+
+/// A trace being written to a temporary file, renamed over `target` when the render is done
+/// (removed if the render never gets there).
 struct Trace {
     target: PathBuf,
     tmp: PathBuf,
@@ -315,7 +327,17 @@ impl Trace {
         if result.is_err() {
             let _ = std::fs::remove_file(&self.tmp);
         }
+        *TRACE_TMP.lock().unwrap_or_else(|p| p.into_inner()) = None;
         result.map_err(|e| format!("--trace '{}': {e}", self.target.display()))
+    }
+}
+
+impl Drop for Trace {
+    fn drop(&mut self) {
+        if self.guard.is_some() {
+            drop(self.guard.take());
+            let _ = std::fs::remove_file(&self.tmp);
+        }
     }
 }
 
@@ -334,12 +356,12 @@ fn main() -> ExitCode {
             if let Err(e) = wavepath::output::check_output(target, "--trace", &["json"]) {
                 return fail(e);
             }
-            let name = target.file_name().unwrap_or_default().to_string_lossy();
-            let tmp = target.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+            let tmp = wavepath::output::temporary_path(target);
             let file = match std::fs::File::create(&tmp) {
                 Ok(f) => f,
                 Err(e) => return fail(format!("--trace '{}': {e}", target.display())),
             };
+            *TRACE_TMP.lock().unwrap_or_else(|p| p.into_inner()) = Some(tmp.clone());
             let error = Arc::new(std::sync::Mutex::new(None));
             let sink = TraceSink {
                 file: std::io::BufWriter::new(file),
@@ -625,6 +647,9 @@ fn run_bench(a: BenchArgs) -> ExitCode {
         }
     }
     if let Some(dir) = &a.charts {
+        if dir.exists() && !dir.is_dir() {
+            return fail(format!("--charts '{}' is a file, not a folder", dir.display()));
+        }
         let folder = if dir.is_dir() {
             dir.clone()
         } else {
@@ -757,10 +782,13 @@ fn install_stop_handler(phase: Arc<std::sync::atomic::AtomicU8>, stop: Arc<Atomi
         let second = stop.swap(true, Ordering::SeqCst);
         match phase.load(Ordering::SeqCst) {
             LOADING => {
+                remove_trace_tmp();
                 tell!("\nstopped while loading the scene: nothing was rendered or written");
                 std::process::exit(130);
             }
             _ if second => {
+                wavepath::output::remove_pending();
+                remove_trace_tmp();
                 tell!("\nstopped again: exiting now; existing output files are left as they were");
                 std::process::exit(130);
             }
@@ -821,6 +849,9 @@ fn run_render(a: RenderArgs, trace: Option<Trace>) -> ExitCode {
     }
     for w in &scene.warnings {
         tell!("warning: {w}");
+    }
+    if let Err(e) = wavepath::render::check_memory(&scene.settings) {
+        return fail(format!("{}: {e}", a.scene.display()));
     }
     let (threads, capped) = wavepath::render::worker_threads(scene.settings.threads);
     if let Some(c) = capped {

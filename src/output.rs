@@ -119,8 +119,9 @@ pub fn write_atomic(
         .ok_or_else(|| fail("the path names no file".into()))?
         .to_string_lossy()
         .to_string();
-    let ext = extension_of(path).map_or(String::new(), |e| format!(".{e}"));
-    let tmp = folder_of(path).join(format!(".{name}.{}.tmp{ext}", std::process::id()));
+    let _ = name;
+    let tmp = temporary_path(path);
+    *PENDING.lock().unwrap_or_else(|p| p.into_inner()) = Some(tmp.clone());
     let result = write(&tmp)
         .and_then(|()| {
             std::fs::File::open(&tmp)
@@ -131,7 +132,31 @@ pub fn write_atomic(
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
+    *PENDING.lock().unwrap_or_else(|p| p.into_inner()) = None;
     result.map_err(fail)
+}
+
+/// The temporary file being written, if any (so that an exit on a signal can remove it).
+static PENDING: std::sync::Mutex<Option<PathBuf>> = std::sync::Mutex::new(None);
+
+/// A short temporary name next to `path` (a long target name stays within the file system's
+/// name limit), keeping the target's extension so that writers that go by it still work.
+pub fn temporary_path(path: &Path) -> PathBuf {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    static COUNTER: AtomicU32 = AtomicU32::new(0);
+    let ext = extension_of(path).map_or(String::new(), |e| format!(".{e}"));
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    folder_of(path).join(format!(".wavepath-{}-{n}.tmp{ext}", std::process::id()))
+}
+
+/// Removes the temporary file a `write_atomic` in progress is writing (called before an exit
+/// that cannot wait for it to finish).
+pub fn remove_pending() {
+    if let Ok(mut p) = PENDING.try_lock() {
+        if let Some(tmp) = p.take() {
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
 }
 
 /// `write_atomic` for text (JSON, CSV, SVG).

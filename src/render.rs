@@ -93,6 +93,39 @@ pub fn worker_threads(requested: usize) -> (usize, Option<String>) {
     }
 }
 
+/// Bytes the film of a `width` x `height` render holds.
+pub fn film_bytes(width: u32, height: u32) -> u64 {
+    width as u64 * height as u64 * std::mem::size_of::<crate::film::FilmPixel>() as u64
+}
+
+/// Refuses a render whose film would not fit in the memory this machine has free (an allocation
+/// failure aborts the process instead of failing with a message). Linux only; elsewhere nothing
+/// is checked.
+pub fn check_memory(settings: &crate::scene::RenderSettings) -> Result<(), String> {
+    let need = film_bytes(settings.width, settings.height);
+    let Some(free) = available_memory() else {
+        return Ok(());
+    };
+    if need > free / 10 * 9 {
+        return Err(format!(
+            "a {}x{} film needs {:.1} GiB, more than the {:.1} GiB of memory free",
+            settings.width,
+            settings.height,
+            need as f64 / (1u64 << 30) as f64,
+            free as f64 / (1u64 << 30) as f64
+        ));
+    }
+    Ok(())
+}
+
+/// `MemAvailable` from /proc/meminfo, in bytes.
+fn available_memory() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
 pub fn render(scene: &Scene, opts: &RenderOptions) -> RenderOutput {
     let settings = &scene.settings;
     let plan = RenderPlan::new(scene);

@@ -357,7 +357,11 @@ impl EnvMap {
         let w = p.width.max(8);
         let h = w / 2;
         if w >= 4096 {
-            eprintln!("{what}: rasterising the {w}x{h} sky and its sampling table");
+            use std::io::Write;
+            let _ = writeln!(
+                std::io::stderr(),
+                "{what}: rasterising the {w}x{h} sky and its sampling table"
+            );
         }
         let sun_cos = (p.sun_angle_degrees.to_radians() * 0.5).cos();
         let sun = p.sun_direction.normalize();

@@ -274,7 +274,8 @@ pub fn load_scene(path: &Path, overrides: &Overrides) -> Result<Scene, SceneErro
         .parent()
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("."));
-    let mut scene = parse_scene(&src, &path.display().to_string(), &base, overrides)?;
+    let src = src.strip_prefix('\u{feff}').unwrap_or(&src);
+    let mut scene = parse_scene(src, &path.display().to_string(), &base, overrides)?;
     scene.inputs.insert(0, path.to_path_buf());
     Ok(scene)
 }
