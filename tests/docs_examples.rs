@@ -1,6 +1,6 @@
 //! The documentation runs as written: every TOML block in README.md and scenes/README.md loads
 //! (a block without a `[camera]` is a fragment and loads under a camera), and every
-//! `cargo run --release -- ...` command in them runs, at a tiny resolution and sample count and
+//! `cargo run` command in them runs, at a tiny resolution and sample count and
 //! with its output files sent to a scratch folder.
 
 use std::path::{Path, PathBuf};

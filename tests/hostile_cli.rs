@@ -70,7 +70,10 @@ fn camera_plus(body: &str) -> Vec<u8> {
 
 /// A small valid OpenEXR file: the map the scene tests use.
 fn exr_bytes() -> Vec<u8> {
-    let dir = std::env::temp_dir().join(format!("wavepath-hostile-exr-{}", std::process::id()));
+    use std::sync::atomic::{AtomicU32, Ordering};
+    static N: AtomicU32 = AtomicU32::new(0);
+    let n = N.fetch_add(1, Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("wavepath-hostile-exr-{}-{n}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("m.exr");
     exr::prelude::write_rgb_file(&p, 8, 4, |x, y| (0.5 + x as f32 * 0.1, 0.2 + y as f32 * 0.1, 0.7))

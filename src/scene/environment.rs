@@ -259,10 +259,12 @@ impl EnvMap {
                 self.texels[row.min(h - 1) * w + col]
             }
             EnvFilter::Bilinear => {
+                // u in [0, 1] puts x in [-0.5, W - 0.5]: the left neighbour of column 0 is the
+                // last column, found without a division.
                 let (x0, y0) = (x.floor(), y.floor());
                 let (fx, fy) = (x - x0, y - y0);
-                let c0 = (x0 as i64).rem_euclid(w as i64) as usize;
-                let c1 = (c0 + 1) % w;
+                let c0 = if x0 < 0.0 { w - 1 } else { (x0 as usize).min(w - 1) };
+                let c1 = if c0 + 1 == w { 0 } else { c0 + 1 };
                 let r0 = (y0 as usize).min(h - 1);
                 let r1 = (r0 + 1).min(h - 1);
                 let t = |r: usize, c: usize| self.texels[r * w + c];
@@ -273,19 +275,13 @@ impl EnvMap {
         }
     }
 
-    /// Radiance toward map direction `m` (unit), with the cell `texel_of` finds for it.
+    /// Radiance at map coordinates (u, v) lying in grid cell `cell` (column, row).
     #[inline(always)]
-    fn lookup(&self, m: Vec3A, cell: (usize, usize)) -> Vec3A {
+    fn lookup(&self, u: f32, v: f32, cell: (usize, usize)) -> Vec3A {
         if self.filter == EnvFilter::Nearest && self.layout == RowLayout::Centres {
             return self.texels[cell.1 * self.width as usize + cell.0];
         }
-        let sin_theta = (m.x * m.x + m.z * m.z).sqrt();
-        let theta = sin_theta.atan2(m.y);
-        let mut phi = m.x.atan2(m.z);
-        if phi < 0.0 {
-            phi += 2.0 * PI;
-        }
-        self.lookup_uv(phi / (2.0 * PI), theta / PI)
+        self.lookup_uv(u, v)
     }
 
     /// Loads .exr (first RGB(A) layer) or .hdr.
@@ -450,6 +446,13 @@ impl EnvMap {
     /// (column, row, sin theta) of a unit world direction.
     #[inline(always)]
     fn texel_of(&self, w: Vec3A) -> (usize, usize, f32) {
+        let (col, row, sin_theta, _) = self.locate(w);
+        (col, row, sin_theta)
+    }
+
+    /// (column, row, sin theta, (u, v)) of a unit world direction.
+    #[inline(always)]
+    fn locate(&self, w: Vec3A) -> (usize, usize, f32, (f32, f32)) {
         let m = self.to_map(w);
         // w is unit length: sin(theta) is the length of its x-z part (no sin(atan2(..)) needed).
         let sin_theta = (m.x * m.x + m.z * m.z).sqrt();
@@ -458,15 +461,16 @@ impl EnvMap {
         if phi < 0.0 {
             phi += 2.0 * PI;
         }
-        let col = ((phi / (2.0 * PI) * self.width as f32) as usize).min(self.width as usize - 1);
-        let row = ((theta / PI * self.height as f32) as usize).min(self.height as usize - 1);
-        (col, row, sin_theta)
+        let (u, v) = (phi / (2.0 * PI), theta / PI);
+        let col = ((u * self.width as f32) as usize).min(self.width as usize - 1);
+        let row = ((v * self.height as f32) as usize).min(self.height as usize - 1);
+        (col, row, sin_theta, (u, v))
     }
 
     #[inline(always)]
     pub fn radiance(&self, w: Vec3A) -> Vec3A {
-        let (c, r, _) = self.texel_of(w);
-        self.lookup(self.to_map(w), (c, r))
+        let (c, r, _, (u, v)) = self.locate(w);
+        self.lookup(u, v, (c, r))
     }
 
     /// Solid-angle density of `sample` at direction `w`.
@@ -483,7 +487,7 @@ impl EnvMap {
     /// Radiance and `pdf` at `w` with one texel lookup (what an escaped ray needs).
     #[inline(always)]
     pub fn radiance_pdf(&self, w: Vec3A) -> (Vec3A, f32) {
-        let (c, r, sin_theta) = self.texel_of(w);
+        let (c, r, sin_theta, (u, v)) = self.locate(w);
         let i = r * self.width as usize + c;
         let pdf = if sin_theta > 0.0 {
             self.table.pmf(i) * (self.width as f32 * self.height as f32)
@@ -491,7 +495,7 @@ impl EnvMap {
         } else {
             0.0
         };
-        (self.lookup(self.to_map(w), (c, r)), pdf)
+        (self.lookup(u, v, (c, r)), pdf)
     }
 
     /// A direction by the alias table: (unit world direction, radiance, solid-angle pdf).
@@ -508,7 +512,8 @@ impl EnvMap {
         }
         let m = Vec3A::new(sin_theta * phi.sin(), theta.cos(), sin_theta * phi.cos());
         let pdf = p * (w as f32 * h as f32) / (2.0 * PI * PI * sin_theta);
-        Some((self.to_world(m).normalize(), self.lookup(m, (col, row)), pdf))
+        let (mu, mv) = ((col as f32 + u.x) / w as f32, (row as f32 + u.y) / h as f32);
+        Some((self.to_world(m).normalize(), self.lookup(mu, mv, (col, row)), pdf))
     }
 
     /// Bytes held by the texels and the table.

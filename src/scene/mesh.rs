@@ -124,6 +124,7 @@ pub fn load_obj(
         ignore_lines: true,
     };
     builder.inputs.push(path.to_path_buf());
+    say_when_large(path, ctx);
     check_mtl_colours(path, ctx, builder, opts.material.is_none())?;
     // tobj 4.0.5 panics on some malformed MTL lines (an `Ke` with one number, found by fuzzing);
     // `check_mtl_colours` refuses the known ones with a line number, this catches the rest.
@@ -220,6 +221,25 @@ pub fn load_obj(
         ));
     }
     Ok(kept)
+}
+
+/// Mesh files above this size are announced on stderr before they load (seconds of silence
+/// otherwise).
+const LARGE_MESH_BYTES: u64 = 64 << 20;
+
+/// Says on stderr that a large mesh is loading.
+pub fn say_when_large(path: &Path, ctx: &str) {
+    use std::io::Write;
+    if let Ok(m) = std::fs::metadata(path) {
+        if m.len() >= LARGE_MESH_BYTES {
+            let _ = writeln!(
+                std::io::stderr(),
+                "{ctx}: loading '{}' ({} MB)",
+                path.display(),
+                m.len() >> 20
+            );
+        }
+    }
 }
 
 /// An MTL colour under the limits the scene formats apply (finite, >= 0, at most 1e30).

@@ -40,7 +40,7 @@ fn plain(message: &str) -> String {
     let head = lines.next().unwrap_or("").trim().trim_end_matches('.').to_string();
     let rest: Vec<&str> = lines.collect();
     let rest = rest.join("\n");
-    let mut out = head.replace("Couldn't", "couldn't");
+    let mut out = head.replacen("Line ", "line ", 1).replace("Couldn't", "couldn't");
     if let Some(s) = rest.split("String: '").nth(1) {
         let text = s.split('\'').next().unwrap_or("").trim();
         out += &format!(": '{text}'");
@@ -56,6 +56,7 @@ fn plain(message: &str) -> String {
 
 /// Loads `path`; `what` names the referring element in errors.
 pub fn load_ply(path: &Path, what: &str) -> Result<ObjectMesh, String> {
+    super::mesh::say_when_large(path, what);
     let file = std::fs::File::open(path)
         .map_err(|e| format!("{what}: cannot open mesh '{}': {e}", path.display()))?;
     let mut reader = std::io::BufReader::new(file);
