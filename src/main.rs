@@ -283,7 +283,11 @@ impl std::io::Write for TraceSink {
 
     fn flush(&mut self) -> std::io::Result<()> {
         if !self.failed() {
-            if let Err(e) = self.file.flush().and_then(|()| self.file.get_ref().sync_all()) {
+            if let Err(e) = self
+                .file
+                .flush()
+                .and_then(|()| self.file.get_ref().sync_all())
+            {
                 self.record(e);
             }
         }
@@ -315,11 +319,7 @@ impl Trace {
     /// Flushes the trace and moves it into place; the message says what went wrong.
     fn finish(mut self) -> Result<(), String> {
         drop(self.guard.take());
-        let error = self
-            .error
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .clone();
+        let error = self.error.lock().unwrap_or_else(|p| p.into_inner()).clone();
         let result = match error {
             Some(e) => Err(e),
             None => std::fs::rename(&self.tmp, &self.target).map_err(|e| e.to_string()),
@@ -401,9 +401,9 @@ fn main() -> ExitCode {
 
 /// A 64-bit FNV-1a hash, for cache keys (stable across runs and builds, unlike `DefaultHasher`).
 fn fnv1a(h: u64, bytes: &[u8]) -> u64 {
-    bytes
-        .iter()
-        .fold(h, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
+    bytes.iter().fold(h, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    })
 }
 
 /// The cache key of a reference render: the bytes of every file the scene was read from, every
@@ -456,7 +456,13 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
         ..Default::default()
     };
     let settings = match &a.sweep {
-        Some(spec) => match wavepath::converge::sweep(spec, &Overrides { sampler: a.sampler, ..o.clone() }) {
+        Some(spec) => match wavepath::converge::sweep(
+            spec,
+            &Overrides {
+                sampler: a.sampler,
+                ..o.clone()
+            },
+        ) {
             Ok(v) => v,
             Err(e) => return fail(e),
         },
@@ -497,7 +503,9 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
             let cache = PathBuf::from("target/wavepath-references")
                 .join(format!("{stem}-{}spp-{key:016x}.exr", a.ref_spp));
             match wavepath::output::read_exr(&cache) {
-                Ok((w, h, px)) if (w as u32, h as u32) == (scene.settings.width, scene.settings.height) => {
+                Ok((w, h, px))
+                    if (w as u32, h as u32) == (scene.settings.width, scene.settings.height) =>
+                {
                     tell!("reference: cached {}", cache.display());
                     px
                 }
@@ -517,7 +525,9 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
                     if let Some(e) = &out.error {
                         return fail(e);
                     }
-                    let _ = std::fs::create_dir_all(cache.parent().unwrap_or(std::path::Path::new(".")));
+                    let _ = std::fs::create_dir_all(
+                        cache.parent().unwrap_or(std::path::Path::new(".")),
+                    );
                     if let Err(e) = write_image(&cache, &out.film, 0.0, ToneMap::Clamp) {
                         tell!("warning: reference not cached: {e}");
                     }
@@ -648,7 +658,10 @@ fn run_bench(a: BenchArgs) -> ExitCode {
     }
     if let Some(dir) = &a.charts {
         if dir.exists() && !dir.is_dir() {
-            return fail(format!("--charts '{}' is a file, not a folder", dir.display()));
+            return fail(format!(
+                "--charts '{}' is a file, not a folder",
+                dir.display()
+            ));
         }
         let folder = if dir.is_dir() {
             dir.clone()
@@ -657,9 +670,10 @@ fn run_bench(a: BenchArgs) -> ExitCode {
                 .filter(|p| !p.as_os_str().is_empty())
                 .map_or(PathBuf::from("."), PathBuf::from)
         };
-        if let Err(e) =
-            wavepath::output::check_folder_writable(&folder, &format!("--charts '{}'", dir.display()))
-        {
+        if let Err(e) = wavepath::output::check_folder_writable(
+            &folder,
+            &format!("--charts '{}'", dir.display()),
+        ) {
             return fail(e);
         }
     }

@@ -161,7 +161,9 @@ pub fn remove_pending() {
 
 /// `write_atomic` for text (JSON, CSV, SVG).
 pub fn write_text(path: &Path, text: &str) -> Result<(), String> {
-    write_atomic(path, |tmp| std::fs::write(tmp, text).map_err(|e| e.to_string()))
+    write_atomic(path, |tmp| {
+        std::fs::write(tmp, text).map_err(|e| e.to_string())
+    })
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Default)]
@@ -194,7 +196,9 @@ pub fn write_image(
     tonemap: ToneMap,
 ) -> Result<(), String> {
     if !exposure_ev.is_finite() {
-        return Err(format!("exposure {exposure_ev} must be a finite number of stops"));
+        return Err(format!(
+            "exposure {exposure_ev} must be a finite number of stops"
+        ));
     }
     let ext = extension_of(path);
     let rgb = film.to_rgb();
@@ -240,7 +244,9 @@ pub fn read_exr(path: &Path) -> Result<(usize, usize, Vec<[f32; 3]>), String> {
         .and_then(|mut f| f.read(&mut magic))
         .map_err(|e| format!("cannot read '{shown}': {e}"))?;
     if head == 0 {
-        return Err(format!("'{shown}' is empty (0 bytes), not an OpenEXR image"));
+        return Err(format!(
+            "'{shown}' is empty (0 bytes), not an OpenEXR image"
+        ));
     }
     if head < 4 || magic != [0x76, 0x2f, 0x31, 0x01] {
         let kind = match &magic[..head] {

@@ -112,7 +112,11 @@ fn every_documented_command_runs() {
                     set(&mut args, "--resolution", "16x16");
                     args.push("--quiet".into());
                     if !args.iter().any(|a| a == "-o") {
-                        set(&mut args, "-o", &scratch.join("render.exr").display().to_string());
+                        set(
+                            &mut args,
+                            "-o",
+                            &scratch.join("render.exr").display().to_string(),
+                        );
                     }
                 }
                 "bench" => {

@@ -76,8 +76,10 @@ fn exr_bytes() -> Vec<u8> {
     let dir = std::env::temp_dir().join(format!("wavepath-hostile-exr-{}-{n}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("m.exr");
-    exr::prelude::write_rgb_file(&p, 8, 4, |x, y| (0.5 + x as f32 * 0.1, 0.2 + y as f32 * 0.1, 0.7))
-        .unwrap();
+    exr::prelude::write_rgb_file(&p, 8, 4, |x, y| {
+        (0.5 + x as f32 * 0.1, 0.2 + y as f32 * 0.1, 0.7)
+    })
+    .unwrap();
     let b = std::fs::read(&p).unwrap();
     std::fs::remove_dir_all(&dir).ok();
     b
@@ -85,7 +87,9 @@ fn exr_bytes() -> Vec<u8> {
 
 fn png_bytes() -> Vec<u8> {
     let mut v = Vec::new();
-    let img = image::RgbImage::from_fn(4, 4, |x, y| image::Rgb([(x * 60) as u8, (y * 60) as u8, 128]));
+    let img = image::RgbImage::from_fn(4, 4, |x, y| {
+        image::Rgb([(x * 60) as u8, (y * 60) as u8, 128])
+    });
     img.write_to(&mut std::io::Cursor::new(&mut v), image::ImageFormat::Png)
         .unwrap();
     v
@@ -110,7 +114,9 @@ fn case(name: &str) -> Case {
         args: Vec::new(),
         ok: false,
         says: Vec::new(),
-        never: ["ParseError", "LineCol", "Error {", "Os {"].map(String::from).to_vec(),
+        never: ["ParseError", "LineCol", "Error {", "Os {"]
+            .map(String::from)
+            .to_vec(),
         keep: Vec::new(),
         makes: Vec::new(),
     }
@@ -177,7 +183,8 @@ fn leftovers(dir: &Path) -> Vec<String> {
 /// Panics, aborts and stack overflows show as these exit statuses or messages.
 fn crashed(out: &Output) -> Option<String> {
     let err = String::from_utf8_lossy(&out.stderr);
-    if err.contains("panicked") || err.contains("stack overflow") || err.contains("RUST_BACKTRACE") {
+    if err.contains("panicked") || err.contains("stack overflow") || err.contains("RUST_BACKTRACE")
+    {
         return Some("panicked".into());
     }
     match out.status.code() {
@@ -259,7 +266,12 @@ fn check(cases: Vec<Case>, tag: &str) -> Vec<String> {
 fn assert_all(cases: Vec<Case>, tag: &str, at_least: usize) {
     assert!(cases.len() >= at_least, "{} cases", cases.len());
     let failures = check(cases, tag);
-    assert!(failures.is_empty(), "{} case(s) failed:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} case(s) failed:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }
 
 const OLD: &[u8] = b"an older render that must survive";
@@ -312,7 +324,7 @@ fn output_paths_are_checked_before_loading_and_never_destroy_files() {
             .run("render s.toml -o ./maps/../maps/sky.exr")
             .fails(&["input file"]),
         case("output is the XML scene's envmap")
-            .file("s.xml", format!("<scene version=\"3.0.0\"><sensor type=\"perspective\"><float name=\"fov\" value=\"40\"/><film type=\"hdrfilm\"><integer name=\"width\" value=\"8\"/><integer name=\"height\" value=\"8\"/></film></sensor><emitter type=\"envmap\"><string name=\"filename\" value=\"env.exr\"/></emitter><shape type=\"sphere\"/></scene>"))
+            .file("s.xml", "<scene version=\"3.0.0\"><sensor type=\"perspective\"><float name=\"fov\" value=\"40\"/><film type=\"hdrfilm\"><integer name=\"width\" value=\"8\"/><integer name=\"height\" value=\"8\"/></film></sensor><emitter type=\"envmap\"><string name=\"filename\" value=\"env.exr\"/></emitter><shape type=\"sphere\"/></scene>")
             .kept("env.exr", exr_bytes())
             .run("render s.xml -o env.exr")
             .fails(&["env.exr", "input file"]),
@@ -383,7 +395,10 @@ fn output_paths_are_checked_before_loading_and_never_destroy_files() {
 #[test]
 fn bad_command_lines_are_errors_that_name_the_argument() {
     let r = |args: &str, says: &[&str]| {
-        case(args).file("s.toml", SCENE).run(&format!("render s.toml -o o.exr {args}")).fails(says)
+        case(args)
+            .file("s.toml", SCENE)
+            .run(&format!("render s.toml -o o.exr {args}"))
+            .fails(says)
     };
     let cases = vec![
         r("--seed -1", &["--seed", "-1"]),
@@ -480,10 +495,16 @@ fn bad_command_lines_are_errors_that_name_the_argument() {
 #[test]
 fn bad_scene_files_name_the_file_the_element_and_the_line() {
     let s = |name: &str, from: &str, to: &str, says: &[&str]| {
-        case(name).file("s.toml", scene_with(from, to)).run("render s.toml -o o.exr").fails(says)
+        case(name)
+            .file("s.toml", scene_with(from, to))
+            .run("render s.toml -o o.exr")
+            .fails(says)
     };
     let p = |name: &str, extra: &str, says: &[&str]| {
-        case(name).file("s.toml", scene_plus(extra)).run("render s.toml -o o.exr").fails(says)
+        case(name)
+            .file("s.toml", scene_plus(extra))
+            .run("render s.toml -o o.exr")
+            .fails(says)
     };
     let cases = vec![
         case("not TOML").file("s.toml", "[camera\nfov = ").run("render s.toml -o o.exr").fails(&["s.toml", "line 1"]),
@@ -543,10 +564,16 @@ fn bad_scene_files_name_the_file_the_element_and_the_line() {
 
 #[test]
 fn bad_meshes_maps_and_textures_name_the_file() {
-    let obj_scene = |file: &str| scene_plus(&format!("[[shapes]]\ntype = \"obj\"\nfile = \"{file}\"\n"));
-    let ply_scene = |file: &str| scene_plus(&format!("[[shapes]]\ntype = \"ply\"\nfile = \"{file}\"\n"));
-    let env_scene = |file: &str| camera_plus(&format!("[environment]\ntype = \"map\"\nfile = \"{file}\"\n[[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"w\"\n[materials.w]\ntype = \"diffuse\"\n"));
-    let tex_scene = |file: &str| scene_plus(&format!("[materials.t]\ntype = \"diffuse\"\ntexture = \"{file}\"\n[[shapes]]\ntype = \"obj\"\nfile = \"m.obj\"\nmaterial = \"t\"\n"));
+    let obj_scene =
+        |file: &str| scene_plus(&format!("[[shapes]]\ntype = \"obj\"\nfile = \"{file}\"\n"));
+    let ply_scene =
+        |file: &str| scene_plus(&format!("[[shapes]]\ntype = \"ply\"\nfile = \"{file}\"\n"));
+    let env_scene = |file: &str| {
+        camera_plus(&format!("[environment]\ntype = \"map\"\nfile = \"{file}\"\n[[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"w\"\n[materials.w]\ntype = \"diffuse\"\n"))
+    };
+    let tex_scene = |file: &str| {
+        scene_plus(&format!("[materials.t]\ntype = \"diffuse\"\ntexture = \"{file}\"\n[[shapes]]\ntype = \"obj\"\nfile = \"m.obj\"\nmaterial = \"t\"\n"))
+    };
     let ply_head = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
     let r = "render s.toml -o o.exr";
     let cases = vec![
@@ -622,7 +649,7 @@ fn bad_mitsuba_xml_is_refused_by_file_and_line() {
         case("ply missing").file("s.xml", xml("<shape type=\"ply\"><string name=\"filename\" value=\"none.ply\"/></shape>")).run(r).fails(&["s.xml", "none.ply"]),
         case("ply corrupt names no parser internals").file("s.xml", xml("<shape type=\"ply\"><string name=\"filename\" value=\"m.ply\"/></shape>")).file("m.ply", "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nend_header\n1\n").run(r).fails(&["m.ply"]),
         case("obj missing").file("s.xml", xml("<shape type=\"obj\"><string name=\"filename\" value=\"none.obj\"/></shape>")).run(r).fails(&["s.xml", "none.obj"]),
-        case("envmap missing").file("s.xml", format!("<scene version=\"3.0.0\"><sensor type=\"perspective\"><float name=\"fov\" value=\"40\"/></sensor><emitter type=\"envmap\"><string name=\"filename\" value=\"none.exr\"/></emitter></scene>")).run(r).fails(&["s.xml", "none.exr"]),
+        case("envmap missing").file("s.xml", "<scene version=\"3.0.0\"><sensor type=\"perspective\"><float name=\"fov\" value=\"40\"/></sensor><emitter type=\"envmap\"><string name=\"filename\" value=\"none.exr\"/></emitter></scene>").run(r).fails(&["s.xml", "none.exr"]),
         case("radius negative").file("s.xml", xml("<shape type=\"sphere\"><float name=\"radius\" value=\"-1\"/></shape>")).run(r).fails(&["s.xml", "radius"]),
         case("a number that is not").file("s.xml", xml("<shape type=\"sphere\"><float name=\"radius\" value=\"big\"/></shape>")).run(r).fails(&["s.xml", "big"]),
         case("empty file").file("s.xml", "").run(r).fails(&["s.xml"]),
@@ -641,12 +668,26 @@ fn one_far_triangle_does_not_wipe_out_the_scene() {
     let dir = case_dir("far");
     for f in ["walls.obj", "blocks.obj", "cornell-box.mtl"] {
         std::fs::create_dir_all(dir.join("cornell-box")).unwrap();
-        std::fs::copy(root.join("scenes/cornell-box").join(f), dir.join("cornell-box").join(f)).unwrap();
+        std::fs::copy(
+            root.join("scenes/cornell-box").join(f),
+            dir.join("cornell-box").join(f),
+        )
+        .unwrap();
     }
     std::fs::write(dir.join("box.toml"), &box_scene).unwrap();
     let render = |scene: &str, out: &str| -> Output {
         Command::new(BIN)
-            .args(["render", scene, "-o", out, "--spp", "8", "--resolution", "32x32", "--quiet"])
+            .args([
+                "render",
+                scene,
+                "-o",
+                out,
+                "--spp",
+                "8",
+                "--resolution",
+                "32x32",
+                "--quiet",
+            ])
             .current_dir(&dir)
             .output()
             .unwrap()
@@ -661,17 +702,29 @@ fn one_far_triangle_does_not_wipe_out_the_scene() {
         let scene = format!("{box_scene}\n[[shapes]]\ntype = \"obj\"\nfile = \"far.obj\"\n");
         std::fs::write(dir.join("far.toml"), scene).unwrap();
         let out = render("far.toml", "far.exr");
-        assert!(out.status.success() && crashed(&out).is_none(), "{at}: {out:?}");
+        assert!(
+            out.status.success() && crashed(&out).is_none(),
+            "{at}: {out:?}"
+        );
         let (_, _, px) = wavepath::output::read_exr(&dir.join("far.exr")).unwrap();
         let mean: f64 = px.iter().map(|p| p[1] as f64).sum::<f64>() / px.len() as f64;
         // Same seed, same paths where nothing hits the far triangle: the means agree far
         // inside the 8-spp noise (a box rounded to a point is black or off by tens of percent).
-        assert!((mean / base_mean - 1.0).abs() < 0.01, "{at}: mean {mean} vs {base_mean}");
+        assert!(
+            (mean / base_mean - 1.0).abs() < 0.01,
+            "{at}: mean {mean} vs {base_mean}"
+        );
         let err = String::from_utf8_lossy(&out.stderr);
         if at == "1e38" || at == "1e20" {
-            assert!(err.contains("far.obj") && err.contains("skipped 1 triangle"), "{at}: {err}");
+            assert!(
+                err.contains("far.obj") && err.contains("skipped 1 triangle"),
+                "{at}: {err}"
+            );
         }
-        assert!(!err.contains("walls.obj") && !err.contains("blocks.obj"), "{at}: {err}");
+        assert!(
+            !err.contains("walls.obj") && !err.contains("blocks.obj"),
+            "{at}: {err}"
+        );
     }
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -721,7 +774,10 @@ fn render_and_signal(dir: &Path, scene: &str, signal: &str, wait: Duration, twic
     let pid = child.id().to_string();
     std::thread::sleep(wait);
     let send = || {
-        let ok = Command::new("kill").args([&format!("-{signal}"), &pid]).status().unwrap();
+        let ok = Command::new("kill")
+            .args([&format!("-{signal}"), &pid])
+            .status()
+            .unwrap();
         assert!(ok.success());
     };
     send();
@@ -738,19 +794,36 @@ fn render_and_signal(dir: &Path, scene: &str, signal: &str, wait: Duration, twic
 #[test]
 fn stop_signals_write_what_is_done_and_never_touch_the_output_while_loading() {
     let dir = case_dir("signals");
-    let long = scene_with("spp = 1", "spp = 10000000").into_iter().collect::<Vec<u8>>();
-    let long = String::from_utf8(long).unwrap().replace("[8, 8]", "[64, 64]");
+    let long = scene_with("spp = 1", "spp = 10000000")
+        .into_iter()
+        .collect::<Vec<u8>>();
+    let long = String::from_utf8(long)
+        .unwrap()
+        .replace("[8, 8]", "[64, 64]");
     std::fs::write(dir.join("long.toml"), &long).unwrap();
     for signal in ["INT", "TERM", "HUP"] {
         std::fs::write(dir.join("out.exr"), OLD).unwrap();
-        let out = render_and_signal(&dir, "long.toml", signal, Duration::from_millis(1500), false);
+        let out = render_and_signal(
+            &dir,
+            "long.toml",
+            signal,
+            Duration::from_millis(1500),
+            false,
+        );
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{signal}: {err}");
-        assert!(err.contains("stopping") && err.contains("wrote out.exr"), "{signal}: {err}");
+        assert!(
+            err.contains("stopping") && err.contains("wrote out.exr"),
+            "{signal}: {err}"
+        );
         let (w, h, px) = wavepath::output::read_exr(&dir.join("out.exr")).unwrap();
         assert_eq!((w, h), (64, 64), "{signal}");
         assert!(px.iter().all(|p| p[1] > 0.0), "{signal}: unrendered pixels");
-        assert!(leftovers(&dir).is_empty(), "{signal}: {:?}", leftovers(&dir));
+        assert!(
+            leftovers(&dir).is_empty(),
+            "{signal}: {:?}",
+            leftovers(&dir)
+        );
     }
     // A stop while loading (a big procedural sky takes seconds to build) exits at once and
     // leaves the old output as it was.
@@ -775,17 +848,31 @@ fn stop_signals_write_what_is_done_and_never_touch_the_output_while_loading() {
     // Thousands of threads are capped, and a stop still works.
     std::fs::write(dir.join("out.exr"), OLD).unwrap();
     let child = Command::new(BIN)
-        .args(["render", "long.toml", "-o", "out.exr", "--quiet", "--threads", "10000"])
+        .args([
+            "render",
+            "long.toml",
+            "-o",
+            "out.exr",
+            "--quiet",
+            "--threads",
+            "10000",
+        ])
         .current_dir(&dir)
         .stderr(Stdio::piped())
         .stdout(Stdio::null())
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(1500));
-    Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("far above") && err.contains("wrote out.exr"), "{err}");
+    assert!(
+        err.contains("far above") && err.contains("wrote out.exr"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -812,10 +899,23 @@ fn converge_reference_cache_follows_the_scene_content() {
     // Edit the scene (10x emission) between two runs: the second must not reuse the first's
     // reference. The relMSE of a render against its own scene's reference stays small.
     let dir = case_dir("converge");
-    let lit = |e: &str| camera_plus(&format!("[materials.w]\ntype = \"diffuse\"\n[[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"w\"\n[[shapes]]\ntype = \"sphere\"\ncenter = [0, 3, -2]\nradius = 1\nemission = [{e}, {e}, {e}]\n"));
+    let lit = |e: &str| {
+        camera_plus(&format!("[materials.w]\ntype = \"diffuse\"\n[[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"w\"\n[[shapes]]\ntype = \"sphere\"\ncenter = [0, 3, -2]\nradius = 1\nemission = [{e}, {e}, {e}]\n"))
+    };
     let run = || {
         let out = Command::new(BIN)
-            .args(["converge", "s.toml", "--ref-spp", "64", "--start-spp", "16", "--max-spp", "16", "--resolution", "16x16"])
+            .args([
+                "converge",
+                "s.toml",
+                "--ref-spp",
+                "64",
+                "--start-spp",
+                "16",
+                "--max-spp",
+                "16",
+                "--resolution",
+                "16x16",
+            ])
             .current_dir(&dir)
             .output()
             .unwrap();
@@ -833,7 +933,10 @@ fn converge_reference_cache_follows_the_scene_content() {
     assert_eq!(first, again);
     std::fs::write(dir.join("s.toml"), lit("10")).unwrap();
     let (edited, err3) = run();
-    assert!(err3.contains("rendering 64 spp"), "the edited scene reused the old reference: {err3}");
+    assert!(
+        err3.contains("rendering 64 spp"),
+        "the edited scene reused the old reference: {err3}"
+    );
     assert!(edited < 1.0 && first < 1.0, "{first} {edited}");
     std::fs::remove_dir_all(&dir).ok();
 }

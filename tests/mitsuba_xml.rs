@@ -183,7 +183,12 @@ fn envmap_rows_lie_on_the_poles_and_are_interpolated_as_in_mitsuba() {
     // Mitsuba 3 puts map row r at theta = r pi / (H - 1) and interpolates bilinearly. A 4 x 4 map
     // whose first row differs tells that layout from texel centres ((r + 0.5) pi / H): at
     // theta = pi / 3 Mitsuba reads row 1 exactly (1.0), centres would give 1/6 of row 0 (8.17).
-    write_hdr("first-row.hdr", 4, 4, |_, y| if y == 0 { 64.0 } else { 1.0 });
+    write_hdr(
+        "first-row.hdr",
+        4,
+        4,
+        |_, y| if y == 0 { 64.0 } else { 1.0 },
+    );
     let path = scene_with(
         "first-row.xml",
         r#"<emitter type="envmap"><string name="filename" value="first-row.hdr"/></emitter>
@@ -194,10 +199,22 @@ fn envmap_rows_lie_on_the_poles_and_are_interpolated_as_in_mitsuba() {
     let at = |theta: f32| Vec3A::new(theta.sin() * 0.6, theta.cos(), theta.sin() * 0.8);
     let pi = std::f32::consts::PI;
     let close = |got: Vec3A, want: f32| (got.x - want).abs() < 1e-3 * want;
-    assert!(close(env.radiance(Vec3A::Y), 64.0), "{}", env.radiance(Vec3A::Y));
-    assert!(close(env.radiance(at(pi / 3.0)), 1.0), "{}", env.radiance(at(pi / 3.0)));
+    assert!(
+        close(env.radiance(Vec3A::Y), 64.0),
+        "{}",
+        env.radiance(Vec3A::Y)
+    );
+    assert!(
+        close(env.radiance(at(pi / 3.0)), 1.0),
+        "{}",
+        env.radiance(at(pi / 3.0))
+    );
     // Halfway between rows 0 and 1 (theta = pi / 6): their mean.
-    assert!(close(env.radiance(at(pi / 6.0)), 32.5), "{}", env.radiance(at(pi / 6.0)));
+    assert!(
+        close(env.radiance(at(pi / 6.0)), 32.5),
+        "{}",
+        env.radiance(at(pi / 6.0))
+    );
     assert!(close(env.radiance(-Vec3A::Y), 1.0));
 }
 
@@ -358,7 +375,10 @@ fn malformed_xml_and_scene_level_problems() {
         "<scene version=\"3.0.0\"><include filename=\"loop.xml\"/></scene>",
     );
     let e = load_scene(&p, &Overrides::default()).unwrap_err().0;
-    assert!(e.contains("form a cycle") && e.contains("loop.xml (line 1)"), "{e}");
+    assert!(
+        e.contains("form a cycle") && e.contains("loop.xml (line 1)"),
+        "{e}"
+    );
 }
 
 #[test]

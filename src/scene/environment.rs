@@ -263,7 +263,11 @@ impl EnvMap {
                 // last column, found without a division.
                 let (x0, y0) = (x.floor(), y.floor());
                 let (fx, fy) = (x - x0, y - y0);
-                let c0 = if x0 < 0.0 { w - 1 } else { (x0 as usize).min(w - 1) };
+                let c0 = if x0 < 0.0 {
+                    w - 1
+                } else {
+                    (x0 as usize).min(w - 1)
+                };
                 let c1 = if c0 + 1 == w { 0 } else { c0 + 1 };
                 let r0 = (y0 as usize).min(h - 1);
                 let r1 = (r0 + 1).min(h - 1);
@@ -513,7 +517,11 @@ impl EnvMap {
         let m = Vec3A::new(sin_theta * phi.sin(), theta.cos(), sin_theta * phi.cos());
         let pdf = p * (w as f32 * h as f32) / (2.0 * PI * PI * sin_theta);
         let (mu, mv) = ((col as f32 + u.x) / w as f32, (row as f32 + u.y) / h as f32);
-        Some((self.to_world(m).normalize(), self.lookup(mu, mv, (col, row)), pdf))
+        Some((
+            self.to_world(m).normalize(),
+            self.lookup(mu, mv, (col, row)),
+            pdf,
+        ))
     }
 
     /// Bytes held by the texels and the table.
@@ -613,7 +621,8 @@ mod tests {
         let mut texels = vec![Vec3A::ZERO; 8 * 4];
         texels[2 * 8] = Vec3A::ONE; // row 2, column 0: just below the horizon at +z
         let mut m = EnvMap::new(8, 4, texels, 1.0, 90.0, "t", &mut Vec::new()).unwrap();
-        m.set_lookup(EnvFilter::Nearest, RowLayout::Centres, "t").unwrap();
+        m.set_lookup(EnvFilter::Nearest, RowLayout::Centres, "t")
+            .unwrap();
         // +z rotated by 90 degrees about +y is +x.
         let d = Vec3A::new(1.0, -0.2, -0.1).normalize();
         assert_eq!(m.radiance(d), Vec3A::ONE);
@@ -624,7 +633,11 @@ mod tests {
     /// The unit direction at polar angle `theta` (from +y), phi = 1 (any: the test maps have
     /// constant rows).
     fn at_theta(theta: f32) -> Vec3A {
-        Vec3A::new(theta.sin() * 1f32.sin(), theta.cos(), theta.sin() * 1f32.cos())
+        Vec3A::new(
+            theta.sin() * 1f32.sin(),
+            theta.cos(),
+            theta.sin() * 1f32.cos(),
+        )
     }
 
     #[test]
@@ -635,26 +648,36 @@ mod tests {
         let close = |a: Vec3A, b: f32| (a.y - b).abs() < 1e-4;
         // Centres: row r at theta = (r + 0.5) pi / H, linear in between, clamped at the poles.
         for r in 0..h {
-            assert!(close(m.radiance(at_theta((r as f32 + 0.5) * PI / h as f32)), r as f32 + 1.0));
+            assert!(close(
+                m.radiance(at_theta((r as f32 + 0.5) * PI / h as f32)),
+                r as f32 + 1.0
+            ));
         }
         assert!(close(m.radiance(at_theta(PI / h as f32)), 1.5));
         assert!(close(m.radiance(Vec3A::Y), 1.0) && close(m.radiance(-Vec3A::Y), 5.0));
         // Poles (Mitsuba 3): row r at theta = r pi / (H - 1), first and last rows on the poles.
-        m.set_lookup(EnvFilter::Bilinear, RowLayout::Poles, "t").unwrap();
+        m.set_lookup(EnvFilter::Bilinear, RowLayout::Poles, "t")
+            .unwrap();
         for r in 0..h {
-            assert!(close(m.radiance(at_theta(r as f32 * PI / (h - 1) as f32)), r as f32 + 1.0));
+            assert!(close(
+                m.radiance(at_theta(r as f32 * PI / (h - 1) as f32)),
+                r as f32 + 1.0
+            ));
         }
         assert!(close(m.radiance(at_theta(0.5 * PI / (h - 1) as f32)), 1.5));
         // The two layouts differ off the poles: theta = pi / (H - 1) reads row 1 exactly in one,
         // 1 + (H / (H - 1) - 0.5) = 1.75 in the other.
         let d = at_theta(PI / (h - 1) as f32);
         assert!(close(m.radiance(d), 2.0));
-        m.set_lookup(EnvFilter::Bilinear, RowLayout::Centres, "t").unwrap();
+        m.set_lookup(EnvFilter::Bilinear, RowLayout::Centres, "t")
+            .unwrap();
         assert!(close(m.radiance(d), 1.75));
         // Nearest: the texel whose cell holds the direction.
-        m.set_lookup(EnvFilter::Nearest, RowLayout::Centres, "t").unwrap();
+        m.set_lookup(EnvFilter::Nearest, RowLayout::Centres, "t")
+            .unwrap();
         assert!(close(m.radiance(at_theta(1.9 * PI / h as f32)), 2.0));
-        m.set_lookup(EnvFilter::Nearest, RowLayout::Poles, "t").unwrap();
+        m.set_lookup(EnvFilter::Nearest, RowLayout::Poles, "t")
+            .unwrap();
         assert!(close(m.radiance(at_theta(0.6 * PI / (h - 1) as f32)), 2.0));
     }
 
@@ -677,7 +700,10 @@ mod tests {
             for _ in 0..n {
                 let d = warps::sample_uniform_sphere(Vec2::new(next(), next()));
                 let (l, pdf) = m.radiance_pdf(d);
-                assert!(l.y <= 0.0 || pdf > 0.0, "{layout:?}: radiance {l} with pdf 0 at {d}");
+                assert!(
+                    l.y <= 0.0 || pdf > 0.0,
+                    "{layout:?}: radiance {l} with pdf 0 at {d}"
+                );
                 integral += luminance(l) as f64 / warps::UNIFORM_SPHERE_PDF as f64;
             }
             integral /= n as f64;
@@ -685,7 +711,11 @@ mod tests {
             // centre) against a Monte Carlo estimate; 200,000 uniform directions put ~2,000 in
             // the lit cells, so 10% is about 4 standard errors.
             let rel = (m.luminance_integral / integral - 1.0).abs();
-            assert!(rel < 0.1, "{layout:?}: {} vs {integral}", m.luminance_integral);
+            assert!(
+                rel < 0.1,
+                "{layout:?}: {} vs {integral}",
+                m.luminance_integral
+            );
         }
     }
 
@@ -694,7 +724,10 @@ mod tests {
         let m = map(7, 5, |c, r| ((c * 13 + r * 7) % 11) as f32 + 0.5);
         for row in 0..5 {
             for col in 0..7 {
-                let (a, b) = (m.cell_mean_luminance(col, row), m.cell_mean_luminance_centres(col, row));
+                let (a, b) = (
+                    m.cell_mean_luminance(col, row),
+                    m.cell_mean_luminance_centres(col, row),
+                );
                 assert!((a - b).abs() < 1e-5 * a, "({col}, {row}): {a} vs {b}");
             }
         }

@@ -321,7 +321,9 @@ fn finite_f32(v: f64, what: &str) -> Result<f32, SceneError> {
     if v.is_finite() && v.abs() <= f32::MAX as f64 {
         Ok(v as f32)
     } else {
-        Err(SceneError(format!("{what} must be a finite number, got {v}")))
+        Err(SceneError(format!(
+            "{what} must be a finite number, got {v}"
+        )))
     }
 }
 
@@ -445,7 +447,10 @@ pub fn parse_scene(
     overrides: &Overrides,
 ) -> Result<Scene, SceneError> {
     let file: SceneFile = toml::from_str(src).map_err(|e| {
-        let at = e.span().map(|s| where_in_toml(src, s.start)).unwrap_or_default();
+        let at = e
+            .span()
+            .map(|s| where_in_toml(src, s.start))
+            .unwrap_or_default();
         SceneError(format!("{name}{at}: {}", e.message()))
     })?;
     let lines = LineIndex::new(src);
@@ -772,8 +777,10 @@ pub fn parse_scene(
                     emission,
                 )?;
                 if kept == 0 {
-                    b.warnings
-                        .push(format!("{ctx}: '{}' has no usable triangle", path.display()));
+                    b.warnings.push(format!(
+                        "{ctx}: '{}' has no usable triangle",
+                        path.display()
+                    ));
                 }
             }
             ShapeSection::Quad {

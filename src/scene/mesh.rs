@@ -136,7 +136,10 @@ pub fn load_obj(
     })?;
     let (models, materials) = loaded.map_err(|e| {
         let detail = bad_face_line(path).unwrap_or_else(|| e.to_string());
-        SceneError(format!("{ctx}: cannot load mesh '{}': {detail}", path.display()))
+        SceneError(format!(
+            "{ctx}: cannot load mesh '{}': {detail}",
+            path.display()
+        ))
     })?;
     let mtl = match materials {
         Ok(m) => m,
@@ -272,10 +275,11 @@ fn bad_face_line(obj: &Path) -> Option<String> {
                         if part.is_empty() && k > 0 {
                             continue;
                         }
-                        let (what, count) = [("vertex", v), ("texture coordinate", vt), ("normal", vn)]
-                            .get(k)
-                            .copied()
-                            .unwrap_or(("index", 0));
+                        let (what, count) =
+                            [("vertex", v), ("texture coordinate", vt), ("normal", vn)]
+                                .get(k)
+                                .copied()
+                                .unwrap_or(("index", 0));
                         let ok = match part.parse::<i64>() {
                             Ok(i) if i > 0 => i <= count,
                             Ok(i) if i < 0 => -i <= count,

@@ -128,7 +128,11 @@ fn read_tree(path: &Path, stack: &[PathBuf], inputs: &mut Vec<PathBuf>) -> Resul
             }
             let f = c.required("filename")?;
             let target = base.join(f);
-            if stack.iter().chain([&path.to_path_buf()]).any(|p| same_file(p, &target)) {
+            if stack
+                .iter()
+                .chain([&path.to_path_buf()])
+                .any(|p| same_file(p, &target))
+            {
                 return c.err(format!(
                     "'{f}' is already being read: the includes form a cycle"
                 ));
@@ -1421,7 +1425,13 @@ mod tests {
 
     fn elem(xml: &str) -> Elem {
         let doc = roxmltree::Document::parse(xml).unwrap();
-        convert(doc.root_element(), &LineIndex::new(xml), &Rc::from("t.xml"), 0).unwrap()
+        convert(
+            doc.root_element(),
+            &LineIndex::new(xml),
+            &Rc::from("t.xml"),
+            0,
+        )
+        .unwrap()
     }
 
     fn close(a: DMat4, b: DMat4) -> bool {

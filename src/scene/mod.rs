@@ -639,7 +639,7 @@ struct Frame {
 impl Frame {
     /// Centred on the box [lo, hi], scaled by the power of two nearest to 1 / its extent.
     fn fitting(lo: DVec3, hi: DVec3, center: DVec3) -> Frame {
-        if !(lo.x <= hi.x) {
+        if lo.x.partial_cmp(&hi.x).is_none_or(|o| o.is_gt()) {
             return Frame {
                 center: DVec3::ZERO,
                 scale: 1.0,
@@ -659,7 +659,7 @@ impl Frame {
         }
     }
 
-    fn to_local(&self, p: DVec3) -> Vec3A {
+    fn to_local(self, p: DVec3) -> Vec3A {
         let q = (p - self.center) * self.scale;
         Vec3A::new(q.x as f32, q.y as f32, q.z as f32)
     }

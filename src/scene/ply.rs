@@ -37,10 +37,17 @@ fn index_list(p: &Property) -> Option<Vec<i64>> {
 /// String: '...' Error: ParseError { ... }" becomes "Line 3: couldn't parse 'element vertex x'".
 fn plain(message: &str) -> String {
     let mut lines = message.split('\n');
-    let head = lines.next().unwrap_or("").trim().trim_end_matches('.').to_string();
+    let head = lines
+        .next()
+        .unwrap_or("")
+        .trim()
+        .trim_end_matches('.')
+        .to_string();
     let rest: Vec<&str> = lines.collect();
     let rest = rest.join("\n");
-    let mut out = head.replacen("Line ", "line ", 1).replace("Couldn't", "couldn't");
+    let mut out = head
+        .replacen("Line ", "line ", 1)
+        .replace("Couldn't", "couldn't");
     if let Some(s) = rest.split("String: '").nth(1) {
         let text = s.split('\'').next().unwrap_or("").trim();
         out += &format!(": '{text}'");
@@ -70,7 +77,13 @@ pub fn load_ply(path: &Path, what: &str) -> Result<ObjectMesh, String> {
             path.display()
         )
     })?
-    .map_err(|e| format!("{what}: cannot read PLY '{}': {}", path.display(), plain(&e.to_string())))?;
+    .map_err(|e| {
+        format!(
+            "{what}: cannot read PLY '{}': {}",
+            path.display(),
+            plain(&e.to_string())
+        )
+    })?;
     let bad = |m: String| format!("{what}: PLY '{}': {m}", path.display());
     let vertices = ply
         .payload

@@ -26,7 +26,10 @@ pub fn plane_irradiance(m: &EnvMap) -> f64 {
     use glam::Vec3A;
     const SUB: usize = 6;
     let (w, h) = (m.width as usize * SUB, m.height as usize * SUB);
-    let (dt, dp) = (std::f64::consts::PI / h as f64, 2.0 * std::f64::consts::PI / w as f64);
+    let (dt, dp) = (
+        std::f64::consts::PI / h as f64,
+        2.0 * std::f64::consts::PI / w as f64,
+    );
     let mut e = 0.0;
     for r in 0..h / 2 {
         let theta = (r as f64 + 0.5) * dt;
