@@ -429,6 +429,13 @@ fn bad_command_lines_are_errors_that_name_the_argument() {
             .file("dir.toml/x", "x")
             .run("render dir.toml -o o.exr")
             .fails(&["dir.toml"]),
+        case("scene is a device")
+            .run("render /dev/zero -o o.exr")
+            .fails(&["/dev/zero", "not a regular file"]),
+        case("xml include of a device")
+            .file("s.xml", xml("<include filename=\"/dev/zero\"/>"))
+            .run("render s.xml -o o.exr")
+            .fails(&["/dev/zero", "not a regular file"]),
         case("xml scene missing")
             .run("render nothing.xml -o o.exr")
             .fails(&["nothing.xml"]),

@@ -258,6 +258,13 @@ pub struct Overrides {
 
 /// Loads a scene file from disk: Mitsuba 3 XML when the name ends in `.xml`, else wavepath TOML.
 pub fn load_scene(path: &Path, overrides: &Overrides) -> Result<Scene, SceneError> {
+    // A folder, a device or a pipe (`/dev/zero`) is refused before it is read.
+    if path.exists() && !path.is_file() {
+        return Err(SceneError(format!(
+            "{}: not a regular file (a folder, device or pipe)",
+            path.display()
+        )));
+    }
     if path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("xml"))

@@ -95,6 +95,11 @@ fn read_tree(path: &Path, stack: &[PathBuf], inputs: &mut Vec<PathBuf>) -> Resul
     let depth = stack.len();
     let name: Rc<str> = path.display().to_string().into();
     inputs.push(path.to_path_buf());
+    if path.exists() && !path.is_file() {
+        return Err(SceneError(format!(
+            "{name}: not a regular file (a folder, device or pipe)"
+        )));
+    }
     let text = std::fs::read_to_string(path)
         .map_err(|e| SceneError(format!("{name}: cannot read the scene file: {e}")))?;
     let options = roxmltree::ParsingOptions {
