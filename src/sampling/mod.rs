@@ -7,4 +7,4 @@ pub mod rng;
 pub mod warps;
 
 pub use alias::AliasTable;
-pub use rng::{path_key, path_key_for, sample_1d, Dim, SamplerKind};
+pub use rng::{path_key, path_key_for, sample_1d, samples, Dim, SamplerKind};

@@ -91,6 +91,43 @@ pub fn sample_1d(key: u64, stream: u32, dim: u32) -> f32 {
                 .min(1.0 - 1.0 / (1u64 << 24) as f32);
         }
     }
+    independent(key, index)
+}
+
+/// `N` consecutive dimensions `first .. first + N` of one stream, all within one aligned group of
+/// four (`first % 4 + N <= 4`): the same numbers as `N` calls of `sample_1d`, but a Sobol key
+/// computes the whole group at once (`sobol_burley::sample_4d`: the sample's index scramble
+/// once, four dimensions in SIMD lanes) instead of one scramble per dimension.
+#[inline(always)]
+pub fn samples<const N: usize>(key: u64, stream: u32, first: u32) -> [f32; N] {
+    debug_assert!(N <= 4 && first % 4 + N as u32 <= 4);
+    let index = stream as u64 * Dim::PER_STREAM + first as u64;
+    if key & SOBOL_FLAG != 0 {
+        let sample = key as u32;
+        let group = index / 4;
+        if group < sobol_burley::NUM_DIMENSION_SETS_4D as u64 && sample < (1 << 16) {
+            let four =
+                sobol_burley::sample_4d(sample, group as u32, (key >> 32) as u32 & 0x7fff_ffff);
+            let at = (index % 4) as usize;
+            let mut out = [0.0; N];
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = four[at + i].min(1.0 - 1.0 / (1u64 << 24) as f32);
+            }
+            return out;
+        }
+    }
+    // `sample_1d`'s independent numbers. (`array::from_fn` is not inlined here and costs more
+    // than the hashes.)
+    let mut out = [0.0; N];
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = independent(key, index + i as u64);
+    }
+    out
+}
+
+/// The independent number of one (path key, dimension index).
+#[inline(always)]
+fn independent(key: u64, index: u64) -> f32 {
     let h = mix64(key ^ index.wrapping_mul(0x9e37_79b9_7f4a_7c15));
     (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
 }
@@ -98,6 +135,26 @@ pub fn sample_1d(key: u64, stream: u32, dim: u32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn grouped_samples_equal_one_at_a_time_ones() {
+        for kind in [SamplerKind::Independent, SamplerKind::Sobol] {
+            for (pixel, sample) in [(0, 0), (77, 3), (4095, 65535), (9, 70_000)] {
+                let key = path_key_for(kind, 11, pixel, sample);
+                for stream in [0, 1, 5, 15, 16, 40] {
+                    for first in [0, 4, 8, 12] {
+                        let four = samples::<4>(key, stream, first);
+                        let two = samples::<2>(key, stream, first + 2);
+                        for i in 0..4 {
+                            let one = sample_1d(key, stream, first + i);
+                            assert_eq!(four[i as usize].to_bits(), one.to_bits(), "{kind:?}");
+                        }
+                        assert_eq!(two, [four[2], four[3]]);
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn samples_are_in_range_and_reproducible() {

@@ -2,7 +2,7 @@
 //! Reads the camera, the wave's pixel range and sample index; writes a fresh `PathQueue`.
 
 use super::queues::PathQueue;
-use crate::sampling::{path_key_for, sample_1d, Dim, SamplerKind};
+use crate::sampling::{path_key_for, samples, Dim, SamplerKind};
 use crate::scene::Camera;
 use glam::{Vec2, Vec3A};
 
@@ -17,18 +17,14 @@ pub fn camera_ray(
 ) -> (u64, Vec3A, Vec3A) {
     let key = path_key_for(sampler, seed, pixel, sample);
     let (x, y) = (pixel % camera.width, pixel / camera.width);
-    let film = Vec2::new(
-        x as f32 + sample_1d(key, 0, Dim::FILM_X),
-        y as f32 + sample_1d(key, 0, Dim::FILM_Y),
-    );
     if camera.is_pinhole() {
+        let [fx, fy] = samples::<2>(key, 0, Dim::FILM_X);
+        let film = Vec2::new(x as f32 + fx, y as f32 + fy);
         return (key, camera.origin, camera.direction(film));
     }
-    let lens = Vec2::new(
-        sample_1d(key, 0, Dim::LENS_U),
-        sample_1d(key, 0, Dim::LENS_V),
-    );
-    let (o, d) = camera.ray(film, lens);
+    let [fx, fy, lu, lv] = samples::<4>(key, 0, Dim::FILM_X);
+    let film = Vec2::new(x as f32 + fx, y as f32 + fy);
+    let (o, d) = camera.ray(film, Vec2::new(lu, lv));
     (key, o, d)
 }
 

@@ -21,7 +21,7 @@ use crate::materials::{
     RoughDielectricBsdf, ThinDielectricBsdf,
 };
 use crate::math::{offset_ray_origin, power_heuristic, Frame};
-use crate::sampling::{rng::bounce_stream, sample_1d, Dim};
+use crate::sampling::{rng::bounce_stream, samples, Dim};
 use crate::scene::{Scene, NO_EMITTER};
 use bumpalo::Bump;
 use glam::{Vec2, Vec3A};
@@ -254,12 +254,8 @@ pub fn shade_surface<B: FromHit>(
     // on the emitter by area or one direction toward the environment.
     let mut light = None;
     if plan.nee && !B::DELTA && plan.light_strategy != LightStrategy::BsdfOnly {
-        let u_pick = sample_1d(key, stream, Dim::LIGHT_PICK);
-        let u_keep = sample_1d(key, stream, Dim::LIGHT_PICK_ALIAS);
-        let u = Vec2::new(
-            sample_1d(key, stream, Dim::LIGHT_U),
-            sample_1d(key, stream, Dim::LIGHT_V),
-        );
+        let [u_pick, u_keep, lu, lv] = samples::<4>(key, stream, Dim::LIGHT_PICK);
+        let u = Vec2::new(lu, lv);
         // (direction, radiance, solid-angle pdf including the pick, shadow-ray direction and tmax)
         let sampled = match scene.lights.pick(u_pick, u_keep) {
             Some((li, pick_pmf)) if Some(li) == scene.lights.environment_index() => {
@@ -267,10 +263,7 @@ pub fn shade_surface<B: FromHit>(
                     .environment
                     .as_ref()
                     .expect("environment light without an environment");
-                let (u_bin, u_keep) = (
-                    sample_1d(key, stream, Dim::ENV_BIN),
-                    sample_1d(key, stream, Dim::ENV_KEEP),
-                );
+                let [u_bin, u_keep] = samples::<2>(key, stream, Dim::ENV_BIN);
                 env.sample(u_bin, u_keep, u, plan.env_sampling)
                     .and_then(|(wi, le, pdf)| {
                         let origin = offset_ray_origin(sp.p, sp.p_error, n_geom, wi);
@@ -324,11 +317,8 @@ pub fn shade_surface<B: FromHit>(
 
     // BSDF sampling for the next ray; a direction on the wrong side of the geometric surface
     // (possible with shading normals) ends the path instead of leaking light.
-    let u_lobe = sample_1d(key, stream, Dim::BSDF_LOBE);
-    let u = Vec2::new(
-        sample_1d(key, stream, Dim::BSDF_U),
-        sample_1d(key, stream, Dim::BSDF_V),
-    );
+    let [u_lobe, bu, bv] = samples::<3>(key, stream, Dim::BSDF_LOBE);
+    let u = Vec2::new(bu, bv);
     let next = bsdf.sample(wo_local, u_lobe, u).and_then(|s| {
         let wi = frame.to_world(s.wi);
         let same_side = (wi.dot(n_geom) > 0.0) == (s.wi.z > 0.0);
