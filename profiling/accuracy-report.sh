@@ -20,7 +20,7 @@ header=$(mktemp)
   echo "Error against a 2048-spp reference (independent random numbers, independent seed, cached in"
   echo "target/), spp doubling 4..$max, $res, 2 threads (unless swept), $(date -u +%Y-%m-%d), commit"
   echo "$(git rev-parse --short=12 HEAD), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)."
-  echo "relMSE as DESIGN.md section 6 defines it; FLIP = mean LDR-FLIP (nv-flip) of the sRGB images."
+  echo "relMSE = mean over pixels and channels of (x - ref)^2 / (ref^2 + 0.01); FLIP = mean LDR-FLIP (nv-flip) of the sRGB images."
   echo "Efficiency = 1 / (relMSE x seconds) at $max spp: higher is better, and the ratio of two"
   echo "efficiencies is the ratio of the errors at equal time. The relMSE slope is d log relMSE /"
   echo "d log spp over the last three steps: -1 for unbiased noise of finite variance, near 0 for an"

@@ -16,7 +16,8 @@ pub struct Step {
     pub seconds: f64,
     pub mse: f64,
     pub rel_mse: f64,
-    /// 1 / (relMSE x seconds): DESIGN.md section 6.
+    /// 1 / (relMSE x seconds): higher is better; the ratio of two is the ratio of their errors at
+    /// equal time.
     pub efficiency: f64,
     /// Mean LDR-FLIP against the reference (perceptual; 0 = identical).
     pub flip: f64,

@@ -28,7 +28,8 @@ enum Command {
     Bench(BenchArgs),
     /// Error against a reference as spp doubles (MSE, relMSE, efficiency per step).
     Converge(ConvergeArgs),
-    /// Error of an image against a reference (both EXR): MSE and relMSE per DESIGN.md section 6.
+    /// Error of an image against a reference (both EXR): MSE, relMSE (mean of (x - ref)^2 /
+    /// (ref^2 + 0.01)), FLIP and block means.
     Diff {
         image: PathBuf,
         reference: PathBuf,
@@ -924,4 +925,29 @@ fn run_render(a: RenderArgs, trace: Option<Trace>) -> ExitCode {
     }
     say!("{}", out.summary());
     code
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Write;
+
+    #[test]
+    fn trace_write_errors_are_recorded_not_raised() {
+        // A file opened read-only fails every write, as a full disk would.
+        let path = std::env::temp_dir().join(format!("wavepath-trace-{}", std::process::id()));
+        std::fs::write(&path, b"x").unwrap();
+        let error = Arc::new(std::sync::Mutex::new(None));
+        let mut sink = TraceSink {
+            file: std::io::BufWriter::with_capacity(4, std::fs::File::open(&path).unwrap()),
+            error: error.clone(),
+        };
+        assert_eq!(sink.write(b"[{\"a\": 1}]").unwrap(), 10);
+        assert!(sink.flush().is_ok());
+        assert!(
+            error.lock().unwrap().is_some(),
+            "the failure was not recorded"
+        );
+        std::fs::remove_file(&path).ok();
+    }
 }

@@ -1,4 +1,4 @@
-//! Image error metrics against a reference (DESIGN.md section 6): MSE and relMSE, the mean over
+//! Image error metrics against a reference: MSE and relMSE, the mean over
 //! pixels and channels of (x - ref)^2 / (ref^2 + 1e-2); FLIP (NVIDIA's perceptual metric, the
 //! nv-flip crate: LDR-FLIP of the sRGB-encoded images, clamped to [0, 1], 67 pixels per degree);
 //! and block means (the images averaged over blocks, which removes most of the noise and leaves the

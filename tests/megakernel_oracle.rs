@@ -1,6 +1,6 @@
 //! The wavefront pipeline and the megakernel integrator agree. They share the per-vertex shading,
 //! roulette and random-number keys, so at a fixed seed the images must be identical bit for bit —
-//! which implies the per-pixel Z-test of DESIGN.md section 4 passes — and a per-tile Z-test against
+//! which implies that a per-pixel Z-test of the two would pass — and a per-tile Z-test against
 //! an independent megakernel render (another seed) must accept.
 
 use std::path::Path;
