@@ -542,6 +542,15 @@ pub fn parse_scene(
                 )))
             }
         };
+        // A loaded map with the lookup the scene asks for.
+        let filtered = |map: Result<EnvMap, String>, filter: EnvFilter| {
+            let mut map = map.map_err(SceneError)?;
+            if filter != EnvFilter::default() {
+                map.set_lookup(filter, RowLayout::Centres, &ctx)
+                    .map_err(SceneError)?;
+            }
+            Ok::<_, SceneError>(Environment::Map(Box::new(map)))
+        };
         let environment = match env.into_inner() {
             EnvironmentSection::Constant { radiance: r } => {
                 Environment::Constant(radiance(r, &format!("{ctx}: radiance"))?)
@@ -554,19 +563,14 @@ pub fn parse_scene(
             } => {
                 let scale = positive(scale, "scale")?;
                 b.inputs.push(base.join(&file));
-                let mut map = EnvMap::load(
+                let map = EnvMap::load(
                     &base.join(&file),
                     scale,
                     finite_f32(rotation_degrees, &format!("{ctx}: rotation_degrees"))?,
                     &ctx,
                     &mut b.warnings,
-                )
-                .map_err(SceneError)?;
-                if filter != EnvFilter::default() {
-                    map.set_lookup(filter, RowLayout::Centres, &ctx)
-                        .map_err(SceneError)?;
-                }
-                Environment::Map(Box::new(map))
+                );
+                filtered(map, filter)?
             }
             EnvironmentSection::Sky {
                 sun_direction,
@@ -598,19 +602,14 @@ pub fn parse_scene(
                     sun_angle_degrees: positive(sun_angle_degrees, "sun_angle_degrees")?,
                     width,
                 };
-                let mut map = EnvMap::sky(
+                let map = EnvMap::sky(
                     &p,
                     positive(scale, "scale")?,
                     finite_f32(rotation_degrees, &format!("{ctx}: rotation_degrees"))?,
                     &ctx,
                     &mut b.warnings,
-                )
-                .map_err(SceneError)?;
-                if filter != EnvFilter::default() {
-                    map.set_lookup(filter, RowLayout::Centres, &ctx)
-                        .map_err(SceneError)?;
-                }
-                Environment::Map(Box::new(map))
+                );
+                filtered(map, filter)?
             }
         };
         b.set_environment(environment);
