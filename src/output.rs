@@ -114,12 +114,9 @@ pub fn write_atomic(
     write: impl FnOnce(&Path) -> Result<(), String>,
 ) -> Result<(), String> {
     let fail = |e: String| format!("cannot write '{}': {e}", path.display());
-    let name = path
-        .file_name()
-        .ok_or_else(|| fail("the path names no file".into()))?
-        .to_string_lossy()
-        .to_string();
-    let _ = name;
+    if path.file_name().is_none() {
+        return Err(fail("the path names no file".into()));
+    }
     let tmp = temporary_path(path);
     *PENDING.lock().unwrap_or_else(|p| p.into_inner()) = Some(tmp.clone());
     let result = write(&tmp)
@@ -265,4 +262,87 @@ pub fn read_exr(path: &Path) -> Result<(usize, usize, Vec<[f32; 3]>), String> {
     let size = image.layer_data.size;
     let (_, px) = image.layer_data.channel_data.pixels;
     Ok((size.width(), size.height(), px))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(tag: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("wavepath-output-{}-{tag}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn files_in(d: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn a_failed_write_leaves_the_old_file_and_no_temporary() {
+        let d = scratch("fail");
+        let target = d.join("out.exr");
+        std::fs::write(&target, b"old").unwrap();
+        // The writer fills part of the temporary file, then fails (a full disk, say).
+        let e = write_atomic(&target, |tmp| {
+            std::fs::write(tmp, b"half").unwrap();
+            Err("no space left on device".into())
+        })
+        .unwrap_err();
+        assert!(e.contains("out.exr") && e.contains("no space"), "{e}");
+        assert_eq!(std::fs::read(&target).unwrap(), b"old");
+        assert_eq!(files_in(&d), ["out.exr"]);
+        // A good write replaces it, again leaving only the target.
+        write_atomic(&target, |tmp| {
+            std::fs::write(tmp, b"new").map_err(|e| e.to_string())
+        })
+        .unwrap();
+        assert_eq!(std::fs::read(&target).unwrap(), b"new");
+        assert_eq!(files_in(&d), ["out.exr"]);
+        std::fs::remove_dir_all(&d).ok();
+    }
+
+    #[test]
+    #[cfg(unix)]
+    fn outputs_are_refused_by_extension_folder_and_input() {
+        let d = scratch("check");
+        let exts = IMAGE_EXTENSIONS;
+        assert!(check_output(&d.join("a.exr"), "-o", exts).is_ok());
+        assert!(check_output(&d.join("a.PNG"), "-o", exts).is_ok());
+        assert!(check_output(&d.join("a.jpg"), "-o", exts)
+            .unwrap_err()
+            .contains("unknown format"));
+        assert!(check_output(&d.join("no/a.exr"), "-o", exts)
+            .unwrap_err()
+            .contains("does not exist"));
+        std::fs::create_dir_all(d.join("dir.exr")).unwrap();
+        assert!(check_output(&d.join("dir.exr"), "-o", exts)
+            .unwrap_err()
+            .contains("folder"));
+        // The same file under another name (a symlink, `..`) is still the input.
+        let input = d.join("map.exr");
+        std::fs::write(&input, b"map").unwrap();
+        std::os::unix::fs::symlink(&input, d.join("link.exr")).unwrap();
+        let inputs = [input.clone()];
+        for alias in [
+            d.join("link.exr"),
+            d.join("dir.exr/../map.exr"),
+            input.clone(),
+        ] {
+            assert!(
+                check_not_input(&alias, "-o", &inputs).is_err(),
+                "{}",
+                alias.display()
+            );
+        }
+        assert!(check_not_input(&d.join("other.exr"), "-o", &inputs).is_ok());
+        assert!(files_in(&d).iter().all(|f| !f.contains("probe")));
+        std::fs::remove_dir_all(&d).ok();
+    }
 }
