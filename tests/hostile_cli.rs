@@ -617,6 +617,8 @@ fn bad_meshes_maps_and_textures_name_the_file() {
         case("env map scale 0").file("s.toml", camera_plus("[environment]\ntype = \"map\"\nfile = \"m.exr\"\nscale = 0\n")).file("m.exr", exr_bytes()).run(r).fails(&["[environment]", "scale"]),
         case("env map rotation NaN").file("s.toml", camera_plus("[environment]\ntype = \"map\"\nfile = \"m.exr\"\nrotation_degrees = nan\n")).file("m.exr", exr_bytes()).run(r).fails(&["[environment]", "rotation"]),
         case("sky too narrow").file("s.toml", camera_plus("[environment]\ntype = \"sky\"\nwidth = 4\n")).run(r).fails(&["[environment]", "width"]),
+        case("sky with a sun wider than the sky").file("s.toml", camera_plus("[environment]\ntype = \"sky\"\nsun_angle_degrees = 400\nwidth = 16\n")).run(r).fails(&["[environment]", "sun_angle_degrees", "(0, 180]"]),
+        case("near clip beyond everything").file("s.toml", scene_with("fov = 40", "fov = 40\nnear_clip = 1e30")).run(r).works(&["near_clip", "beyond all geometry"]),
         case("sky with no sun direction").file("s.toml", camera_plus("[environment]\ntype = \"sky\"\nsun_direction = [0, 0, 0]\nwidth = 16\n")).run(r).fails(&["[environment]", "sun_direction"]),
         case("sky with a negative sun").file("s.toml", camera_plus("[environment]\ntype = \"sky\"\nsun_radiance = [-1, 0, 0]\nwidth = 16\n")).run(r).fails(&["[environment]", "sun_radiance"]),
         case("texture missing").file("s.toml", tex_scene("none.png")).file("m.obj", TRIANGLE_OBJ).run(r).fails(&["materials.t", "none.png"]),

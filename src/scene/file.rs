@@ -588,6 +588,11 @@ pub fn parse_scene(
                 if dir.length() == 0.0 {
                     return Err(SceneError(format!("{ctx}: sun_direction must not be zero")));
                 }
+                if !(sun_angle_degrees > 0.0 && sun_angle_degrees <= 180.0) {
+                    return Err(SceneError(format!(
+                        "{ctx}: sun_angle_degrees must be in (0, 180], got {sun_angle_degrees}"
+                    )));
+                }
                 if !(8..=16384).contains(&width) {
                     return Err(SceneError(format!(
                         "{ctx}: width must be in 8..=16384, got {width}"

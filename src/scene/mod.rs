@@ -454,7 +454,7 @@ impl SceneBuilder {
     ) -> Result<Scene, SceneError> {
         settings.validate().map_err(SceneError)?;
         validate_camera(&camera, "camera")?;
-        let frame = self.normalising_frame();
+        let (frame, scene_lo, scene_hi) = self.normalising_frame();
         let (center, scale) = (frame.center, frame.scale);
         let to_local = |p: DVec3| frame.to_local(p);
 
@@ -589,6 +589,26 @@ impl SceneBuilder {
                 prims.len()
             ))
         })?;
+        // A near clip plane beyond every primitive leaves only the background: say so.
+        if camera.near_clip > 0.0 && !prims.is_empty() {
+            let farthest = (0..8)
+                .map(|i| {
+                    let corner = DVec3::new(
+                        if i & 1 == 0 { scene_lo.x } else { scene_hi.x },
+                        if i & 2 == 0 { scene_lo.y } else { scene_hi.y },
+                        if i & 4 == 0 { scene_lo.z } else { scene_hi.z },
+                    );
+                    (corner - camera.position).length()
+                })
+                .fold(0.0, f64::max);
+            if camera.near_clip >= farthest {
+                self.warnings.push(format!(
+                    "camera: near_clip {} is beyond all geometry (at most {farthest:.4} away): \
+                     only the background is visible",
+                    camera.near_clip
+                ));
+            }
+        }
         let mut cam = Camera::look_at(
             to_local(camera.position),
             to_local(camera.position) + to_f32(camera.look_at - camera.position).normalize(),
@@ -714,7 +734,8 @@ impl SceneBuilder {
     /// the box frame represents triangles poorly, frames fitted to the bulk of the geometry (its
     /// inter-quartile box, centred or at the origin) are tried and the one that represents the
     /// most triangles well is kept.
-    fn normalising_frame(&self) -> Frame {
+    /// Returns the frame and the scene's bounding box (world units).
+    fn normalising_frame(&self) -> (Frame, DVec3, DVec3) {
         let mut lo = DVec3::splat(f64::INFINITY);
         let mut hi = DVec3::splat(f64::NEG_INFINITY);
         for t in &self.tris {
@@ -730,7 +751,7 @@ impl SceneBuilder {
         let bbox = Frame::fitting(lo, hi, (lo + hi) * 0.5);
         let lost = self.poorly_represented_in(&bbox);
         if lost == 0 {
-            return bbox;
+            return (bbox, lo, hi);
         }
         let points: Vec<DVec3> = self
             .tris
@@ -749,18 +770,19 @@ impl SceneBuilder {
             q_hi[k] = quantile(&mut axis, 0.75);
         }
         if q_lo.x > q_hi.x || (q_hi - q_lo).max_element() <= 0.0 {
-            return bbox;
+            return (bbox, lo, hi);
         }
         let bulk = Frame::fitting(q_lo, q_hi, (q_lo + q_hi) * 0.5);
         let at_origin = Frame {
             center: DVec3::ZERO,
             ..bulk
         };
-        [bulk, at_origin]
+        let best = [bulk, at_origin]
             .into_iter()
             .map(|f| (self.poorly_represented_in(&f), f))
             .fold((lost, bbox), |best, c| if c.0 < best.0 { c } else { best })
-            .1
+            .1;
+        (best, lo, hi)
     }
 }
 
