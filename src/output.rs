@@ -253,11 +253,17 @@ pub fn read_exr(path: &Path) -> Result<(usize, usize, Vec<[f32; 3]>), String> {
         };
         return Err(format!("'{shown}' is not an OpenEXR image{kind}"));
     }
-    let image = read_first_rgba_layer_from_file(
-        path,
-        |res, _| (res.width(), vec![[0f32; 3]; res.width() * res.height()]),
-        |(w, px), pos, (r, g, b, _a): (f32, f32, f32, f32)| px[pos.y() * *w + pos.x()] = [r, g, b],
-    )
+    // exr returns errors for damaged files; a panic on one it did not foresee is an error too.
+    let image = std::panic::catch_unwind(|| {
+        read_first_rgba_layer_from_file(
+            path,
+            |res, _| (res.width(), vec![[0f32; 3]; res.width() * res.height()]),
+            |(w, px), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+                px[pos.y() * *w + pos.x()] = [r, g, b]
+            },
+        )
+    })
+    .map_err(|_| format!("'{shown}' is a damaged OpenEXR image (the decoder gave up)"))?
     .map_err(|e| format!("'{shown}' is a damaged or unsupported OpenEXR image: {e}"))?;
     let size = image.layer_data.size;
     let (_, px) = image.layer_data.channel_data.pixels;

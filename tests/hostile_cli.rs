@@ -739,6 +739,31 @@ fn one_far_triangle_does_not_wipe_out_the_scene() {
 }
 
 #[test]
+fn one_far_sphere_does_not_wipe_out_a_scene_of_spheres() {
+    // The same for a scene without triangles: a sphere 1e9 away beside unit spheres.
+    let dir = case_dir("far-sphere");
+    let render = |extra: &str, out: &str| -> Vec<[f32; 3]> {
+        std::fs::write(dir.join("s.toml"), scene_plus(extra)).unwrap();
+        let o = Command::new(BIN)
+            .args(["render", "s.toml", "-o", out, "--spp", "4", "--quiet"])
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        assert!(o.status.success() && crashed(&o).is_none(), "{o:?}");
+        wavepath::output::read_exr(&dir.join(out)).unwrap().2
+    };
+    let near =
+        "[[shapes]]\ntype = \"sphere\"\ncenter = [1.5, 0, 0]\nradius = 0.5\nmaterial = \"white\"\n";
+    let alone = render(near, "a.exr");
+    let far = format!("{near}[[shapes]]\ntype = \"sphere\"\ncenter = [1e9, 1e9, 1e9]\nradius = 1\nmaterial = \"white\"\n");
+    let with_far = render(&far, "b.exr");
+    let mean = |px: &[[f32; 3]]| px.iter().map(|p| p[1] as f64).sum::<f64>() / px.len() as f64;
+    let (a, b) = (mean(&alone), mean(&with_far));
+    assert!((b / a - 1.0).abs() < 0.01, "{b} vs {a}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn loading_is_linear_in_the_number_of_elements() {
     // 100,000 TOML spheres (about 6 MB) load in well under the 2 s the issue allows; a quadratic
     // loader took 12 s for 20,000. Measured as the load time the summary line prints.

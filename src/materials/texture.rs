@@ -29,7 +29,15 @@ impl Texture {
                 path.display()
             ));
         }
-        let img = image::open(path)
+        // The decoders return errors for bad files; a panic on a file they did not foresee is
+        // an error too, not a crash.
+        let img = std::panic::catch_unwind(|| image::open(path))
+            .map_err(|_| {
+                format!(
+                    "{what}: texture '{}' is malformed (the decoder gave up)",
+                    path.display()
+                )
+            })?
             .map_err(|e| format!("{what}: cannot read texture '{}': {e}", path.display()))?;
         let rgb = img.to_rgb8();
         let (width, height) = rgb.dimensions();

@@ -306,6 +306,7 @@ impl EnvMap {
             .extension()
             .and_then(|e| e.to_str())
             .map(str::to_ascii_lowercase);
+        super::mesh::say_when_large(path, what);
         let (w, h, texels) = match ext.as_deref() {
             Some("exr") => {
                 let (w, h, px) =
@@ -317,7 +318,13 @@ impl EnvMap {
                 )
             }
             Some("hdr") => {
-                let img = image::open(path)
+                let img = std::panic::catch_unwind(|| image::open(path))
+                    .map_err(|_| {
+                        format!(
+                            "{what}: '{}' is malformed (the decoder gave up)",
+                            path.display()
+                        )
+                    })?
                     .map_err(|e| format!("{what}: cannot read '{}': {e}", path.display()))?
                     .to_rgb32f();
                 let (w, h) = img.dimensions();

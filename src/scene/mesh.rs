@@ -226,7 +226,7 @@ pub fn load_obj(
     Ok(kept)
 }
 
-/// Mesh files above this size are announced on stderr before they load (seconds of silence
+/// Mesh and map files above this size are announced on stderr before they load (seconds of silence
 /// otherwise).
 const LARGE_MESH_BYTES: u64 = 64 << 20;
 

@@ -162,13 +162,53 @@ fn same_file(a: &Path, b: &Path) -> bool {
     }
 }
 
+/// `<default>` values by name, for `$name` substitution.
+struct Defaults {
+    values: HashMap<String, String>,
+    longest: usize,
+}
+
+impl Defaults {
+    fn new(params: &[(String, String)]) -> Defaults {
+        Defaults {
+            values: params.iter().cloned().collect(),
+            longest: params.iter().map(|(k, _)| k.len()).max().unwrap_or(0),
+        }
+    }
+
+    /// `text` with each `$name` replaced by the longest defined name that follows the `$` (one
+    /// pass, so the work is linear in the text, whatever the number of defaults).
+    fn apply(&self, text: &str) -> String {
+        let mut out = String::with_capacity(text.len());
+        let mut rest = text;
+        while let Some(i) = rest.find('$') {
+            out.push_str(&rest[..i]);
+            let after = &rest[i + 1..];
+            let found = (1..=self.longest.min(after.len()))
+                .rev()
+                .filter(|&n| after.is_char_boundary(n))
+                .find_map(|n| self.values.get(&after[..n]).map(|v| (n, v)));
+            match found {
+                Some((n, v)) => {
+                    out.push_str(v);
+                    rest = &after[n..];
+                }
+                None => {
+                    out.push('$');
+                    rest = after;
+                }
+            }
+        }
+        out.push_str(rest);
+        out
+    }
+}
+
 /// Replaces `$name` in every attribute by the `<default>` values (longest names first).
-fn substitute(e: &mut Elem, params: &[(String, String)]) -> Result<()> {
+fn substitute(e: &mut Elem, params: &Defaults) -> Result<()> {
     for (_, v) in e.attrs.iter_mut() {
         if v.contains('$') {
-            for (k, val) in params {
-                *v = v.replace(&format!("${k}"), val);
-            }
+            *v = params.apply(v);
         }
     }
     if let Some((k, v)) = e.attrs.iter().find(|(_, v)| v.contains('$')) {
@@ -1333,7 +1373,7 @@ pub fn load_mitsuba(path: &Path, overrides: &Overrides) -> Result<Scene> {
         }
     }
     params.sort_by_key(|(k, _)| std::cmp::Reverse(k.len()));
-    substitute(&mut root, &params)?;
+    substitute(&mut root, &Defaults::new(&params))?;
 
     let mut im = Importer {
         base: path.parent().unwrap_or(Path::new(".")).to_path_buf(),

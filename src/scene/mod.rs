@@ -685,6 +685,9 @@ impl Frame {
     }
 }
 
+/// Smallest primitive size (longest edge, radius) the normalised frame should produce.
+const MIN_LOCAL_SIZE: f64 = 1.0 / (1u64 << 24) as f64;
+
 /// Largest coordinate (in the normalised frame, where the scene's bulk has size ~1) a primitive
 /// may have: the squared length of a cross product of two edges (a coordinate to the fourth
 /// power), which normalising a face normal forms, stays finite in f32.
@@ -706,34 +709,50 @@ fn quantile(v: &mut [f64], q: f64) -> f64 {
 }
 
 impl SceneBuilder {
-    /// How many triangles `frame` would lose to f32 rounding or represent poorly: with a
-    /// rounding step (one ulp of the largest local coordinate) above 2^-13 of the longest edge,
-    /// so that hit points, normals and ray offsets are off by a visible fraction of the triangle.
+    /// How many primitives `frame` would lose to f32 rounding or represent poorly: with a
+    /// rounding step (one ulp of the largest local coordinate) above 2^-13 of the longest edge
+    /// or radius, so that hit points, normals and ray offsets are off by a visible fraction of
+    /// the primitive; or smaller than `MIN_LOCAL_SIZE`, where the renderer's unit-scale
+    /// tolerances (BVH node padding, offsets) are no longer small beside it.
     fn poorly_represented_in(&self, frame: &Frame) -> usize {
-        self.tris
+        let spheres = self
+            .spheres
             .iter()
-            .filter(|t| {
-                let v = t.map(|p| frame.to_local(p));
-                if !representable(&v) {
-                    return true;
-                }
-                let magnitude = v.iter().map(|p| p.abs().max_element()).fold(0.0, f32::max);
-                let edge = ((t[1] - t[0]).length_squared())
-                    .max((t[2] - t[1]).length_squared())
-                    .max((t[0] - t[2]).length_squared())
-                    .sqrt()
-                    * frame.scale;
-                magnitude as f64 * f32::EPSILON as f64 > edge * (2.0f64).powi(-13)
+            .filter(|(c, r, ..)| {
+                let local = frame.to_local(*c);
+                let radius = r * frame.scale;
+                !(local.is_finite() && radius.is_finite() && radius > MIN_LOCAL_SIZE)
+                    || local.abs().max_element() as f64 * f32::EPSILON as f64
+                        > radius * (2.0f64).powi(-13)
             })
-            .count()
+            .count();
+        spheres
+            + self
+                .tris
+                .iter()
+                .filter(|t| {
+                    let v = t.map(|p| frame.to_local(p));
+                    if !representable(&v) {
+                        return true;
+                    }
+                    let magnitude = v.iter().map(|p| p.abs().max_element()).fold(0.0, f32::max);
+                    let edge = ((t[1] - t[0]).length_squared())
+                        .max((t[2] - t[1]).length_squared())
+                        .max((t[0] - t[2]).length_squared())
+                        .sqrt()
+                        * frame.scale;
+                    edge < MIN_LOCAL_SIZE
+                        || magnitude as f64 * f32::EPSILON as f64 > edge * (2.0f64).powi(-13)
+                })
+                .count()
     }
 
     /// The frame the scene is normalised into. The default centres the bounding box and scales
     /// its extent to about 1, which keeps a scene's numbers the same at any scale or offset. One
     /// far-away triangle would make that box huge and round everything else to a point, so when
-    /// the box frame represents triangles poorly, frames fitted to the bulk of the geometry (its
-    /// inter-quartile box, centred or at the origin) are tried and the one that represents the
-    /// most triangles well is kept.
+    /// the box frame represents primitives poorly, frames fitted to the bulk of the geometry (its
+    /// inter-quartile box, or twice the median absolute deviation around the median; centred or at
+    /// the origin) are tried and the one that represents the most primitives well is kept.
     /// Returns the frame and the scene's bounding box (world units).
     fn normalising_frame(&self) -> (Frame, DVec3, DVec3) {
         let mut lo = DVec3::splat(f64::INFINITY);
@@ -760,24 +779,39 @@ impl SceneBuilder {
             .copied()
             .chain(self.spheres.iter().map(|s| s.0))
             .collect();
-        let mut q_lo = DVec3::ZERO;
-        let mut q_hi = DVec3::ZERO;
+        // Robust boxes of the bulk: the inter-quartile box, and the box of twice the median
+        // absolute deviation around the median (which tolerates up to half the points far away).
+        let (mut q_lo, mut q_hi) = (DVec3::ZERO, DVec3::ZERO);
+        let (mut median, mut spread) = (DVec3::ZERO, DVec3::ZERO);
         let mut axis: Vec<f64> = Vec::with_capacity(points.len());
         for k in 0..3 {
             axis.clear();
             axis.extend(points.iter().map(|p| p[k]));
             q_lo[k] = quantile(&mut axis, 0.25);
             q_hi[k] = quantile(&mut axis, 0.75);
+            median[k] = quantile(&mut axis, 0.5);
+            for x in axis.iter_mut() {
+                *x = (*x - median[k]).abs();
+            }
+            spread[k] = 2.0 * quantile(&mut axis, 0.5);
         }
-        if q_lo.x > q_hi.x || (q_hi - q_lo).max_element() <= 0.0 {
-            return (bbox, lo, hi);
+        let mut candidates = Vec::new();
+        for (a, b, c) in [
+            (q_lo, q_hi, (q_lo + q_hi) * 0.5),
+            (median - spread, median + spread, median),
+        ] {
+            if a.x <= b.x && (b - a).max_element() > 0.0 {
+                let f = Frame::fitting(a, b, c);
+                candidates.extend([
+                    f,
+                    Frame {
+                        center: DVec3::ZERO,
+                        ..f
+                    },
+                ]);
+            }
         }
-        let bulk = Frame::fitting(q_lo, q_hi, (q_lo + q_hi) * 0.5);
-        let at_origin = Frame {
-            center: DVec3::ZERO,
-            ..bulk
-        };
-        let best = [bulk, at_origin]
+        let best = candidates
             .into_iter()
             .map(|f| (self.poorly_represented_in(&f), f))
             .fold((lost, bbox), |best, c| if c.0 < best.0 { c } else { best })
