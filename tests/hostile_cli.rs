@@ -796,6 +796,47 @@ fn loading_is_linear_in_the_number_of_elements() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+#[test]
+fn xml_defaults_and_refs_load_in_linear_time() {
+    // 20,000 <default>s, 20,000 shapes naming them and 20,000 ids: a quadratic substitution or
+    // id table would take minutes; linear loading takes well under a second here.
+    let mut body = String::new();
+    for i in 0..20_000 {
+        body += &format!("<default name=\"r{i}\" value=\"0.{}\"/>\n", 1 + i % 8);
+    }
+    body += XML_HEAD.trim_start_matches("<scene version=\"3.0.0\">");
+    for i in 0..20_000 {
+        body += &format!(
+            "<bsdf type=\"diffuse\" id=\"m{i}\"/><shape type=\"sphere\"><point name=\"center\" x=\"{}\" y=\"{}\" z=\"5\"/><float name=\"radius\" value=\"$r{i}\"/><ref id=\"m{i}\"/></shape>\n",
+            i % 200,
+            i / 200
+        );
+    }
+    let dir = case_dir("xml-linear");
+    std::fs::write(
+        dir.join("s.xml"),
+        format!("<scene version=\"3.0.0\">{body}</scene>"),
+    )
+    .unwrap();
+    let start = Instant::now();
+    let out = Command::new(BIN)
+        .args(["render", "s.xml", "-o", "o.exr", "--quiet"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success() && err.contains("20000 primitives"),
+        "{err}"
+    );
+    assert!(
+        start.elapsed() < Duration::from_secs(10),
+        "{:?}",
+        start.elapsed()
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 /// Starts a long render, waits until it is rendering (or `wait` has passed), sends `signal`.
 fn render_and_signal(dir: &Path, scene: &str, signal: &str, wait: Duration, twice: bool) -> Output {
     let child = Command::new(BIN)

@@ -1484,6 +1484,20 @@ mod tests {
     }
 
     #[test]
+    fn defaults_substitute_the_longest_name_in_one_pass() {
+        let d = Defaults::new(&[
+            ("ab".into(), "LONG".into()),
+            ("a".into(), "short".into()),
+            ("v".into(), "$a".into()),
+        ]);
+        assert_eq!(d.apply("$ab $a $abc x$a$ab"), "LONG short LONGc xshortLONG");
+        // A value is not substituted again, and an unknown name is left for the error.
+        assert_eq!(d.apply("$v"), "$a");
+        assert_eq!(d.apply("$zz $"), "$zz $");
+        assert_eq!(d.apply("é$aé"), "éshorté");
+    }
+
+    #[test]
     fn transform_operations_compose_left_to_right_as_mitsuba_defines() {
         // translate then rotate: the rotation also turns the translation.
         let m = transform(&elem(
