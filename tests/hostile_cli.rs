@@ -849,14 +849,17 @@ fn render_and_signal(dir: &Path, scene: &str, signal: &str, wait: Duration, twic
     let pid = child.id().to_string();
     std::thread::sleep(wait);
     let send = || {
-        let ok = Command::new("kill")
+        Command::new("kill")
             .args([&format!("-{signal}"), &pid])
+            .stderr(Stdio::null())
             .status()
-            .unwrap();
-        assert!(ok.success());
+            .unwrap()
+            .success()
     };
-    send();
+    assert!(send(), "the render exited before the first signal");
     if twice {
+        // The render may already have written its image and exited: then there is no one to
+        // signal, which is fine.
         std::thread::sleep(Duration::from_millis(50));
         send();
     }
