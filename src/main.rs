@@ -409,7 +409,7 @@ fn fnv1a(h: u64, bytes: &[u8]) -> u64 {
 
 /// The cache key of a reference render: the bytes of every file the scene was read from, every
 /// setting that changes the image, and the renderer's version.
-fn reference_key(scene: &wavepath::Scene) -> Result<u64, String> {
+fn reference_key(scene: &wavepath::Scene) -> u64 {
     let mut h = 0xcbf2_9ce4_8422_2325u64;
     for input in &scene.inputs {
         h = fnv1a(h, input.to_string_lossy().as_bytes());
@@ -425,7 +425,7 @@ fn reference_key(scene: &wavepath::Scene) -> Result<u64, String> {
         ..scene.settings.clone()
     };
     h = fnv1a(h, format!("{settings:?}").as_bytes());
-    Ok(fnv1a(h, env!("CARGO_PKG_VERSION").as_bytes()))
+    fnv1a(h, env!("CARGO_PKG_VERSION").as_bytes())
 }
 
 fn run_converge(a: ConvergeArgs) -> ExitCode {
@@ -493,10 +493,7 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
                 Ok(s) => s,
                 Err(e) => return fail(e),
             };
-            let key = match reference_key(&scene) {
-                Ok(k) => k,
-                Err(e) => return fail(e),
-            };
+            let key = reference_key(&scene);
             let stem = a
                 .scene
                 .file_stem()

@@ -68,21 +68,22 @@ fn camera_plus(body: &str) -> Vec<u8> {
     format!("{CAMERA}\n{body}\n").into_bytes()
 }
 
-/// A small valid OpenEXR file: the map the scene tests use.
+/// A small valid OpenEXR file: the map the scene tests use (written once, by the crate's writer).
 fn exr_bytes() -> Vec<u8> {
-    use std::sync::atomic::{AtomicU32, Ordering};
-    static N: AtomicU32 = AtomicU32::new(0);
-    let n = N.fetch_add(1, Ordering::Relaxed);
-    let dir = std::env::temp_dir().join(format!("wavepath-hostile-exr-{}-{n}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join("m.exr");
-    exr::prelude::write_rgb_file(&p, 8, 4, |x, y| {
-        (0.5 + x as f32 * 0.1, 0.2 + y as f32 * 0.1, 0.7)
-    })
-    .unwrap();
-    let b = std::fs::read(&p).unwrap();
-    std::fs::remove_dir_all(&dir).ok();
-    b
+    static BYTES: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    BYTES
+        .get_or_init(|| {
+            let dir = case_dir("exr");
+            let p = dir.join("m.exr");
+            exr::prelude::write_rgb_file(&p, 8, 4, |x, y| {
+                (0.5 + x as f32 * 0.1, 0.2 + y as f32 * 0.1, 0.7)
+            })
+            .unwrap();
+            let b = std::fs::read(&p).unwrap();
+            std::fs::remove_dir_all(&dir).ok();
+            b
+        })
+        .clone()
 }
 
 fn png_bytes() -> Vec<u8> {

@@ -3,8 +3,7 @@
 //! the meshes it names; writes a `Scene`.
 
 use super::environment::{EnvFilter, EnvMap, Environment, RowLayout, SkyParams};
-use super::mesh::{add_placed_mesh, load_obj, ObjOptions, Placement};
-use super::ply::load_ply;
+use super::mesh::{load_obj, load_placed_ply, ObjOptions, Placement};
 use super::{CameraDesc, Emission, LineIndex, RenderSettings, Scene, SceneBuilder, SceneError};
 use crate::materials::{texture::Texture, Material, MetallicRoughness};
 use glam::{DMat4, DQuat, DVec3, Vec3A};
@@ -370,6 +369,12 @@ pub(crate) fn reflectance(v: [f64; 3], what: &str) -> Result<Vec3A, SceneError> 
     Ok(a)
 }
 
+/// A shape's world-from-object matrix (the identity without a `transform`).
+fn placement(t: &Option<TransformSection>, ctx: &str) -> Result<DMat4, SceneError> {
+    t.as_ref()
+        .map_or(Ok(DMat4::IDENTITY), |t| transform_matrix(t, ctx))
+}
+
 fn transform_matrix(t: &TransformSection, ctx: &str) -> Result<DMat4, SceneError> {
     if let Some(m) = t.matrix {
         if t.scale.is_some() || t.rotate_axis.is_some() || t.translate.is_some() {
@@ -733,10 +738,7 @@ pub fn parse_scene(
                 two_sided,
             } => {
                 let ctx = format!("{name}: shapes[{i}] (obj, {line})");
-                let world_from_object = match transform {
-                    Some(t) => transform_matrix(t, &ctx)?,
-                    None => DMat4::IDENTITY,
-                };
+                let world_from_object = placement(transform, &ctx)?;
                 let material = lookup(material, false, &ctx, &mut b)?;
                 let emission = emission_of(*emission, *two_sided, &ctx)?;
                 let opts = ObjOptions {
@@ -757,10 +759,7 @@ pub fn parse_scene(
                 two_sided,
             } => {
                 let ctx = format!("{name}: shapes[{i}] (ply, {line})");
-                let world_from_object = match transform {
-                    Some(t) => transform_matrix(t, &ctx)?,
-                    None => DMat4::IDENTITY,
-                };
+                let world_from_object = placement(transform, &ctx)?;
                 let emission_declared = emission.is_some();
                 let emission = emission_of(*emission, *two_sided, &ctx)?;
                 let material = match lookup(material, emission_declared, &ctx, &mut b)? {
@@ -770,29 +769,14 @@ pub fn parse_scene(
                         texture: None,
                     }),
                 };
-                let path = base.join(mesh_file);
-                if !path.is_file() {
-                    return Err(SceneError(format!(
-                        "{ctx}: mesh file '{}' does not exist or is not a file",
-                        path.display()
-                    )));
-                }
-                b.inputs.push(path.clone());
-                let mesh = load_ply(&path, &ctx).map_err(SceneError)?;
-                let kept = add_placed_mesh(
+                load_placed_ply(
                     &mut b,
-                    &format!("{ctx}: '{}'", path.display()),
-                    &mesh,
+                    &base.join(mesh_file),
+                    &ctx,
                     &Placement::at(world_from_object),
                     material,
                     emission,
                 )?;
-                if kept == 0 {
-                    b.warnings.push(format!(
-                        "{ctx}: '{}' has no usable triangle",
-                        path.display()
-                    ));
-                }
             }
             ShapeSection::Quad {
                 corner,

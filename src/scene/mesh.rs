@@ -90,6 +90,35 @@ pub fn add_placed_mesh(
     )
 }
 
+/// Loads the PLY `path` and adds it, placed, to `builder` (the file is recorded as an input);
+/// `ctx` names the referring element. Returns the triangles kept; none kept is a warning.
+pub fn load_placed_ply(
+    builder: &mut SceneBuilder,
+    path: &Path,
+    ctx: &str,
+    place: &Placement,
+    material: u32,
+    emission: Option<Emission>,
+) -> Result<usize, SceneError> {
+    if !path.is_file() {
+        return Err(SceneError(format!(
+            "{ctx}: mesh file '{}' does not exist or is not a file",
+            path.display()
+        )));
+    }
+    builder.inputs.push(path.to_path_buf());
+    let mesh = super::ply::load_ply(path, ctx).map_err(SceneError)?;
+    let source = format!("{ctx}: '{}'", path.display());
+    let kept = add_placed_mesh(builder, &source, &mesh, place, material, emission)?;
+    if kept == 0 {
+        builder.warnings.push(format!(
+            "{ctx}: mesh '{}' has no usable triangles",
+            path.display()
+        ));
+    }
+    Ok(kept)
+}
+
 /// What to do with an OBJ shape.
 pub struct ObjOptions<'a> {
     /// `file: shapes[i] (line n)`, used in messages.

@@ -6,7 +6,7 @@
 
 use super::environment::{EnvFilter, EnvMap, RowLayout};
 use super::file::{apply_overrides, depth_from, radiance, reflectance, Overrides};
-use super::mesh::{add_placed_mesh, load_obj, ObjOptions, ObjectMesh, Placement};
+use super::mesh::{add_placed_mesh, load_obj, load_placed_ply, ObjOptions, ObjectMesh, Placement};
 use super::{
     CameraDesc, Emission, Environment, LineIndex, RenderSettings, Scene, SceneBuilder, SceneError,
 };
@@ -947,28 +947,7 @@ impl Importer {
                     };
                     load_obj(&mut self.builder, &path, &opts)?;
                 } else {
-                    if !path.is_file() {
-                        return e.err(format!(
-                            "mesh file '{}' does not exist or is not a file",
-                            path.display()
-                        ));
-                    }
-                    self.builder.inputs.push(path.clone());
-                    let mesh = super::ply::load_ply(&path, &ctx).map_err(SceneError)?;
-                    let kept = add_placed_mesh(
-                        &mut self.builder,
-                        &ctx,
-                        &mesh,
-                        &place,
-                        material,
-                        emission,
-                    )?;
-                    if kept == 0 {
-                        self.warn(format!(
-                            "{ctx}: mesh '{}' has no usable triangles",
-                            path.display()
-                        ));
-                    }
+                    load_placed_ply(&mut self.builder, &path, &ctx, &place, material, emission)?;
                 }
             }
             "rectangle" => {
