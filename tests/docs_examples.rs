@@ -1,4 +1,5 @@
-//! The documentation runs as written: every TOML block in README.md and scenes/README.md loads
+//! The documentation runs as written: every TOML block in README.md, scenes/README.md and docs/
+//! loads
 //! (a block without a `[camera]` is a fragment and loads under a camera), and every
 //! `cargo run` command in them runs, at a tiny resolution and sample count and
 //! with its output files sent to a scratch folder.
@@ -7,7 +8,12 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use wavepath::{parse_scene, render, Overrides, RenderOptions};
 
-const DOCS: &[&str] = &["README.md", "scenes/README.md"];
+const DOCS: &[&str] = &[
+    "README.md",
+    "scenes/README.md",
+    "docs/performance.md",
+    "docs/accuracy.md",
+];
 const BIN: &str = env!("CARGO_BIN_EXE_wavepath");
 
 fn root() -> PathBuf {
