@@ -11,7 +11,8 @@ use wavepath::bvh::{build_rays, Accel, BvhPrimitive, StreamRay};
 use wavepath::film::{accumulate_wave, FilmPixel};
 use wavepath::sampling::warps::sample_uniform_sphere;
 use wavepath::wavefront::queues::{HitQueue, PathQueue, ShadowQueue};
-use wavepath::wavefront::{generate, intersect, roulette, shade, shadow, RenderPlan};
+use wavepath::transport::RenderPlan;
+use wavepath::wavefront::{generate, intersect, roulette, shade, shadow};
 use wavepath::{load_scene, Overrides, Scene};
 
 const WAVE: u32 = 4096;

@@ -19,6 +19,7 @@ pub mod render;
 pub mod sampling;
 pub mod scene;
 pub mod stats;
+pub mod transport;
 pub mod wavefront;
 
 pub use render::{render, Integrator, RenderOptions, RenderOutput};

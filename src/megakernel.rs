@@ -7,10 +7,7 @@
 use crate::film::{accumulate_sample, FilmPixel};
 use crate::scene::Scene;
 use crate::stats::{RenderStats, Stage};
-use crate::wavefront::generate::camera_ray;
-use crate::wavefront::roulette::russian_roulette;
-use crate::wavefront::shade::{add, shade_vertex, PathState};
-use crate::wavefront::RenderPlan;
+use crate::transport::{add, camera_ray, russian_roulette, shade_vertex, PathState, RenderPlan};
 use std::time::Instant;
 
 /// Renders sample `sample` of pixels `first_pixel .. first_pixel + film.len()`, one path at a time.

@@ -65,7 +65,7 @@ fn every_supported_element_loads() {
     assert_eq!(s.primitive_count(), 300);
     assert_eq!(s.spheres.len(), 2);
     let kinds = s.material_kinds();
-    for k in MaterialKind::ALL {
+    for &k in MaterialKind::ALL {
         assert!(kinds.contains(&k), "{k:?} missing from {kinds:?}");
     }
     assert_eq!(s.textures.len(), 1);

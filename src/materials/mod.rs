@@ -59,45 +59,72 @@ pub enum Material {
     },
 }
 
-/// The kind of a material: the key the shade stage groups hits by.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum MaterialKind {
-    Diffuse = 0,
-    MetallicRoughness = 1,
-    Mirror = 2,
-    Dielectric = 3,
-    ThinDielectric = 4,
-    RoughDielectric = 5,
+/// Declares the material kinds once: each kind's enum variant, BSDF type and name. From this one
+/// list come `MaterialKind` (its `ALL`, `COUNT`, `name` and feature flags, read off each BSDF's
+/// constants) and `with_bsdf!`, the one place that maps a kind to its kernel type. Adding a kind
+/// here without a `Bsdf` (and `transport::FromHit`) implementation does not compile.
+macro_rules! material_kinds {
+    ($d:tt $( $kind:ident => $bsdf:ident, $name:literal; )*) => {
+        /// The kind of a material: the key the shade stage groups hits by.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub enum MaterialKind {
+            $( $kind, )*
+        }
+
+        impl MaterialKind {
+            pub const ALL: &'static [MaterialKind] = &[$( MaterialKind::$kind, )*];
+            pub const COUNT: usize = MaterialKind::ALL.len();
+
+            pub fn name(self) -> &'static str {
+                match self {
+                    $( MaterialKind::$kind => $name, )*
+                }
+            }
+
+            /// Every lobe is a delta lobe (mirror, smooth glass).
+            pub fn delta(self) -> bool {
+                match self {
+                    $( MaterialKind::$kind => <$bsdf as Bsdf>::DELTA, )*
+                }
+            }
+
+            /// Has a microfacet lobe.
+            pub fn glossy(self) -> bool {
+                match self {
+                    $( MaterialKind::$kind => <$bsdf as Bsdf>::GLOSSY, )*
+                }
+            }
+
+            /// Refracts (changes medium): eta tracking for Russian roulette.
+            pub fn transmission(self) -> bool {
+                match self {
+                    $( MaterialKind::$kind => <$bsdf as Bsdf>::TRANSMISSION, )*
+                }
+            }
+        }
+
+        /// Evaluates `$body` with the type `$B` bound to the BSDF type of material kind `$kind`.
+        macro_rules! with_bsdf {
+            ($d k:expr, $d B:ident => $d body:expr) => {
+                match $d k {
+                    $( $crate::materials::MaterialKind::$kind => {
+                        type $d B = $crate::materials::$bsdf;
+                        $d body
+                    } )*
+                }
+            };
+        }
+        pub(crate) use with_bsdf;
+    };
 }
 
-impl MaterialKind {
-    pub const COUNT: usize = 6;
-    pub const ALL: [MaterialKind; 6] = [
-        MaterialKind::Diffuse,
-        MaterialKind::MetallicRoughness,
-        MaterialKind::Mirror,
-        MaterialKind::Dielectric,
-        MaterialKind::ThinDielectric,
-        MaterialKind::RoughDielectric,
-    ];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            MaterialKind::Diffuse => "diffuse",
-            MaterialKind::MetallicRoughness => "metallic_roughness",
-            MaterialKind::Mirror => "mirror",
-            MaterialKind::Dielectric => "dielectric",
-            MaterialKind::ThinDielectric => "thin_dielectric",
-            MaterialKind::RoughDielectric => "rough_dielectric",
-        }
-    }
-
-    pub fn is_delta(self) -> bool {
-        matches!(
-            self,
-            MaterialKind::Mirror | MaterialKind::Dielectric | MaterialKind::ThinDielectric
-        )
-    }
+material_kinds! {$
+    Diffuse => DiffuseBsdf, "diffuse";
+    MetallicRoughness => MetallicRoughness, "metallic_roughness";
+    Mirror => MirrorBsdf, "mirror";
+    Dielectric => DielectricBsdf, "dielectric";
+    ThinDielectric => ThinDielectricBsdf, "thin_dielectric";
+    RoughDielectric => RoughDielectricBsdf, "rough_dielectric";
 }
 
 impl Material {
@@ -116,9 +143,12 @@ impl Material {
 /// A BSDF ready to shade one hit, in the local frame. Implemented once per material kind, so the
 /// shade stage can run one monomorphised, branch-free kernel per kind.
 pub trait Bsdf: Copy {
-    const KIND: MaterialKind;
     /// Every lobe is a delta lobe: no light sampling, and the next emitter hit has MIS weight 1.
     const DELTA: bool;
+    /// Has a microfacet lobe.
+    const GLOSSY: bool;
+    /// Refracts into another medium (eta tracking for Russian roulette).
+    const TRANSMISSION: bool;
     /// Delta-only BSDFs keep these defaults: no direction but the sampled one has a value.
     #[inline(always)]
     fn eval(&self, _wo: Vec3A, _wi: Vec3A) -> Vec3A {
@@ -137,8 +167,9 @@ pub struct DiffuseBsdf {
 }
 
 impl Bsdf for DiffuseBsdf {
-    const KIND: MaterialKind = MaterialKind::Diffuse;
     const DELTA: bool = false;
+    const GLOSSY: bool = false;
+    const TRANSMISSION: bool = false;
     #[inline(always)]
     fn eval(&self, wo: Vec3A, wi: Vec3A) -> Vec3A {
         diffuse::eval(self.albedo, wo, wi)
@@ -154,8 +185,9 @@ impl Bsdf for DiffuseBsdf {
 }
 
 impl Bsdf for MetallicRoughness {
-    const KIND: MaterialKind = MaterialKind::MetallicRoughness;
     const DELTA: bool = false;
+    const GLOSSY: bool = true;
+    const TRANSMISSION: bool = false;
     #[inline(always)]
     fn eval(&self, wo: Vec3A, wi: Vec3A) -> Vec3A {
         MetallicRoughness::eval(self, wo, wi)
@@ -176,8 +208,9 @@ pub struct MirrorBsdf {
 }
 
 impl Bsdf for MirrorBsdf {
-    const KIND: MaterialKind = MaterialKind::Mirror;
     const DELTA: bool = true;
+    const GLOSSY: bool = false;
+    const TRANSMISSION: bool = false;
     #[inline(always)]
     fn sample(&self, wo: Vec3A, _u_lobe: f32, _u: glam::Vec2) -> Option<BsdfSample> {
         specular::sample_mirror(self.tint, wo)
@@ -191,8 +224,9 @@ pub struct DielectricBsdf {
 }
 
 impl Bsdf for DielectricBsdf {
-    const KIND: MaterialKind = MaterialKind::Dielectric;
     const DELTA: bool = true;
+    const GLOSSY: bool = false;
+    const TRANSMISSION: bool = true;
     #[inline(always)]
     fn sample(&self, wo: Vec3A, u_lobe: f32, _u: glam::Vec2) -> Option<BsdfSample> {
         specular::sample_dielectric(self.eta, wo, u_lobe)
@@ -206,8 +240,9 @@ pub struct ThinDielectricBsdf {
 }
 
 impl Bsdf for ThinDielectricBsdf {
-    const KIND: MaterialKind = MaterialKind::ThinDielectric;
     const DELTA: bool = true;
+    const GLOSSY: bool = false;
+    const TRANSMISSION: bool = false;
     #[inline(always)]
     fn sample(&self, wo: Vec3A, u_lobe: f32, _u: glam::Vec2) -> Option<BsdfSample> {
         specular::sample_thin_dielectric(self.eta, wo, u_lobe)
@@ -215,8 +250,9 @@ impl Bsdf for ThinDielectricBsdf {
 }
 
 impl Bsdf for RoughDielectricBsdf {
-    const KIND: MaterialKind = MaterialKind::RoughDielectric;
     const DELTA: bool = false;
+    const GLOSSY: bool = true;
+    const TRANSMISSION: bool = true;
     #[inline(always)]
     fn eval(&self, wo: Vec3A, wi: Vec3A) -> Vec3A {
         RoughDielectricBsdf::eval(self, wo, wi)

@@ -149,8 +149,6 @@ pub struct Features {
     /// An environment (constant or map): escaped rays gather radiance, and it is a light for
     /// next-event estimation.
     pub environment: bool,
-    pub triangles: bool,
-    pub spheres: bool,
     /// Mirror or glass surfaces: delta bounces (MIS weight 1 on the next emitter hit).
     pub delta: bool,
     /// Microfacet lobes.
@@ -562,18 +560,17 @@ impl SceneBuilder {
             std::f64::consts::PI * bounding_radius * bounding_radius * e.luminance_integral()
         });
         let lights = LightSet::new(emitters, environment_power);
+        let used = |flag: fn(MaterialKind) -> bool| {
+            MaterialKind::ALL
+                .iter()
+                .any(|&k| kinds_used[k as usize] && flag(k))
+        };
         let features = Features {
             emitters: !lights.emitters.is_empty(),
             environment: self.environment.is_some(),
-            triangles: !tri_verts.is_empty(),
-            spheres: !spheres.is_empty(),
-            delta: kinds_used[MaterialKind::Mirror as usize]
-                || kinds_used[MaterialKind::Dielectric as usize]
-                || kinds_used[MaterialKind::ThinDielectric as usize],
-            glossy: kinds_used[MaterialKind::MetallicRoughness as usize]
-                || kinds_used[MaterialKind::RoughDielectric as usize],
-            transmission: kinds_used[MaterialKind::Dielectric as usize]
-                || kinds_used[MaterialKind::RoughDielectric as usize],
+            delta: used(MaterialKind::delta),
+            glossy: used(MaterialKind::glossy),
+            transmission: used(MaterialKind::transmission),
             textures: textured,
         };
         if prims.is_empty() {
@@ -955,7 +952,8 @@ impl Scene {
             used[k as usize] = true;
         }
         MaterialKind::ALL
-            .into_iter()
+            .iter()
+            .copied()
             .filter(|k| used[*k as usize])
             .collect()
     }

@@ -2,31 +2,9 @@
 //! Reads the camera, the wave's pixel range and sample index; writes a fresh `PathQueue`.
 
 use super::queues::PathQueue;
-use crate::sampling::{path_key_for, samples, Dim, SamplerKind};
+use crate::sampling::SamplerKind;
 use crate::scene::Camera;
-use glam::{Vec2, Vec3A};
-
-/// The primary ray of (pixel, sample): its random-number key, origin and unit direction.
-#[inline(always)]
-pub fn camera_ray(
-    camera: &Camera,
-    seed: u64,
-    sampler: SamplerKind,
-    sample: u32,
-    pixel: u32,
-) -> (u64, Vec3A, Vec3A) {
-    let key = path_key_for(sampler, seed, pixel, sample);
-    let (x, y) = (pixel % camera.width, pixel / camera.width);
-    if camera.is_pinhole() {
-        let [fx, fy] = samples::<2>(key, 0, Dim::FILM_X);
-        let film = Vec2::new(x as f32 + fx, y as f32 + fy);
-        return (key, camera.origin, camera.direction(film));
-    }
-    let [fx, fy, lu, lv] = samples::<4>(key, 0, Dim::FILM_X);
-    let film = Vec2::new(x as f32 + fx, y as f32 + fy);
-    let (o, d) = camera.ray(film, Vec2::new(lu, lv));
-    (key, o, d)
-}
+use crate::transport::camera_ray;
 
 #[inline(never)]
 pub fn generate_camera_rays(

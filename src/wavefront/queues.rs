@@ -238,7 +238,7 @@ impl HitQueue {
     }
 }
 
-/// A shadow ray: origin + t dir for t in (0, SHADOW_TMAX) must be free for `contribution` to reach
+/// A shadow ray: origin + t dir for t in (0, tmax) must be free for `contribution` to reach
 /// the wave-local pixel `slot`.
 #[derive(Clone, Copy, Debug)]
 pub struct ShadowItem {
@@ -268,9 +268,6 @@ pub struct ShadowQueue {
     pub slot: Vec<u32>,
     len: usize,
 }
-
-/// Shadow rays stop this far short of the (offset) light point, as a fraction of their length.
-pub const SHADOW_TMAX: f32 = 1.0 - 1e-4;
 
 impl ShadowQueue {
     pub fn with_capacity(n: usize) -> Self {
@@ -386,6 +383,7 @@ impl Drop for ShadowWriter<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::transport::SHADOW_TMAX;
 
     /// `n` fresh paths with slot i, key 7 i, origin (i, 0, 0), direction +z.
     fn fill(q: &mut PathQueue, n: u32) {

@@ -3,7 +3,8 @@
 //! (`Accel::occluded_stream`: each node decoded once per stream, not once per ray), with answers
 //! identical to per-ray `Accel::occluded`. Reads `ShadowQueue`; writes the wave radiance buffer.
 
-use super::queues::{ShadowQueue, SHADOW_TMAX};
+use super::queues::ShadowQueue;
+use crate::transport::SHADOW_TMAX;
 use crate::bvh::{build_rays, Accel};
 use bumpalo::Bump;
 

@@ -1,0 +1,253 @@
+//! The per-vertex light transport both integrators share: what a path's hit (or miss) adds to its
+//! pixel and where the path goes next. Misses gather the background; hits on emitters add emission
+//! weighted by MIS against light sampling; non-final hits on non-delta materials sample one light,
+//! and every non-final hit samples its BSDF for the next ray. Reads the scene and one `PathState`;
+//! writes that path state, the pixel's radiance and at most one light sample (a shadow ray).
+
+use super::bsdf_at_hit::FromHit;
+use super::RenderPlan;
+use crate::bvh::Hit;
+use crate::materials::with_bsdf;
+use crate::math::{offset_ray_origin, power_heuristic, Frame};
+use crate::sampling::{rng::bounce_stream, samples, Dim};
+use crate::scene::{LightStrategy, Scene, NO_EMITTER};
+use glam::{Vec2, Vec3A};
+
+/// Shadow rays stop this far short of the (offset) light point, as a fraction of their length.
+pub const SHADOW_TMAX: f32 = 1.0 - 1e-4;
+
+/// The state of one path between bounces.
+#[derive(Clone, Copy, Debug)]
+pub struct PathState {
+    pub key: u64,
+    pub origin: Vec3A,
+    pub dir: Vec3A,
+    pub beta: Vec3A,
+    /// Product of eta^2 over refractions: Russian roulette looks at beta x eta_scale.
+    pub eta_scale: f32,
+    /// Solid-angle pdf of the BSDF sample that produced `dir`; infinity for camera rays and delta
+    /// lobes (MIS weight 1 on the next emitter hit).
+    pub prev_pdf: f32,
+}
+
+/// A light sample that reaches the path if origin + t dir is free for t in (0, SHADOW_TMAX).
+#[derive(Clone, Copy, Debug)]
+pub struct LightSample {
+    pub origin: Vec3A,
+    pub dir: Vec3A,
+    /// `SHADOW_TMAX` toward a point on an emitter, infinity toward the environment.
+    pub tmax: f32,
+    pub contribution: Vec3A,
+}
+
+/// What the shading of one vertex decided.
+pub struct VertexResult {
+    pub alive: bool,
+    pub light: Option<LightSample>,
+    pub failed_sample: bool,
+}
+
+const DEAD: VertexResult = VertexResult {
+    alive: false,
+    light: None,
+    failed_sample: false,
+};
+
+/// A ray that left the scene: environment radiance, MIS-weighted against having sampled this
+/// direction as a light.
+#[inline(always)]
+pub fn shade_miss(
+    scene: &Scene,
+    plan: &RenderPlan,
+    path: &PathState,
+    radiance: &mut [f32; 3],
+) -> VertexResult {
+    if plan.escaped {
+        if let Some(env) = &scene.environment {
+            let (le, env_pdf) = env.radiance_pdf(path.dir, plan.env_sampling);
+            let weight = match (plan.light_strategy, scene.lights.environment_index()) {
+                _ if !plan.nee || path.prev_pdf == f32::INFINITY => 1.0,
+                (LightStrategy::BsdfOnly, _) | (_, None) => 1.0,
+                (LightStrategy::LightOnly, _) => 0.0,
+                (LightStrategy::Mis, Some(i)) => {
+                    power_heuristic(path.prev_pdf, scene.lights.pick_pmf(i) * env_pdf)
+                }
+            };
+            add(radiance, path.beta * le * weight);
+        }
+    }
+    DEAD
+}
+
+/// Shades one path at bounce `depth` on a hit whose material is of kind `B`.
+#[inline(always)]
+pub fn shade_surface<B: FromHit>(
+    scene: &Scene,
+    plan: &RenderPlan,
+    depth: u32,
+    path: &mut PathState,
+    hit: Hit,
+    radiance: &mut [f32; 3],
+) -> VertexResult {
+    let prim = hit.prim as usize;
+    let beta = path.beta;
+    let sp = scene.surface(&hit, path.origin, path.dir);
+    let wo = -path.dir;
+
+    // Emission seen by this ray, MIS-weighted against having sampled this point as a light.
+    let emitter = scene.prim_emitter[prim];
+    if emitter != NO_EMITTER {
+        let e = &scene.lights.emitters[emitter as usize];
+        let le = e.radiance_towards(sp.n_geom, wo);
+        if le != Vec3A::ZERO {
+            let weight = match plan.light_strategy {
+                _ if !plan.nee || path.prev_pdf == f32::INFINITY => 1.0,
+                LightStrategy::BsdfOnly => 1.0,
+                LightStrategy::LightOnly => 0.0,
+                LightStrategy::Mis => {
+                    let cos_light = sp.n_geom.dot(wo).abs();
+                    let pdf_light = scene.lights.pick_pmf(emitter as usize) * hit.t * hit.t
+                        / (cos_light * e.area);
+                    power_heuristic(path.prev_pdf, pdf_light)
+                }
+            };
+            add(radiance, beta * le * weight);
+        }
+    }
+    if depth >= plan.max_depth {
+        return DEAD;
+    }
+
+    // Two-sided shading: turn both normals to the side the ray came from.
+    let front = sp.n_geom.dot(wo) >= 0.0;
+    let flip = if front { 1.0 } else { -1.0 };
+    let n_geom = sp.n_geom * flip;
+    let frame = Frame::from_normal(sp.n_shading * flip);
+    let wo_local = frame.to_local(wo);
+    let bsdf = B::from_hit(
+        scene,
+        &scene.materials[scene.prim_material[prim] as usize],
+        &hit,
+        front,
+    );
+    let key = path.key;
+    let stream = bounce_stream(depth);
+
+    // Next-event estimation: one light by power (an emitter, or the environment), then one point
+    // on the emitter by area or one direction toward the environment.
+    let mut light = None;
+    if plan.nee && !B::DELTA && plan.light_strategy != LightStrategy::BsdfOnly {
+        let [u_pick, u_keep, lu, lv] = samples::<4>(key, stream, Dim::LIGHT_PICK);
+        let u = Vec2::new(lu, lv);
+        // (direction, radiance, solid-angle pdf including the pick, shadow-ray direction and tmax)
+        let sampled = match scene.lights.pick(u_pick, u_keep) {
+            Some((li, pick_pmf)) if Some(li) == scene.lights.environment_index() => {
+                let env = scene
+                    .environment
+                    .as_ref()
+                    .expect("environment light without an environment");
+                let [u_bin, u_keep] = samples::<2>(key, stream, Dim::ENV_BIN);
+                env.sample(u_bin, u_keep, u, plan.env_sampling)
+                    .and_then(|(wi, le, pdf)| {
+                        let origin = offset_ray_origin(sp.p, sp.p_error, n_geom, wi);
+                        (pdf > 0.0).then_some((wi, le, pick_pmf * pdf, origin, wi, f32::INFINITY))
+                    })
+            }
+            Some((li, pick_pmf)) => {
+                let e = &scene.lights.emitters[li];
+                let lp = e.sample_point(u);
+                let to_light = lp.p - sp.p;
+                let dist2 = to_light.length_squared();
+                let wi = to_light / dist2.sqrt();
+                let cos_light = lp.n_geom.dot(wi).abs();
+                let pdf = pick_pmf * dist2 / (cos_light * e.area);
+                (cos_light > 0.0 && dist2 > 0.0 && pdf.is_finite()).then(|| {
+                    let origin = offset_ray_origin(sp.p, sp.p_error, n_geom, wi);
+                    let target = offset_ray_origin(lp.p, lp.p_error, lp.n_geom, origin - lp.p);
+                    (
+                        wi,
+                        e.radiance_towards(lp.n_geom, -wi),
+                        pdf,
+                        origin,
+                        target - origin,
+                        SHADOW_TMAX,
+                    )
+                })
+            }
+            None => None,
+        };
+        if let Some((wi, le, pdf_light, origin, dir, tmax)) = sampled {
+            let wi_local = frame.to_local(wi);
+            if le != Vec3A::ZERO && wi.dot(n_geom) > 0.0 && pdf_light > 0.0 {
+                let f = bsdf.eval(wo_local, wi_local) * wi_local.z.abs();
+                if f != Vec3A::ZERO {
+                    let weight = match plan.light_strategy {
+                        LightStrategy::Mis => {
+                            power_heuristic(pdf_light, bsdf.pdf(wo_local, wi_local))
+                        }
+                        _ => 1.0,
+                    };
+                    light = Some(LightSample {
+                        origin,
+                        dir,
+                        tmax,
+                        contribution: beta * f * le * (weight / pdf_light),
+                    });
+                }
+            }
+        }
+    }
+
+    // BSDF sampling for the next ray; a direction on the wrong side of the geometric surface
+    // (possible with shading normals) ends the path instead of leaking light.
+    let [u_lobe, bu, bv] = samples::<3>(key, stream, Dim::BSDF_LOBE);
+    let u = Vec2::new(bu, bv);
+    let next = bsdf.sample(wo_local, u_lobe, u).and_then(|s| {
+        let wi = frame.to_world(s.wi);
+        let same_side = (wi.dot(n_geom) > 0.0) == (s.wi.z > 0.0);
+        (same_side && s.wi.z != 0.0 && s.weight.is_finite() && s.pdf > 0.0 && wi.is_finite())
+            .then_some((wi, s))
+    });
+    match next {
+        Some((wi, s)) => {
+            path.beta = beta * s.weight;
+            path.eta_scale *= s.eta * s.eta;
+            path.origin = offset_ray_origin(sp.p, sp.p_error, n_geom, wi);
+            path.dir = wi;
+            path.prev_pdf = if s.delta { f32::INFINITY } else { s.pdf };
+            VertexResult {
+                alive: path.beta.max_element() > 0.0,
+                light,
+                failed_sample: false,
+            }
+        }
+        None => VertexResult {
+            alive: false,
+            light,
+            failed_sample: true,
+        },
+    }
+}
+
+/// The shading of one vertex, dispatching on the hit's material kind (the megakernel's entry).
+#[inline(always)]
+pub fn shade_vertex(
+    scene: &Scene,
+    plan: &RenderPlan,
+    depth: u32,
+    path: &mut PathState,
+    hit: Option<Hit>,
+    radiance: &mut [f32; 3],
+) -> VertexResult {
+    let Some(hit) = hit else {
+        return shade_miss(scene, plan, path, radiance);
+    };
+    with_bsdf!(scene.prim_kind(hit.prim), B => shade_surface::<B>(scene, plan, depth, path, hit, radiance))
+}
+
+#[inline(always)]
+pub fn add(l: &mut [f32; 3], c: Vec3A) {
+    l[0] += c.x;
+    l[1] += c.y;
+    l[2] += c.z;
+}
