@@ -10,6 +10,7 @@ pub mod charts;
 pub mod converge;
 pub mod film;
 pub mod geometry;
+pub mod lights;
 pub mod materials;
 pub mod math;
 pub mod megakernel;

@@ -871,10 +871,14 @@ fn run_render(a: RenderArgs, trace: Option<Trace>) -> ExitCode {
     }
     let s = &scene.settings;
     tell!(
-        "{}: {} primitives, {} emitters, BVH {:.1} ms, loaded in {:.1} ms; {}x{} at {} spp, max_depth {}, wave {}, {threads} threads",
+        "{}: {} primitives, {} emitters{}, BVH {:.1} ms, loaded in {:.1} ms; {}x{} at {} spp, max_depth {}, wave {}, {threads} threads",
         a.scene.display(),
         scene.primitive_count(),
         scene.lights.emitters.len(),
+        match scene.lights.delta.len() {
+            0 => String::new(),
+            n => format!(", {n} point/spot/directional light(s)"),
+        },
         scene.accel.build_time.as_secs_f64() * 1e3,
         load_start.elapsed().as_secs_f64() * 1e3,
         s.width,

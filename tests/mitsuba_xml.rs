@@ -271,9 +271,9 @@ fn malformed_files_and_unsupported_elements_are_errors_with_file_and_line() {
             "BSDF type 'blendbsdf' is not supported",
         ),
         (
-            "point.xml",
-            r#"<emitter type="point"/>"#,
-            "emitter type 'point' is not supported",
+            "projector.xml",
+            r#"<emitter type="projector"/>"#,
+            "emitter type 'projector' is not supported",
         ),
         (
             "medium.xml",

@@ -5,6 +5,7 @@
 use super::environment::{EnvFilter, EnvMap, Environment, RowLayout, SkyParams};
 use super::mesh::{load_obj, load_placed_ply, ObjOptions, Placement};
 use super::{CameraDesc, Emission, LineIndex, RenderSettings, Scene, SceneBuilder, SceneError};
+use crate::lights::DeltaLightDesc;
 use crate::materials::{texture::Texture, Material, MetallicRoughness};
 use glam::{DMat4, DQuat, DVec3, Vec3A};
 use serde::Deserialize;
@@ -26,6 +27,8 @@ struct SceneFile {
     materials: BTreeMap<String, Spanned<MaterialSection>>,
     #[serde(default)]
     shapes: Vec<Spanned<ShapeSection>>,
+    #[serde(default)]
+    lights: Vec<Spanned<LightSection>>,
 }
 
 #[derive(Deserialize)]
@@ -211,6 +214,37 @@ enum ShapeSection {
         #[serde(default)]
         two_sided: bool,
     },
+}
+
+/// A point, spot or directional light (`[[lights]]`).
+#[derive(Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+enum LightSection {
+    Point {
+        position: [f64; 3],
+        /// Radiant intensity, W/sr.
+        intensity: [f64; 3],
+    },
+    Spot {
+        position: [f64; 3],
+        /// The point the spot aims at.
+        look_at: [f64; 3],
+        intensity: [f64; 3],
+        #[serde(default = "spot_cutoff_default")]
+        cutoff_angle: f64,
+        /// Default: three quarters of `cutoff_angle`.
+        beam_width: Option<f64>,
+    },
+    Directional {
+        /// The direction the light travels.
+        direction: [f64; 3],
+        /// W/m^2 on a surface facing the light.
+        irradiance: [f64; 3],
+    },
+}
+
+fn spot_cutoff_default() -> f64 {
+    20.0
 }
 
 #[derive(Deserialize)]
@@ -817,6 +851,50 @@ pub fn parse_scene(
                 b.add_sphere(&ctx, finite3(*center, &ctx)?, *radius, material, emission)?;
             }
         }
+    }
+    for (i, light) in file.lights.iter().enumerate() {
+        let line = at(light.span());
+        let (kind, desc) = match light.get_ref() {
+            LightSection::Point {
+                position,
+                intensity,
+            } => ("point", {
+                let ctx = format!("{name}: lights[{i}] (point, {line})");
+                DeltaLightDesc::Point {
+                    position: finite3(*position, &ctx)?,
+                    intensity: radiance(*intensity, &format!("{ctx}: intensity"))?,
+                }
+            }),
+            LightSection::Spot {
+                position,
+                look_at,
+                intensity,
+                cutoff_angle,
+                beam_width,
+            } => ("spot", {
+                let ctx = format!("{name}: lights[{i}] (spot, {line})");
+                let position = finite3(*position, &ctx)?;
+                DeltaLightDesc::Spot {
+                    position,
+                    axis: finite3(*look_at, &ctx)? - position,
+                    intensity: radiance(*intensity, &format!("{ctx}: intensity"))?,
+                    cutoff_degrees: *cutoff_angle,
+                    beam_width_degrees: beam_width.unwrap_or(cutoff_angle * 0.75),
+                }
+            }),
+            LightSection::Directional {
+                direction,
+                irradiance,
+            } => ("directional", {
+                let ctx = format!("{name}: lights[{i}] (directional, {line})");
+                DeltaLightDesc::Directional {
+                    direction: finite3(*direction, &ctx)?,
+                    irradiance: radiance(*irradiance, &format!("{ctx}: irradiance"))?,
+                }
+            }),
+        };
+        b.add_light(desc)
+            .map_err(|e| SceneError(format!("{name}: lights[{i}] ({kind}, {line}): {e}")))?;
     }
     b.build(camera, s)
         .map_err(|e| SceneError(format!("{name}: {}", e.0)))

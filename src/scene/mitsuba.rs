@@ -5,6 +5,7 @@
 //! Mitsuba would render it, and an error otherwise.
 
 use super::environment::{EnvFilter, EnvMap, RowLayout};
+use crate::lights::DeltaLightDesc;
 use super::file::{apply_overrides, depth_from, radiance, reflectance, Overrides};
 use super::mesh::{add_placed_mesh, load_obj, load_placed_ply, ObjOptions, ObjectMesh, Placement};
 use super::{
@@ -460,6 +461,14 @@ impl<'a> Params<'a> {
             None => Ok(DMat4::IDENTITY),
             Some((Value::Transform(m), _)) => Ok(m),
             Some((_, e)) => e.err(format!("{k} must be a <transform>")),
+        }
+    }
+
+    fn point(&mut self, k: &str) -> Result<Option<DVec3>> {
+        match self.take(k) {
+            None => Ok(None),
+            Some((Value::Point(v), _)) => Ok(Some(v)),
+            Some((_, e)) => e.err(format!("{k} must be a <point> or <vector>")),
         }
     }
 
@@ -1063,6 +1072,43 @@ impl Importer {
         Ok(())
     }
 
+    /// A point, spot or directional emitter. Mitsuba places them by `to_world` (origin and +z
+    /// axis) unless `position` (point) or `direction` (directional) is given.
+    fn delta_light(&mut self, e: &Elem, ty: &str, mut p: Params) -> Result<()> {
+        let m = p.transform("to_world")?;
+        let origin = m.transform_point3(DVec3::ZERO);
+        let axis = m.transform_vector3(DVec3::Z);
+        let colour = |me: &Self, p: &mut Params, k: &str| -> Result<Vec3A> {
+            match p.rgb(k)? {
+                Some((c, ce)) => me.colour(c, ce, k),
+                None => Ok(Vec3A::ONE),
+            }
+        };
+        let desc = match ty {
+            "point" => DeltaLightDesc::Point {
+                position: p.point("position")?.unwrap_or(origin),
+                intensity: colour(self, &mut p, "intensity")?,
+            },
+            "spot" => {
+                let cutoff = p.number("cutoff_angle", 20.0)?;
+                DeltaLightDesc::Spot {
+                    position: origin,
+                    axis,
+                    intensity: colour(self, &mut p, "intensity")?,
+                    cutoff_degrees: cutoff,
+                    beam_width_degrees: p.number("beam_width", cutoff * 0.75)?,
+                }
+            }
+            _ => DeltaLightDesc::Directional {
+                direction: p.point("direction")?.unwrap_or(axis),
+                irradiance: colour(self, &mut p, "irradiance")?,
+            },
+        };
+        self.builder.add_light(desc).or_else(|msg| e.err(msg))?;
+        p.finish(&mut self.builder.warnings);
+        Ok(())
+    }
+
     fn environment(&mut self, e: &Elem, have_env: &mut bool) -> Result<()> {
         let ty = e.required("type")?;
         let mut p = Params::new(e)?;
@@ -1074,6 +1120,9 @@ impl Importer {
                 ));
             }
             return Ok(());
+        }
+        if matches!(ty, "point" | "spot" | "directional") {
+            return self.delta_light(e, ty, p);
         }
         if *have_env {
             return e.err("a second environment emitter (wavepath has one environment)");
@@ -1131,7 +1180,7 @@ impl Importer {
             other => {
                 return e.err(format!(
                     "emitter type '{other}' is not supported (supported: area on \
-                        shapes, envmap, constant)"
+                        shapes, envmap, constant, point, spot, directional)"
                 ))
             }
         }

@@ -7,7 +7,6 @@
 pub mod camera;
 pub mod environment;
 pub mod file;
-pub mod lights;
 pub mod mesh;
 pub mod mitsuba;
 pub mod ply;
@@ -19,7 +18,8 @@ use crate::materials::{Material, MaterialKind};
 pub use camera::Camera;
 pub use environment::{EnvSampling, Environment};
 use glam::{DVec3, Vec2, Vec3A};
-pub use lights::{Emitter, EmitterShape, LightSet};
+pub use crate::lights::{Emitter, EmitterShape, LightSet};
+use crate::lights::{DeltaLightDesc, Light, LightRef};
 use std::fmt;
 
 /// Render settings, after the scene file and command-line overrides are merged.
@@ -146,6 +146,9 @@ impl RenderSettings {
 pub struct Features {
     /// Emissive primitives exist: next-event estimation, shadow rays and MIS on emitter hits.
     pub emitters: bool,
+    /// Point, spot or directional lights exist: next-event estimation and shadow rays (even with
+    /// `--light-strategy bsdf-only`, since BSDF sampling cannot find them).
+    pub delta_lights: bool,
     /// An environment (constant or map): escaped rays gather radiance, and it is a light for
     /// next-event estimation.
     pub environment: bool,
@@ -243,6 +246,7 @@ pub struct SceneBuilder {
     material_ids: std::collections::HashMap<String, u32>,
     textures: Vec<Texture>,
     environment: Option<Environment>,
+    delta_lights: Vec<DeltaLightDesc>,
     pub warnings: Vec<String>,
     /// Every file the scene was read from (scene file, includes, meshes, MTLs, textures, maps).
     pub inputs: Vec<std::path::PathBuf>,
@@ -278,6 +282,13 @@ impl SceneBuilder {
 
     pub fn set_environment(&mut self, env: Environment) {
         self.environment = Some(env);
+    }
+
+    /// Adds a point, spot or directional light; the error says what is wrong with it.
+    pub fn add_light(&mut self, light: DeltaLightDesc) -> Result<(), String> {
+        light.check()?;
+        self.delta_lights.push(light);
+        Ok(())
     }
 
     /// Adds an indexed triangle mesh. Triangles with non-finite or repeated vertices, or zero
@@ -556,10 +567,31 @@ impl SceneBuilder {
             );
         }
         let bounding_radius = (frame.radius * scale).max(1e-3);
-        let environment_power = self.environment.as_ref().map(|e| {
-            std::f64::consts::PI * bounding_radius * bounding_radius * e.luminance_integral()
-        });
-        let lights = LightSet::new(emitters, environment_power);
+        let mut delta_lights = Vec::with_capacity(self.delta_lights.len());
+        for (i, d) in self.delta_lights.iter().enumerate() {
+            let placed = d
+                .place(to_local, scale)
+                .filter(|l| l.power(bounding_radius).is_finite());
+            match placed {
+                Some(l) if l.power(bounding_radius) > 0.0 => delta_lights.push(l),
+                Some(_) => self.warnings.push(format!(
+                    "light {} ({d:?}) has zero power and is not a light",
+                    i + 1
+                )),
+                None => {
+                    return Err(SceneError(format!(
+                        "light {} ({d:?}) cannot be represented in f32 beside the rest of the \
+                         scene (too far away, or too intense)",
+                        i + 1
+                    )))
+                }
+            }
+        }
+        let environment_power = self
+            .environment
+            .as_ref()
+            .map(|e| e.power(bounding_radius));
+        let lights = LightSet::new(emitters, delta_lights, bounding_radius, environment_power);
         let used = |flag: fn(MaterialKind) -> bool| {
             MaterialKind::ALL
                 .iter()
@@ -567,6 +599,7 @@ impl SceneBuilder {
         };
         let features = Features {
             emitters: !lights.emitters.is_empty(),
+            delta_lights: !lights.delta.is_empty(),
             environment: self.environment.is_some(),
             delta: used(MaterialKind::delta),
             glossy: used(MaterialKind::glossy),
@@ -576,7 +609,7 @@ impl SceneBuilder {
         if prims.is_empty() {
             self.warnings.push("the scene has no geometry".into());
         }
-        if !features.emitters && !features.environment {
+        if !features.emitters && !features.environment && !features.delta_lights {
             self.warnings.push("the scene has no light (no emitter and a black background): the image will be black".into());
         }
         // obvhs indexes out of bounds on some extreme inputs; that is an error, not a crash.
@@ -830,7 +863,8 @@ fn push_emitter(
     match emission {
         Some(e) if e.radiance.max_element() > 0.0 => {
             let em = Emitter::new(shape, e.radiance, e.two_sided);
-            if !(em.power() > 0.0 && em.power().is_finite()) {
+            let power = em.power(0.0);
+            if !(power > 0.0 && power.is_finite()) {
                 *zero_power += 1;
                 return NO_EMITTER;
             }
@@ -970,6 +1004,12 @@ impl Scene {
             Some(t) => t[0] * (1.0 - hit.b1 - hit.b2) + t[1] * hit.b1 + t[2] * hit.b2,
             None => Vec2::ZERO,
         }
+    }
+
+    /// The light of pick index `i` (see `LightSet`).
+    #[inline(always)]
+    pub fn light(&self, i: usize) -> LightRef<'_> {
+        self.lights.get(i, self.environment.as_ref())
     }
 
     pub fn primitive_count(&self) -> usize {

@@ -9,6 +9,8 @@ pub struct RenderPlan {
     /// Next-event estimation, shadow rays and MIS on emitter hits (the scene has a light:
     /// emitters or an environment).
     pub nee: bool,
+    /// The scene has delta lights (sampled even when the strategy is `BsdfOnly`).
+    pub delta_lights: bool,
     /// Escaped rays gather the environment (there is one).
     pub escaped: bool,
     pub env_sampling: crate::scene::EnvSampling,
@@ -30,6 +32,7 @@ impl RenderPlan {
     pub fn new(scene: &Scene) -> RenderPlan {
         RenderPlan {
             nee: !scene.lights.is_empty(),
+            delta_lights: scene.features.delta_lights,
             escaped: scene.features.environment,
             env_sampling: scene.settings.env_sampling,
             max_depth: scene.settings.depth_limit(),

@@ -7,6 +7,7 @@
 use super::bsdf_at_hit::FromHit;
 use super::RenderPlan;
 use crate::bvh::Hit;
+use crate::lights::{Arrival, Light, Receiver};
 use crate::materials::with_bsdf;
 use crate::math::{offset_ray_origin, power_heuristic, Frame};
 use crate::sampling::{rng::bounce_stream, samples, Dim};
@@ -30,12 +31,13 @@ pub struct PathState {
     pub prev_pdf: f32,
 }
 
-/// A light sample that reaches the path if origin + t dir is free for t in (0, SHADOW_TMAX).
+/// A light sample that reaches the path if origin + t dir is free for t in (0, tmax).
 #[derive(Clone, Copy, Debug)]
 pub struct LightSample {
     pub origin: Vec3A,
     pub dir: Vec3A,
-    /// `SHADOW_TMAX` toward a point on an emitter, infinity toward the environment.
+    /// `SHADOW_TMAX` toward a point (on an emitter, or a point or spot light), infinity toward the
+    /// environment or a directional light.
     pub tmax: f32,
     pub contribution: Vec3A,
 }
@@ -64,14 +66,19 @@ pub fn shade_miss(
 ) -> VertexResult {
     if plan.escaped {
         if let Some(env) = &scene.environment {
-            let (le, env_pdf) = env.radiance_pdf(path.dir, plan.env_sampling);
-            let weight = match (plan.light_strategy, scene.lights.environment_index()) {
+            let arrival = Arrival {
+                dir: path.dir,
+                t: f32::INFINITY,
+                n_geom: Vec3A::ZERO,
+            };
+            let env_index = scene.lights.environment_index();
+            let pick_pmf = env_index.map_or(0.0, |i| scene.lights.pick_pmf(i));
+            let (le, pdf_light) = env.eval_and_pdf(&arrival, pick_pmf, plan.env_sampling);
+            let weight = match (plan.light_strategy, env_index) {
                 _ if !plan.nee || path.prev_pdf == f32::INFINITY => 1.0,
                 (LightStrategy::BsdfOnly, _) | (_, None) => 1.0,
                 (LightStrategy::LightOnly, _) => 0.0,
-                (LightStrategy::Mis, Some(i)) => {
-                    power_heuristic(path.prev_pdf, scene.lights.pick_pmf(i) * env_pdf)
-                }
+                (LightStrategy::Mis, Some(_)) => power_heuristic(path.prev_pdf, pdf_light),
             };
             add(radiance, path.beta * le * weight);
         }
@@ -98,17 +105,20 @@ pub fn shade_surface<B: FromHit>(
     let emitter = scene.prim_emitter[prim];
     if emitter != NO_EMITTER {
         let e = &scene.lights.emitters[emitter as usize];
-        let le = e.radiance_towards(sp.n_geom, wo);
+        let arrival = Arrival {
+            dir: path.dir,
+            t: hit.t,
+            n_geom: sp.n_geom,
+        };
+        let le = e.eval(&arrival);
         if le != Vec3A::ZERO {
             let weight = match plan.light_strategy {
                 _ if !plan.nee || path.prev_pdf == f32::INFINITY => 1.0,
                 LightStrategy::BsdfOnly => 1.0,
                 LightStrategy::LightOnly => 0.0,
                 LightStrategy::Mis => {
-                    let cos_light = sp.n_geom.dot(wo).abs();
-                    let pdf_light = scene.lights.pick_pmf(emitter as usize) * hit.t * hit.t
-                        / (cos_light * e.area);
-                    power_heuristic(path.prev_pdf, pdf_light)
+                    let pick_pmf = scene.lights.pick_pmf(emitter as usize);
+                    power_heuristic(path.prev_pdf, e.pdf_li(&arrival, pick_pmf, plan.env_sampling))
                 }
             };
             add(radiance, beta * le * weight);
@@ -133,65 +143,41 @@ pub fn shade_surface<B: FromHit>(
     let key = path.key;
     let stream = bounce_stream(depth);
 
-    // Next-event estimation: one light by power (an emitter, or the environment), then one point
-    // on the emitter by area or one direction toward the environment.
+    // Next-event estimation: one light by power, then one direction toward it. With
+    // `BsdfOnly`, only delta lights (which BSDF sampling cannot find) are sampled.
     let mut light = None;
-    if plan.nee && !B::DELTA && plan.light_strategy != LightStrategy::BsdfOnly {
+    let sample_lights = plan.light_strategy != LightStrategy::BsdfOnly || plan.delta_lights;
+    if plan.nee && !B::DELTA && sample_lights {
         let [u_pick, u_keep, lu, lv] = samples::<4>(key, stream, Dim::LIGHT_PICK);
-        let u = Vec2::new(lu, lv);
-        // (direction, radiance, solid-angle pdf including the pick, shadow-ray direction and tmax)
-        let sampled = match scene.lights.pick(u_pick, u_keep) {
-            Some((li, pick_pmf)) if Some(li) == scene.lights.environment_index() => {
-                let env = scene
-                    .environment
-                    .as_ref()
-                    .expect("environment light without an environment");
-                let [u_bin, u_keep] = samples::<2>(key, stream, Dim::ENV_BIN);
-                env.sample(u_bin, u_keep, u, plan.env_sampling)
-                    .and_then(|(wi, le, pdf)| {
-                        let origin = offset_ray_origin(sp.p, sp.p_error, n_geom, wi);
-                        (pdf > 0.0).then_some((wi, le, pick_pmf * pdf, origin, wi, f32::INFINITY))
-                    })
-            }
-            Some((li, pick_pmf)) => {
-                let e = &scene.lights.emitters[li];
-                let lp = e.sample_point(u);
-                let to_light = lp.p - sp.p;
-                let dist2 = to_light.length_squared();
-                let wi = to_light / dist2.sqrt();
-                let cos_light = lp.n_geom.dot(wi).abs();
-                let pdf = pick_pmf * dist2 / (cos_light * e.area);
-                (cos_light > 0.0 && dist2 > 0.0 && pdf.is_finite()).then(|| {
-                    let origin = offset_ray_origin(sp.p, sp.p_error, n_geom, wi);
-                    let target = offset_ray_origin(lp.p, lp.p_error, lp.n_geom, origin - lp.p);
-                    (
-                        wi,
-                        e.radiance_towards(lp.n_geom, -wi),
-                        pdf,
-                        origin,
-                        target - origin,
-                        SHADOW_TMAX,
-                    )
-                })
-            }
-            None => None,
+        let at = Receiver {
+            p: sp.p,
+            p_error: sp.p_error,
+            n: n_geom,
         };
-        if let Some((wi, le, pdf_light, origin, dir, tmax)) = sampled {
-            let wi_local = frame.to_local(wi);
-            if le != Vec3A::ZERO && wi.dot(n_geom) > 0.0 && pdf_light > 0.0 {
+        let sampled = scene.lights.pick(u_pick, u_keep).and_then(|(li, pick_pmf)| {
+            let l = scene.light(li);
+            if plan.light_strategy == LightStrategy::BsdfOnly && !l.is_delta() {
+                return None;
+            }
+            let more = || samples::<2>(key, stream, Dim::ENV_BIN);
+            l.sample_li(&at, pick_pmf, Vec2::new(lu, lv), more, plan.env_sampling)
+        });
+        if let Some(ls) = sampled {
+            let wi_local = frame.to_local(ls.wi);
+            if ls.radiance != Vec3A::ZERO && ls.wi.dot(n_geom) > 0.0 && ls.pdf > 0.0 {
                 let f = bsdf.eval(wo_local, wi_local) * wi_local.z.abs();
                 if f != Vec3A::ZERO {
                     let weight = match plan.light_strategy {
-                        LightStrategy::Mis => {
-                            power_heuristic(pdf_light, bsdf.pdf(wo_local, wi_local))
+                        LightStrategy::Mis if !ls.delta => {
+                            power_heuristic(ls.pdf, bsdf.pdf(wo_local, wi_local))
                         }
                         _ => 1.0,
                     };
                     light = Some(LightSample {
-                        origin,
-                        dir,
-                        tmax,
-                        contribution: beta * f * le * (weight / pdf_light),
+                        origin: ls.origin,
+                        dir: ls.dir,
+                        tmax: ls.tmax,
+                        contribution: beta * f * ls.radiance * (weight / ls.pdf),
                     });
                 }
             }

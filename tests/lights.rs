@@ -1,0 +1,274 @@
+//! Lights through the `Light` interface: sample/pdf/eval consistency for area lights and the
+//! environment, the analytic irradiance of point, spot and directional lights, and an XML scene
+//! with all three rendered against Mitsuba 3's image of it.
+
+use glam::Vec3A;
+use std::path::Path;
+use wavepath::lights::{Arrival, Light, Receiver};
+use wavepath::metrics::{block_difference, errors};
+use wavepath::output::read_exr;
+use wavepath::scene::EnvSampling;
+use wavepath::{load_scene, parse_scene, render, Overrides, RenderOptions, Scene};
+
+fn scene(src: &str) -> Scene {
+    parse_scene(src, "lights.toml", Path::new("tests/xml"), &Overrides::default()).unwrap()
+}
+
+/// A grey (albedo 0.5) floor at y = 0 seen straight down from (0, 2, 0) through a 1 degree field
+/// of view, lit only by `light` (a `[[lights]]` table), direct light only.
+fn floor_under(light: &str) -> String {
+    format!(
+        r#"
+[camera]
+position = [0, 2, 0]
+look_at = [0, 0, 0]
+up = [0, 0, -1]
+fov = 1
+resolution = [8, 8]
+
+[render]
+spp = 4
+max_depth = 1
+
+[materials.grey]
+type = "diffuse"
+albedo = [0.5, 0.5, 0.5]
+
+[[shapes]]
+type = "quad"
+corner = [-50, 0, -50]
+edge1 = [0, 0, 100]
+edge2 = [100, 0, 0]
+material = "grey"
+
+[[lights]]
+{light}
+"#
+    )
+}
+
+fn mean_green(src: &str) -> f64 {
+    let out = render(&scene(src), &RenderOptions::default());
+    assert_eq!(out.film.nonfinite(), 0);
+    out.film.image_mean()[1]
+}
+
+#[test]
+fn delta_lights_give_the_analytic_irradiance() {
+    // Radiance of a Lambertian floor = albedo / pi x irradiance. Direct light from a delta light
+    // has no noise; within the 1 degree view, cos^3 varies by < 3e-4.
+    let lambert = 0.5 / std::f64::consts::PI;
+    let point = mean_green(&floor_under(
+        "type = \"point\"\nposition = [0, 2, 0]\nintensity = [3, 3, 3]",
+    ));
+    let expect = lambert * 3.0 / 4.0;
+    assert!((point / expect - 1.0).abs() < 1e-3, "point: {point} vs {expect}");
+
+    // A spot at the eye, its axis `alpha` degrees off the view direction: full intensity inside
+    // the 15 degree beam, half way (linear in angle) at 20 degrees, nothing past the 25 degree
+    // cutoff.
+    for (alpha, falloff) in [(10.0f64, 1.0), (20.0, 0.5), (22.5, 0.25), (30.0, 0.0)] {
+        let x = 2.0 * alpha.to_radians().tan();
+        let l = mean_green(&floor_under(&format!(
+            "type = \"spot\"\nposition = [0, 2, 0]\nlook_at = [{x}, 0, 0]\nintensity = [3, 3, 3]\n\
+             cutoff_angle = 25\nbeam_width = 15"
+        )));
+        let expect = lambert * 3.0 / 4.0 * falloff;
+        assert!(
+            (l - expect).abs() < 2e-3 * lambert * 3.0 / 4.0,
+            "spot at {alpha} degrees: {l} vs {expect}"
+        );
+    }
+
+    // A directional light 60 degrees from the normal delivers E cos 60.
+    let dir = mean_green(&floor_under(
+        "type = \"directional\"\ndirection = [0.8660254, -0.5, 0]\nirradiance = [2, 2, 2]",
+    ));
+    let expect = lambert * 2.0 * 0.5;
+    assert!((dir / expect - 1.0).abs() < 1e-3, "directional: {dir} vs {expect}");
+}
+
+#[test]
+fn the_irradiance_of_a_point_light_does_not_depend_on_the_scene_scale() {
+    // The loader normalises coordinates (and scales intensities by scale^2): the same floor and
+    // light in kilometres and in millimetres render the same.
+    let at = |s: f64| {
+        mean_green(&format!(
+            r#"
+[camera]
+position = [0, {h}, 0]
+look_at = [0, 0, 0]
+up = [0, 0, -1]
+fov = 1
+resolution = [4, 4]
+[render]
+spp = 2
+max_depth = 1
+[materials.grey]
+type = "diffuse"
+albedo = [0.5, 0.5, 0.5]
+[[shapes]]
+type = "quad"
+corner = [{m}, 0, {m}]
+edge1 = [0, 0, {e}]
+edge2 = [{e}, 0, 0]
+material = "grey"
+[[lights]]
+type = "point"
+position = [0, {h}, 0]
+intensity = [{i}, {i}, {i}]
+"#,
+            h = 2.0 * s,
+            m = -50.0 * s,
+            e = 100.0 * s,
+            i = 3.0 * s * s
+        ))
+    };
+    let (km, mm) = (at(1e3), at(1e-3));
+    assert!((km / mm - 1.0).abs() < 1e-4, "{km} vs {mm}");
+}
+
+#[test]
+fn sampled_densities_match_the_density_of_the_direction_found() {
+    // An emitting triangle and a sphere under an environment map: for receivers on the floor,
+    // every light's `sample_li` pdf equals `pdf_li` of the ray that direction finds, and its
+    // radiance equals `eval` there.
+    let s = scene(
+        r#"
+[camera]
+position = [0, 1, 4]
+look_at = [0, 0, 0]
+fov = 40
+resolution = [8, 8]
+[environment]
+type = "map"
+file = "sky.hdr"
+[materials.grey]
+type = "diffuse"
+albedo = [0.5, 0.5, 0.5]
+[[shapes]]
+type = "quad"
+corner = [-2, 0, -2]
+edge1 = [0, 0, 4]
+edge2 = [4, 0, 0]
+material = "grey"
+[[shapes]]
+type = "sphere"
+center = [1, 1.5, 0]
+radius = 0.3
+emission = [4, 4, 4]
+[[shapes]]
+type = "quad"
+corner = [-1, 1.2, -0.5]
+edge1 = [0.6, 0.3, 0]
+edge2 = [0, 0.1, 0.6]
+emission = [2, 3, 4]
+two_sided = true
+"#,
+    );
+    assert_eq!(s.lights.len(), 4, "a sphere, two triangles and the environment");
+    let mut checked = [0usize; 4];
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut rand = || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((state >> 40) as f32) / (1u64 << 24) as f32
+    };
+    for _ in 0..4000 {
+        let p = Vec3A::new(rand() * 3.0 - 1.5, 0.0, rand() * 3.0 - 1.5) * s.world_scale as f32
+            - (s.world_center.as_vec3a() * s.world_scale as f32);
+        let at = Receiver {
+            p,
+            p_error: Vec3A::splat(1e-6),
+            n: Vec3A::Y,
+        };
+        let i = ((rand() * 4.0) as usize).min(3);
+        let pick = s.lights.pick_pmf(i);
+        let light = s.light(i);
+        let (u, more) = (glam::Vec2::new(rand(), rand()), [rand(), rand()]);
+        let Some(ls) = light.sample_li(&at, pick, u, || more, EnvSampling::Alias) else {
+            continue;
+        };
+        assert!(!ls.delta && ls.pdf > 0.0);
+        // Points facing away contribute nothing (and may lie on a sphere's silhouette, where
+        // the ray toward them grazes past).
+        if ls.radiance == Vec3A::ZERO {
+            continue;
+        }
+        // What a ray from the receiver along wi finds: the light's surface, or nothing.
+        let hit = s.accel.closest(ls.origin, ls.wi, f32::INFINITY);
+        let arrival = match hit {
+            Some(h) => {
+                let sp = s.surface(&h, ls.origin, ls.wi);
+                // At grazing angles the density (1 / cos) is ill-conditioned in the point.
+                if sp.n_geom.dot(ls.wi).abs() < 0.2 {
+                    continue;
+                }
+                // The sampled point is hidden (behind another emitter, or on the far side of
+                // the sphere): its shadow ray is occluded, and the direction's density is that
+                // of the point the ray does find.
+                if s.prim_emitter[h.prim as usize] as usize != i
+                    || (h.t / ls.dir.length() - 1.0).abs() > 1e-3
+                {
+                    continue;
+                }
+                Arrival {
+                    dir: ls.wi,
+                    t: (sp.p - at.p).length(),
+                    n_geom: sp.n_geom,
+                }
+            }
+            None => Arrival {
+                dir: ls.wi,
+                t: f32::INFINITY,
+                n_geom: Vec3A::ZERO,
+            },
+        };
+        let pdf = light.pdf_li(&arrival, pick, EnvSampling::Alias);
+        assert!(
+            (pdf / ls.pdf - 1.0).abs() < 2e-3,
+            "light {i}: sampled pdf {} vs pdf_li {pdf} ({arrival:?}, {ls:?})",
+            ls.pdf
+        );
+        let (le, pdf2) = light.eval_and_pdf(&arrival, pick, EnvSampling::Alias);
+        assert_eq!(pdf2.to_bits(), pdf.to_bits());
+        assert!(
+            (le - ls.radiance).abs().max_element() <= 1e-4 * ls.radiance.max_element(),
+            "light {i}: {le:?} vs {:?}",
+            ls.radiance
+        );
+        checked[i] += 1;
+    }
+    assert!(checked.iter().all(|&n| n > 100), "{checked:?}");
+}
+
+#[test]
+fn point_spot_and_directional_lights_match_mitsuba() {
+    // tests/xml/delta-lights-mitsuba.exr: Mitsuba 3.9.1 (scalar_rgb), 65,536 spp, by
+    // `profiling/mitsuba_reference.py tests/xml/delta-lights.xml tests/xml/delta-lights-mitsuba.exr
+    // --spp 65536`. Against it, 1024 spp of wavepath (any seed) measure relMSE 6.5e-4..6.8e-4,
+    // whole-image mean ratios within 0.25% and 8x8-block means within 3%; a spot 10% too bright,
+    // or a beam 3 degrees too wide, fails. Fixed seed; for other seeds each bound holds with
+    // margins of more than 4 standard deviations (false-failure rate < 1e-4).
+    let s = load_scene(
+        Path::new("tests/xml/delta-lights.xml"),
+        &Overrides {
+            spp: Some(1024),
+            seed: Some(5),
+            ..Overrides::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(s.lights.delta.len(), 3);
+    let out = render(&s, &RenderOptions::default());
+    let image = out.film.to_rgb();
+    let (w, h, reference) = read_exr(Path::new("tests/xml/delta-lights-mitsuba.exr")).unwrap();
+    assert_eq!((w, h), (64, 48));
+    let e = errors(&image, &reference);
+    let b = block_difference(&image, &reference, 64, 48, 8);
+    println!("relMSE {:.3e}, blocks {b:?}", e.rel_mse);
+    assert!(e.rel_mse < 1.2e-3, "relMSE {}", e.rel_mse);
+    for r in b.mean_ratio {
+        assert!((r - 1.0).abs() < 0.01, "mean ratio {r}");
+    }
+    assert!(b.max_relative < 0.05, "block difference {}", b.max_relative);
+}
