@@ -10,8 +10,8 @@ use std::path::Path;
 use wavepath::bvh::{build_rays, Accel, BvhPrimitive, StreamRay};
 use wavepath::film::{accumulate_wave, FilmPixel};
 use wavepath::sampling::warps::sample_uniform_sphere;
-use wavepath::wavefront::queues::{HitQueue, PathQueue, ShadowQueue};
 use wavepath::transport::RenderPlan;
+use wavepath::wavefront::queues::{HitQueue, PathQueue, ShadowQueue};
 use wavepath::wavefront::{generate, intersect, roulette, shade, shadow};
 use wavepath::{load_scene, Overrides, Scene};
 

@@ -4,22 +4,20 @@
 //! the acceleration structure, `render` drives waves through the `wavefront` stages (generate,
 //! intersect, shade, shadow, roulette + compaction), `film` accumulates, `output` writes images.
 
-pub mod bench;
 pub mod bvh;
-pub mod charts;
-pub mod converge;
 pub mod film;
 pub mod geometry;
 pub mod lights;
 pub mod materials;
 pub mod math;
 pub mod megakernel;
-pub mod metrics;
 pub mod output;
 pub mod render;
 pub mod sampling;
 pub mod scene;
 pub mod stats;
+#[cfg(feature = "tools")]
+pub mod tools;
 pub mod transport;
 pub mod wavefront;
 

@@ -457,7 +457,7 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
         ..Default::default()
     };
     let settings = match &a.sweep {
-        Some(spec) => match wavepath::converge::sweep(
+        Some(spec) => match wavepath::tools::converge::sweep(
             spec,
             &Overrides {
                 sampler: a.sampler,
@@ -536,14 +536,14 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
     };
     let mut curves = Vec::new();
     for (label, o) in &settings {
-        match wavepath::converge::run(&a.scene, o, &reference, a.start_spp, a.max_spp, 1) {
+        match wavepath::tools::converge::run(&a.scene, o, &reference, a.start_spp, a.max_spp, 1) {
             Ok(steps) => curves.push((label.clone(), steps)),
             Err(e) => return fail(format!("{label}: {e}")),
         }
     }
     let mut table = String::from("setting,spp,seconds,mse,relmse,efficiency,flip\n");
     for (label, steps) in &curves {
-        for line in wavepath::converge::to_csv(steps).lines().skip(1) {
+        for line in wavepath::tools::converge::to_csv(steps).lines().skip(1) {
             table += &format!("{label},{line}\n");
         }
     }
@@ -551,7 +551,7 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
     if let Some(p) = &a.plot {
         let title = format!("{}: relMSE against time", a.scene.display());
         let written = wavepath::output::write_atomic(p, |tmp| {
-            wavepath::converge::plot_svg(&curves, &title, tmp)
+            wavepath::tools::converge::plot_svg(&curves, &title, tmp)
         });
         if let Err(e) = written {
             return fail(format!("--plot: {e}"));
@@ -564,7 +564,7 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
     if pts.len() > 1 {
         tell!(
             "slope of log MSE against log spp: {:.3} (independent samples: -1)",
-            wavepath::converge::log_log_slope(&pts)
+            wavepath::tools::converge::log_log_slope(&pts)
         );
     }
     if let Some(p) = &a.csv {
@@ -610,9 +610,9 @@ fn run_diff(image: &std::path::Path, reference: &std::path::Path, block: u32) ->
                     reference.display()
                 );
             }
-            let e = wavepath::metrics::errors(&a, &r);
-            let f = wavepath::metrics::flip(&a, &r, w as u32, h as u32);
-            let b = wavepath::metrics::block_difference(&a, &r, w as u32, h as u32, block);
+            let e = wavepath::tools::metrics::errors(&a, &r);
+            let f = wavepath::tools::metrics::flip(&a, &r, w as u32, h as u32);
+            let b = wavepath::tools::metrics::block_difference(&a, &r, w as u32, h as u32, block);
             say!(
                 "mse {:.6e} relmse {:.6e} flip {:.4} block{block} mean {:.4} max {:.4} mean-ratio r {:.4} g {:.4} b {:.4} ({}x{})",
                 e.mse,
@@ -676,14 +676,14 @@ fn run_bench(a: BenchArgs) -> ExitCode {
         }
     }
     let scenes = if a.scenes.is_empty() {
-        wavepath::bench::shipped_scenes(std::path::Path::new("scenes"))
+        wavepath::tools::bench::shipped_scenes(std::path::Path::new("scenes"))
     } else {
         a.scenes.clone()
     };
     if scenes.is_empty() {
         return fail("no scenes given and none found in scenes/");
     }
-    let cfg = wavepath::bench::BenchConfig {
+    let cfg = wavepath::tools::bench::BenchConfig {
         scenes,
         threads: a.threads.clone(),
         wave_sizes: a.wave_size.clone(),
@@ -717,7 +717,7 @@ fn run_bench(a: BenchArgs) -> ExitCode {
             Err(e) => return fail(e),
         }
     }
-    let report = match wavepath::bench::run_bench(&cfg, |r| {
+    let report = match wavepath::tools::bench::run_bench(&cfg, |r| {
         tell!(
             "  {} {:?} {} threads wave {}: {:.3} M samples/s",
             r.scene,
@@ -730,7 +730,7 @@ fn run_bench(a: BenchArgs) -> ExitCode {
         Ok(r) => r,
         Err(e) => return fail(e),
     };
-    say!("{}", wavepath::bench::to_table(&report).trim_end());
+    say!("{}", wavepath::tools::bench::to_table(&report).trim_end());
     let write = |path: &PathBuf, what: &str, text: String| -> bool {
         match wavepath::output::write_text(path, &text) {
             Ok(()) => {
@@ -752,16 +752,23 @@ fn run_bench(a: BenchArgs) -> ExitCode {
         );
     }
     if let Some(p) = &a.csv {
-        ok &= write(p, "--csv", wavepath::bench::to_csv(&report));
+        ok &= write(p, "--csv", wavepath::tools::bench::to_csv(&report));
     }
     if let Some(dir) = &a.charts {
         if let Err(e) = std::fs::create_dir_all(dir) {
             return fail(format!("--charts '{}': {e}", dir.display()));
         }
-        type Chart = fn(&wavepath::bench::BenchReport, &std::path::Path) -> Result<(), String>;
+        type Chart =
+            fn(&wavepath::tools::bench::BenchReport, &std::path::Path) -> Result<(), String>;
         let charts: [(&str, Chart); 2] = [
-            ("stage-breakdown.svg", wavepath::charts::stage_breakdown_svg),
-            ("thread-scaling.svg", wavepath::charts::thread_scaling_svg),
+            (
+                "stage-breakdown.svg",
+                wavepath::tools::charts::stage_breakdown_svg,
+            ),
+            (
+                "thread-scaling.svg",
+                wavepath::tools::charts::thread_scaling_svg,
+            ),
         ];
         for (name, draw) in charts {
             let path = dir.join(name);

@@ -163,7 +163,8 @@ pub fn write_text(path: &Path, text: &str) -> Result<(), String> {
     })
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "tools", derive(clap::ValueEnum))]
 pub enum ToneMap {
     /// Clamp to [0, 1].
     #[default]

@@ -4,7 +4,7 @@
 mod common;
 
 use std::path::Path;
-use wavepath::converge::{log_log_slope, render_image, run};
+use wavepath::tools::converge::{log_log_slope, render_image, run};
 use wavepath::{parse_scene, render, Overrides, RenderOptions};
 
 #[test]
@@ -96,7 +96,7 @@ fn sobol_has_lower_error_than_independent_numbers_at_equal_spp() {
                 3,
             )
             .unwrap();
-            wavepath::metrics::errors(&img, &reference)
+            wavepath::tools::metrics::errors(&img, &reference)
         };
         let (ind, sob) = (err(SamplerKind::Independent), err(SamplerKind::Sobol));
         println!(

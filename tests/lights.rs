@@ -5,13 +5,19 @@
 use glam::Vec3A;
 use std::path::Path;
 use wavepath::lights::{Arrival, Light, Receiver};
-use wavepath::metrics::{block_difference, errors};
 use wavepath::output::read_exr;
 use wavepath::scene::EnvSampling;
+use wavepath::tools::metrics::{block_difference, errors};
 use wavepath::{load_scene, parse_scene, render, Overrides, RenderOptions, Scene};
 
 fn scene(src: &str) -> Scene {
-    parse_scene(src, "lights.toml", Path::new("tests/xml"), &Overrides::default()).unwrap()
+    parse_scene(
+        src,
+        "lights.toml",
+        Path::new("tests/xml"),
+        &Overrides::default(),
+    )
+    .unwrap()
 }
 
 /// A grey (albedo 0.5) floor at y = 0 seen straight down from (0, 2, 0) through a 1 degree field
@@ -62,7 +68,10 @@ fn delta_lights_give_the_analytic_irradiance() {
         "type = \"point\"\nposition = [0, 2, 0]\nintensity = [3, 3, 3]",
     ));
     let expect = lambert * 3.0 / 4.0;
-    assert!((point / expect - 1.0).abs() < 1e-3, "point: {point} vs {expect}");
+    assert!(
+        (point / expect - 1.0).abs() < 1e-3,
+        "point: {point} vs {expect}"
+    );
 
     // A spot at the eye, its axis `alpha` degrees off the view direction: full intensity inside
     // the 15 degree beam, half way (linear in angle) at 20 degrees, nothing past the 25 degree
@@ -85,7 +94,10 @@ fn delta_lights_give_the_analytic_irradiance() {
         "type = \"directional\"\ndirection = [0.8660254, -0.5, 0]\nirradiance = [2, 2, 2]",
     ));
     let expect = lambert * 2.0 * 0.5;
-    assert!((dir / expect - 1.0).abs() < 1e-3, "directional: {dir} vs {expect}");
+    assert!(
+        (dir / expect - 1.0).abs() < 1e-3,
+        "directional: {dir} vs {expect}"
+    );
 }
 
 #[test]
@@ -166,11 +178,17 @@ emission = [2, 3, 4]
 two_sided = true
 "#,
     );
-    assert_eq!(s.lights.len(), 4, "a sphere, two triangles and the environment");
+    assert_eq!(
+        s.lights.len(),
+        4,
+        "a sphere, two triangles and the environment"
+    );
     let mut checked = [0usize; 4];
     let mut state = 0x9e37_79b9_7f4a_7c15u64;
     let mut rand = || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((state >> 40) as f32) / (1u64 << 24) as f32
     };
     for _ in 0..4000 {

@@ -30,7 +30,7 @@ fn film(scene_file: &str, integrator: Integrator, seed: u64, spp: u32) -> Film {
 const SEED_A: u64 = 1;
 const SEED_B: u64 = 2;
 fn scenes() -> Vec<std::path::PathBuf> {
-    let s = wavepath::bench::shipped_scenes(Path::new("scenes"));
+    let s = wavepath::tools::bench::shipped_scenes(Path::new("scenes"));
     assert!(s.len() >= 5, "shipped scenes missing: {s:?}");
     s
 }

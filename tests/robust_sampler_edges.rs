@@ -4,9 +4,9 @@
 
 use glam::{Vec2, Vec3A};
 use std::path::Path;
+use wavepath::lights::{Emitter, EmitterShape};
 use wavepath::materials::specular::{sample_dielectric, sample_mirror};
 use wavepath::materials::{Bsdf, DiffuseBsdf};
-use wavepath::lights::{Emitter, EmitterShape};
 use wavepath::scene::{EnvSampling, Environment};
 use wavepath::{load_scene, parse_scene, render, Overrides, RenderOptions};
 

@@ -5,7 +5,7 @@
 //! statistics.
 
 use std::path::Path;
-use wavepath::metrics::errors;
+use wavepath::tools::metrics::errors;
 use wavepath::{parse_scene, render, Overrides, RenderOptions};
 
 fn cornell(scale: f64, translate: [f64; 3]) -> String {

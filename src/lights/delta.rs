@@ -123,7 +123,13 @@ impl Light for DeltaLight {
                 if falloff == 0.0 {
                     return None;
                 }
-                (wi, l.intensity * (falloff / dist2), origin, dir, SHADOW_TMAX)
+                (
+                    wi,
+                    l.intensity * (falloff / dist2),
+                    origin,
+                    dir,
+                    SHADOW_TMAX,
+                )
             }
             DeltaLight::Directional(l) => {
                 let wi = -l.direction;
@@ -157,7 +163,9 @@ impl Light for DeltaLight {
     fn power(&self, scene_radius: f64) -> f64 {
         match self {
             DeltaLight::Point(l) => 4.0 * luminance(l.intensity) as f64,
-            DeltaLight::Spot(l) => 2.0 * luminance(l.intensity) as f64 * l.falloff_integral_over_2pi(),
+            DeltaLight::Spot(l) => {
+                2.0 * luminance(l.intensity) as f64 * l.falloff_integral_over_2pi()
+            }
             DeltaLight::Directional(l) => {
                 scene_radius * scene_radius * luminance(l.irradiance) as f64
             }
@@ -205,7 +213,9 @@ impl DeltaLightDesc {
             if d.is_finite() && d.length_squared() > 0.0 {
                 Ok(())
             } else {
-                Err(format!("{what} must be a finite, non-zero vector, got {d:?}"))
+                Err(format!(
+                    "{what} must be a finite, non-zero vector, got {d:?}"
+                ))
             }
         };
         let position = |p: DVec3| {
@@ -325,7 +335,10 @@ mod tests {
             })
             .sum();
         let closed = s.falloff_integral_over_2pi();
-        assert!((numeric / closed - 1.0).abs() < 1e-4, "{numeric} vs {closed}");
+        assert!(
+            (numeric / closed - 1.0).abs() < 1e-4,
+            "{numeric} vs {closed}"
+        );
         // A hard-edged spot (beam = cutoff) covers the cap 1 - cos(cutoff).
         let hard = SpotLight::new(Vec3A::ZERO, Vec3A::Z, Vec3A::ONE, 0.3, 0.3);
         assert!((hard.falloff_integral_over_2pi() - (1.0 - 0.3f64.cos())).abs() < 1e-7);

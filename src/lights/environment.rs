@@ -18,18 +18,19 @@ impl Light for Environment {
         mode: EnvSampling,
     ) -> Option<LightLi> {
         let [u_bin, u_keep] = more();
-        self.sample(u_bin, u_keep, u, mode).and_then(|(wi, radiance, pdf)| {
-            let origin = offset_ray_origin(at.p, at.p_error, at.n, wi);
-            (pdf > 0.0).then_some(LightLi {
-                wi,
-                radiance,
-                pdf: pick_pmf * pdf,
-                delta: false,
-                origin,
-                dir: wi,
-                tmax: f32::INFINITY,
+        self.sample(u_bin, u_keep, u, mode)
+            .and_then(|(wi, radiance, pdf)| {
+                let origin = offset_ray_origin(at.p, at.p_error, at.n, wi);
+                (pdf > 0.0).then_some(LightLi {
+                    wi,
+                    radiance,
+                    pdf: pick_pmf * pdf,
+                    delta: false,
+                    origin,
+                    dir: wi,
+                    tmax: f32::INFINITY,
+                })
             })
-        })
     }
 
     #[inline(always)]

@@ -72,7 +72,8 @@ pub enum Environment {
 }
 
 /// How directions toward the environment are sampled for next-event estimation.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[cfg_attr(feature = "tools", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum EnvSampling {
     /// Texels by luminance x sin(theta), through the alias table (the default).

@@ -13,13 +13,13 @@ pub mod ply;
 
 use crate::bvh::{Accel, BvhPrimitive, Hit};
 use crate::geometry::{sphere_surface, triangle_double_area, triangle_surface, SurfacePoint};
+use crate::lights::{DeltaLightDesc, Light, LightRef};
+pub use crate::lights::{Emitter, EmitterShape, LightSet};
 use crate::materials::texture::Texture;
 use crate::materials::{Material, MaterialKind};
 pub use camera::Camera;
 pub use environment::{EnvSampling, Environment};
 use glam::{DVec3, Vec2, Vec3A};
-pub use crate::lights::{Emitter, EmitterShape, LightSet};
-use crate::lights::{DeltaLightDesc, Light, LightRef};
 use std::fmt;
 
 /// Render settings, after the scene file and command-line overrides are merged.
@@ -50,7 +50,8 @@ pub struct RenderSettings {
 }
 
 /// How direct light is estimated.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[cfg_attr(feature = "tools", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum LightStrategy {
     /// Light sampling and BSDF sampling combined by the power heuristic.
@@ -587,10 +588,7 @@ impl SceneBuilder {
                 }
             }
         }
-        let environment_power = self
-            .environment
-            .as_ref()
-            .map(|e| e.power(bounding_radius));
+        let environment_power = self.environment.as_ref().map(|e| e.power(bounding_radius));
         let lights = LightSet::new(emitters, delta_lights, bounding_radius, environment_power);
         let used = |flag: fn(MaterialKind) -> bool| {
             MaterialKind::ALL

@@ -4,8 +4,8 @@
 
 use crate::bvh::Hit;
 use crate::materials::{
-    DielectricBsdf, DiffuseBsdf, Material, MetallicRoughness, MirrorBsdf, RoughDielectricBsdf,
-    ThinDielectricBsdf, Bsdf,
+    Bsdf, DielectricBsdf, DiffuseBsdf, Material, MetallicRoughness, MirrorBsdf,
+    RoughDielectricBsdf, ThinDielectricBsdf,
 };
 use crate::scene::Scene;
 
@@ -82,4 +82,3 @@ impl FromHit for ThinDielectricBsdf {
         }
     }
 }
-

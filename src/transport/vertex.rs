@@ -118,7 +118,10 @@ pub fn shade_surface<B: FromHit>(
                 LightStrategy::LightOnly => 0.0,
                 LightStrategy::Mis => {
                     let pick_pmf = scene.lights.pick_pmf(emitter as usize);
-                    power_heuristic(path.prev_pdf, e.pdf_li(&arrival, pick_pmf, plan.env_sampling))
+                    power_heuristic(
+                        path.prev_pdf,
+                        e.pdf_li(&arrival, pick_pmf, plan.env_sampling),
+                    )
                 }
             };
             add(radiance, beta * le * weight);
@@ -154,14 +157,17 @@ pub fn shade_surface<B: FromHit>(
             p_error: sp.p_error,
             n: n_geom,
         };
-        let sampled = scene.lights.pick(u_pick, u_keep).and_then(|(li, pick_pmf)| {
-            let l = scene.light(li);
-            if plan.light_strategy == LightStrategy::BsdfOnly && !l.is_delta() {
-                return None;
-            }
-            let more = || samples::<2>(key, stream, Dim::ENV_BIN);
-            l.sample_li(&at, pick_pmf, Vec2::new(lu, lv), more, plan.env_sampling)
-        });
+        let sampled = scene
+            .lights
+            .pick(u_pick, u_keep)
+            .and_then(|(li, pick_pmf)| {
+                let l = scene.light(li);
+                if plan.light_strategy == LightStrategy::BsdfOnly && !l.is_delta() {
+                    return None;
+                }
+                let more = || samples::<2>(key, stream, Dim::ENV_BIN);
+                l.sample_li(&at, pick_pmf, Vec2::new(lu, lv), more, plan.env_sampling)
+            });
         if let Some(ls) = sampled {
             let wi_local = frame.to_local(ls.wi);
             if ls.radiance != Vec3A::ZERO && ls.wi.dot(n_geom) > 0.0 && ls.pdf > 0.0 {

@@ -12,8 +12,8 @@ pub mod shadow;
 
 use crate::film::{accumulate_wave, FilmPixel};
 use crate::scene::Scene;
-use crate::transport::RenderPlan;
 use crate::stats::{RenderStats, Stage};
+use crate::transport::RenderPlan;
 use queues::{HitQueue, PathQueue, ShadowQueue};
 use std::time::Instant;
 
@@ -51,14 +51,94 @@ impl Workspace {
     }
 }
 
-macro_rules! timed {
-    ($stats:expr, $stage:expr, $body:expr) => {{
-        let _span = tracing::trace_span!("stage", name = $stage.name()).entered();
+impl Workspace {
+    /// Runs one stage: times it into `stats` and opens a trace span named after it, the one
+    /// place either happens.
+    #[inline(always)]
+    fn timed<R>(&mut self, stage: Stage, body: impl FnOnce(&mut Workspace) -> R) -> R {
+        let _span = tracing::trace_span!("stage", name = stage.name()).entered();
         let start = Instant::now();
-        let r = $body;
-        $stats.add_time($stage, start.elapsed());
+        let r = body(self);
+        self.stats.add_time(stage, start.elapsed());
         r
-    }};
+    }
+
+    fn generate(&mut self, scene: &Scene, plan: &RenderPlan, sample: u32, first: u32, n: usize) {
+        self.radiance.clear();
+        self.radiance.resize(n, [0.0; 3]);
+        self.timed(Stage::Generate, |w| {
+            let (seed, sampler) = (plan.seed, plan.sampler);
+            let count = n as u32;
+            generate::generate_camera_rays(
+                &scene.camera,
+                seed,
+                sampler,
+                sample,
+                first,
+                count,
+                &mut w.paths,
+            )
+        });
+        self.stats.camera_rays += n as u64;
+    }
+
+    fn intersect(&mut self, scene: &Scene, depth: u32) {
+        self.stats.note_bounce(depth, self.paths.len());
+        if depth > 0 {
+            self.stats.extension_rays += self.paths.len() as u64;
+        }
+        self.timed(Stage::Intersect, |w| {
+            intersect::intersect_closest(&scene.accel, &w.paths, &mut w.hits, &mut w.scratch)
+        });
+    }
+
+    fn shade(&mut self, scene: &Scene, plan: &RenderPlan, depth: u32) {
+        self.timed(Stage::Shade, |w| {
+            let failed = &mut w.stats.failed_samples;
+            let (paths, hits, radiance, shadows) =
+                (&mut w.paths, &w.hits, &mut w.radiance, &mut w.shadows);
+            shade::shade_hits(
+                scene,
+                plan,
+                depth,
+                paths,
+                hits,
+                radiance,
+                shadows,
+                failed,
+                &mut w.scratch,
+            )
+        });
+    }
+
+    fn trace_shadows(&mut self, scene: &Scene) {
+        self.stats.shadow_rays += self.shadows.len() as u64;
+        self.timed(Stage::Shadow, |w| {
+            shadow::trace_shadow_rays(&scene.accel, &w.shadows, &mut w.radiance, &mut w.scratch)
+        });
+    }
+
+    fn roulette(&mut self, plan: &RenderPlan, depth: u32) {
+        self.timed(Stage::Compact, |w| {
+            let (start, fixed) = (plan.rr_start_depth, plan.rr_survival);
+            roulette::roulette_and_compact(
+                &mut w.paths,
+                depth,
+                start,
+                fixed,
+                &mut w.stats.roulette_kills,
+            )
+        });
+    }
+
+    fn film(&mut self, plan: &RenderPlan, film: &mut [FilmPixel]) {
+        if let Some(c) = plan.clamp {
+            self.radiance
+                .iter_mut()
+                .for_each(|l| *l = crate::film::clamp_luminance(*l, c));
+        }
+        self.timed(Stage::Film, |w| accumulate_wave(film, &w.radiance));
+    }
 }
 
 /// Renders sample `sample` of pixels `first_pixel .. first_pixel + film.len()` into `film`.
@@ -70,82 +150,16 @@ pub fn render_wave(
     first_pixel: u32,
     film: &mut [FilmPixel],
 ) {
-    let count = film.len();
-    let Workspace {
-        scratch,
-        paths,
-        hits,
-        shadows,
-        radiance,
-        stats,
-    } = ws;
-    radiance.clear();
-    radiance.resize(count, [0.0; 3]);
-    timed!(
-        stats,
-        Stage::Generate,
-        generate::generate_camera_rays(
-            &scene.camera,
-            plan.seed,
-            plan.sampler,
-            sample,
-            first_pixel,
-            count as u32,
-            paths
-        )
-    );
-    stats.camera_rays += count as u64;
-    let mut depth = 0u32;
-    while !paths.is_empty() {
-        stats.note_bounce(depth, paths.len());
-        if depth > 0 {
-            stats.extension_rays += paths.len() as u64;
-        }
-        timed!(
-            stats,
-            Stage::Intersect,
-            intersect::intersect_closest(&scene.accel, paths, hits, scratch)
-        );
-        timed!(
-            stats,
-            Stage::Shade,
-            shade::shade_hits(
-                scene,
-                plan,
-                depth,
-                paths,
-                hits,
-                radiance,
-                shadows,
-                &mut stats.failed_samples,
-                scratch
-            )
-        );
+    ws.generate(scene, plan, sample, first_pixel, film.len());
+    let mut depth = 0;
+    while !ws.paths.is_empty() {
+        ws.intersect(scene, depth);
+        ws.shade(scene, plan, depth);
         if plan.nee {
-            stats.shadow_rays += shadows.len() as u64;
-            timed!(
-                stats,
-                Stage::Shadow,
-                shadow::trace_shadow_rays(&scene.accel, shadows, radiance, scratch)
-            );
+            ws.trace_shadows(scene);
         }
-        timed!(
-            stats,
-            Stage::Compact,
-            roulette::roulette_and_compact(
-                paths,
-                depth,
-                plan.rr_start_depth,
-                plan.rr_survival,
-                &mut stats.roulette_kills
-            )
-        );
+        ws.roulette(plan, depth);
         depth += 1;
     }
-    if let Some(c) = plan.clamp {
-        radiance
-            .iter_mut()
-            .for_each(|l| *l = crate::film::clamp_luminance(*l, c));
-    }
-    timed!(stats, Stage::Film, accumulate_wave(film, radiance));
+    ws.film(plan, film);
 }

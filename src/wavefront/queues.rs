@@ -1,56 +1,112 @@
 //! Structure-of-arrays queues: one column per field, allocated once per worker and reused for every
 //! wave. `PathQueue` holds live paths (their next ray and throughput), `HitQueue` the closest hits
-//! index-aligned with it, `ShadowQueue` the light samples awaiting a visibility test.
+//! index-aligned with it, `ShadowQueue` the light samples awaiting a visibility test. Each queue's
+//! columns are declared once (`soa_columns!`), which derives the column set, its slices, resizing,
+//! per-entry moves and byte counts.
 
 /// Marks a miss in `HitQueue::prim`.
 pub const NO_HIT: u32 = u32::MAX;
 
-/// Live paths of one wave, densely packed in a stable order (ascending pixel).
-#[derive(Default, Clone)]
-pub struct PathQueue {
-    /// Wave-local pixel slot (index into the wave's radiance buffer).
-    pub slot: Vec<u32>,
-    /// Random-number key of (seed, pixel, sample).
-    pub key: Vec<u64>,
-    pub origin_x: Vec<f32>,
-    pub origin_y: Vec<f32>,
-    pub origin_z: Vec<f32>,
-    pub dir_x: Vec<f32>,
-    pub dir_y: Vec<f32>,
-    pub dir_z: Vec<f32>,
-    pub beta_r: Vec<f32>,
-    pub beta_g: Vec<f32>,
-    pub beta_b: Vec<f32>,
-    /// Product of eta^2 over refractions (Russian roulette uses beta x eta_scale).
-    pub eta_scale: Vec<f32>,
-    /// Solid-angle pdf of the BSDF sample that produced the ray; infinity for camera rays (and,
-    /// later, delta lobes), which makes the MIS weight of an emitter hit 1.
-    pub prev_pdf: Vec<f32>,
-    /// Written by shade: does the path continue?
-    pub alive: Vec<bool>,
+/// Declares a set of equally long columns, `name: type = fresh value`, as the struct `$Set` of
+/// `Vec`s, `$Slices` (the first n entries of every column as slices of one common length, so
+/// loops over `0..n` index them without bounds checks) and `$View`, the same read-only.
+macro_rules! soa_columns {
+    (
+        $(#[$doc:meta])*
+        $Set:ident / $Slices:ident / $View:ident {
+            $( $(#[$fdoc:meta])* $f:ident: $t:ty = $fresh:expr, )*
+        }
+    ) => {
+        $(#[$doc])*
+        #[derive(Default, Clone)]
+        pub struct $Set {
+            $( $(#[$fdoc])* pub $f: Vec<$t>, )*
+        }
+
+        /// The first n entries of every column (see the column set's `slices`).
+        pub struct $Slices<'a> {
+            $( pub $f: &'a mut [$t], )*
+        }
+
+        /// The first n entries of every column, read-only (see the column set's `view`).
+        pub struct $View<'a> {
+            $( pub $f: &'a [$t], )*
+        }
+
+        impl $Set {
+            /// Bytes one entry takes across all columns.
+            pub const BYTES_PER_ENTRY: usize = 0 $( + std::mem::size_of::<$t>() )*;
+
+            pub fn with_capacity(n: usize) -> Self {
+                $Set { $( $f: Vec::with_capacity(n), )* }
+            }
+
+            pub fn clear(&mut self) {
+                $( self.$f.clear(); )*
+            }
+
+            pub fn truncate(&mut self, n: usize) {
+                $( self.$f.truncate(n); )*
+            }
+
+            /// Sets every column to `n` entries; new entries take the fresh values.
+            pub fn resize(&mut self, n: usize) {
+                $( self.$f.resize(n, $fresh); )*
+            }
+
+            /// Bytes held by the columns (capacity, not length).
+            pub fn bytes(&self) -> usize {
+                0 $( + self.$f.capacity() * std::mem::size_of::<$t>() )*
+            }
+
+            #[inline(always)]
+            pub fn slices(&mut self, n: usize) -> $Slices<'_> {
+                $Slices { $( $f: &mut self.$f[..n], )* }
+            }
+
+            #[inline(always)]
+            pub fn view(&self, n: usize) -> $View<'_> {
+                $View { $( $f: &self.$f[..n], )* }
+            }
+        }
+
+        impl $Slices<'_> {
+            /// Copies entry `from` over entry `to` in every column.
+            #[inline(always)]
+            pub fn copy_entry(&mut self, from: usize, to: usize) {
+                $( self.$f[to] = self.$f[from]; )*
+            }
+        }
+    };
+}
+
+soa_columns! {
+    /// Live paths of one wave, densely packed in a stable order (ascending pixel).
+    PathQueue / PathColumns / PathView {
+        /// Wave-local pixel slot (index into the wave's radiance buffer).
+        slot: u32 = 0,
+        /// Random-number key of (seed, pixel, sample).
+        key: u64 = 0,
+        origin_x: f32 = 0.0,
+        origin_y: f32 = 0.0,
+        origin_z: f32 = 0.0,
+        dir_x: f32 = 0.0,
+        dir_y: f32 = 0.0,
+        dir_z: f32 = 0.0,
+        beta_r: f32 = 1.0,
+        beta_g: f32 = 1.0,
+        beta_b: f32 = 1.0,
+        /// Product of eta^2 over refractions (Russian roulette uses beta x eta_scale).
+        eta_scale: f32 = 1.0,
+        /// Solid-angle pdf of the BSDF sample that produced the ray; infinity for camera rays and
+        /// delta lobes, which makes the MIS weight of an emitter hit 1.
+        prev_pdf: f32 = f32::INFINITY,
+        /// Written by shade: does the path continue?
+        alive: bool = true,
+    }
 }
 
 impl PathQueue {
-    pub fn with_capacity(n: usize) -> Self {
-        let f = || Vec::<f32>::with_capacity(n);
-        PathQueue {
-            slot: Vec::with_capacity(n),
-            key: Vec::with_capacity(n),
-            origin_x: f(),
-            origin_y: f(),
-            origin_z: f(),
-            dir_x: f(),
-            dir_y: f(),
-            dir_z: f(),
-            beta_r: f(),
-            beta_g: f(),
-            beta_b: f(),
-            eta_scale: f(),
-            prev_pdf: f(),
-            alive: Vec::with_capacity(n),
-        }
-    }
-
     pub fn len(&self) -> usize {
         self.slot.len()
     }
@@ -59,187 +115,74 @@ impl PathQueue {
         self.slot.is_empty()
     }
 
-    pub fn clear(&mut self) {
-        self.slot.clear();
-        self.key.clear();
-        for c in self.f32_columns_mut() {
-            c.clear();
-        }
-        self.alive.clear();
-    }
-
-    fn f32_columns_mut(&mut self) -> [&mut Vec<f32>; 11] {
-        [
-            &mut self.origin_x,
-            &mut self.origin_y,
-            &mut self.origin_z,
-            &mut self.dir_x,
-            &mut self.dir_y,
-            &mut self.dir_z,
-            &mut self.beta_r,
-            &mut self.beta_g,
-            &mut self.beta_b,
-            &mut self.eta_scale,
-            &mut self.prev_pdf,
-        ]
-    }
-
     /// Sets the queue to `n` fresh camera paths (beta = 1, eta_scale = 1, prev_pdf = infinity,
     /// alive) whose slot, key, origin and direction the caller then writes.
     pub fn reset_fresh(&mut self, n: usize) {
         self.clear();
-        self.slot.resize(n, 0);
-        self.key.resize(n, 0);
-        // Column order of `f32_columns_mut`: origin, dir, beta, eta_scale, prev_pdf.
-        let fresh = [
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            1.0,
-            1.0,
-            1.0,
-            1.0,
-            f32::INFINITY,
-        ];
-        for (c, v) in self.f32_columns_mut().into_iter().zip(fresh) {
-            c.resize(n, v);
-        }
-        self.alive.resize(n, true);
+        self.resize(n);
     }
 
-    /// The first `len()` entries of every column as slices of one common length, so loops over
-    /// `0..len()` index them without bounds checks.
+    /// Every column's live entries (see `slices`).
     #[inline(always)]
     pub fn columns(&mut self) -> PathColumns<'_> {
         let n = self.len();
-        PathColumns {
-            slot: &self.slot[..n],
-            key: &self.key[..n],
-            origin_x: &mut self.origin_x[..n],
-            origin_y: &mut self.origin_y[..n],
-            origin_z: &mut self.origin_z[..n],
-            dir_x: &mut self.dir_x[..n],
-            dir_y: &mut self.dir_y[..n],
-            dir_z: &mut self.dir_z[..n],
-            beta_r: &mut self.beta_r[..n],
-            beta_g: &mut self.beta_g[..n],
-            beta_b: &mut self.beta_b[..n],
-            eta_scale: &mut self.eta_scale[..n],
-            prev_pdf: &mut self.prev_pdf[..n],
-            alive: &mut self.alive[..n],
-        }
+        self.slices(n)
     }
 
     /// Drops every path whose `alive` flag is false, keeping the survivors' order; returns the
     /// number kept. In place: the write index never passes the read index.
     pub fn compact(&mut self) -> usize {
-        let n = self.len();
-        let (slot, key) = (&mut self.slot[..n], &mut self.key[..n]);
-        let mut c = [
-            &mut self.origin_x[..n],
-            &mut self.origin_y[..n],
-            &mut self.origin_z[..n],
-            &mut self.dir_x[..n],
-            &mut self.dir_y[..n],
-            &mut self.dir_z[..n],
-            &mut self.beta_r[..n],
-            &mut self.beta_g[..n],
-            &mut self.beta_b[..n],
-            &mut self.eta_scale[..n],
-            &mut self.prev_pdf[..n],
-        ];
-        let alive = &mut self.alive[..n];
+        let mut c = self.columns();
+        let n = c.slot.len();
         let mut w = 0;
         for r in 0..n {
-            if alive[r] {
+            if c.alive[r] {
                 if w != r {
-                    slot[w] = slot[r];
-                    key[w] = key[r];
-                    for col in c.iter_mut() {
-                        col[w] = col[r];
-                    }
-                    alive[w] = true;
+                    c.copy_entry(r, w);
                 }
                 w += 1;
             }
         }
-        self.slot.truncate(w);
-        self.key.truncate(w);
-        for c in self.f32_columns_mut() {
-            c.truncate(w);
-        }
-        self.alive.truncate(w);
+        self.truncate(w);
         w
     }
+}
 
-    /// Bytes held by the columns (capacity, not length).
-    pub fn bytes(&self) -> usize {
-        self.slot.capacity() * 4
-            + self.key.capacity() * 8
-            + self.origin_x.capacity() * 4 * 11
-            + self.alive.capacity()
+soa_columns! {
+    /// Closest hits, index-aligned with a `PathQueue`.
+    HitQueue / HitSlices / HitView {
+        t: f32 = 0.0,
+        /// Primitive id, or `NO_HIT`.
+        prim: u32 = NO_HIT,
+        b1: f32 = 0.0,
+        b2: f32 = 0.0,
     }
 }
 
-/// Slices of a `PathQueue`'s live entries (see `PathQueue::columns`).
-pub struct PathColumns<'a> {
-    pub slot: &'a [u32],
-    pub key: &'a [u64],
-    pub origin_x: &'a mut [f32],
-    pub origin_y: &'a mut [f32],
-    pub origin_z: &'a mut [f32],
-    pub dir_x: &'a mut [f32],
-    pub dir_y: &'a mut [f32],
-    pub dir_z: &'a mut [f32],
-    pub beta_r: &'a mut [f32],
-    pub beta_g: &'a mut [f32],
-    pub beta_b: &'a mut [f32],
-    pub eta_scale: &'a mut [f32],
-    pub prev_pdf: &'a mut [f32],
-    pub alive: &'a mut [bool],
-}
-
-/// Closest hits, index-aligned with a `PathQueue`.
-#[derive(Default, Clone)]
-pub struct HitQueue {
-    pub t: Vec<f32>,
-    /// Primitive id, or `NO_HIT`.
-    pub prim: Vec<u32>,
-    pub b1: Vec<f32>,
-    pub b2: Vec<f32>,
+impl HitView<'_> {
+    #[inline(always)]
+    pub fn at(&self, i: usize) -> crate::bvh::Hit {
+        crate::bvh::Hit {
+            t: self.t[i],
+            prim: self.prim[i],
+            b1: self.b1[i],
+            b2: self.b2[i],
+        }
+    }
 }
 
 impl HitQueue {
-    pub fn with_capacity(n: usize) -> Self {
-        HitQueue {
-            t: Vec::with_capacity(n),
-            prim: Vec::with_capacity(n),
-            b1: Vec::with_capacity(n),
-            b2: Vec::with_capacity(n),
-        }
-    }
-
     /// Makes room for `n` hits: the columns only grow (the intersect stage overwrites the first
     /// `n` entries; readers slice them to the path queue's length), so no bounce pays a memset.
     pub fn make_room(&mut self, n: usize) {
         if self.t.len() < n {
-            self.t.resize(n, 0.0);
-            self.prim.resize(n, NO_HIT);
-            self.b1.resize(n, 0.0);
-            self.b2.resize(n, 0.0);
+            self.resize(n);
         }
-    }
-
-    pub fn bytes(&self) -> usize {
-        self.t.capacity() * 16
     }
 }
 
-/// A shadow ray: origin + t dir for t in (0, tmax) must be free for `contribution` to reach
-/// the wave-local pixel `slot`.
+/// A shadow ray: origin + t dir for t in (0, tmax) must be free for `contribution` to reach the
+/// wave-local pixel `slot`.
 #[derive(Clone, Copy, Debug)]
 pub struct ShadowItem {
     pub origin: [f32; 3],
@@ -249,23 +192,31 @@ pub struct ShadowItem {
     pub slot: u32,
 }
 
+soa_columns! {
+    /// The columns of a `ShadowQueue`.
+    ShadowRays / ShadowSlices / ShadowView {
+        origin_x: f32 = 0.0,
+        origin_y: f32 = 0.0,
+        origin_z: f32 = 0.0,
+        dir_x: f32 = 0.0,
+        dir_y: f32 = 0.0,
+        dir_z: f32 = 0.0,
+        contrib_r: f32 = 0.0,
+        contrib_g: f32 = 0.0,
+        contrib_b: f32 = 0.0,
+        /// SHADOW_TMAX toward a point (dir reaches it), infinity toward the environment or a
+        /// directional light.
+        tmax: f32 = 0.0,
+        slot: u32 = 0,
+    }
+}
+
 /// Shadow rays of one bounce, in the order of the paths that spawned them. The columns are kept
 /// at their allocated length (never shrunk, so no per-bounce clearing or capacity checks); `len`
 /// says how many entries are live.
 #[derive(Default, Clone)]
 pub struct ShadowQueue {
-    pub origin_x: Vec<f32>,
-    pub origin_y: Vec<f32>,
-    pub origin_z: Vec<f32>,
-    pub dir_x: Vec<f32>,
-    pub dir_y: Vec<f32>,
-    pub dir_z: Vec<f32>,
-    pub contrib_r: Vec<f32>,
-    pub contrib_g: Vec<f32>,
-    pub contrib_b: Vec<f32>,
-    /// SHADOW_TMAX for area lights (dir reaches the light point), infinity for the environment.
-    pub tmax: Vec<f32>,
-    pub slot: Vec<u32>,
+    pub rays: ShadowRays,
     len: usize,
 }
 
@@ -278,24 +229,9 @@ impl ShadowQueue {
 
     /// Grows every column to at least `n` entries.
     fn reserve(&mut self, n: usize) {
-        if self.slot.len() >= n {
-            return;
+        if self.rays.slot.len() < n {
+            self.rays.resize(n);
         }
-        for c in [
-            &mut self.origin_x,
-            &mut self.origin_y,
-            &mut self.origin_z,
-            &mut self.dir_x,
-            &mut self.dir_y,
-            &mut self.dir_z,
-            &mut self.contrib_r,
-            &mut self.contrib_g,
-            &mut self.contrib_b,
-            &mut self.tmax,
-        ] {
-            c.resize(n, 0.0);
-        }
-        self.slot.resize(n, 0);
     }
 
     pub fn len(&self) -> usize {
@@ -312,43 +248,23 @@ impl ShadowQueue {
     pub fn writer(&mut self, max: usize) -> ShadowWriter<'_> {
         self.reserve(max);
         self.len = 0;
-        let n = self.slot.len();
+        let n = self.rays.slot.len();
         ShadowWriter {
-            origin_x: &mut self.origin_x[..n],
-            origin_y: &mut self.origin_y[..n],
-            origin_z: &mut self.origin_z[..n],
-            dir_x: &mut self.dir_x[..n],
-            dir_y: &mut self.dir_y[..n],
-            dir_z: &mut self.dir_z[..n],
-            contrib_r: &mut self.contrib_r[..n],
-            contrib_g: &mut self.contrib_g[..n],
-            contrib_b: &mut self.contrib_b[..n],
-            tmax: &mut self.tmax[..n],
-            slot: &mut self.slot[..n],
+            rays: self.rays.slices(n),
             written: 0,
             len: &mut self.len,
         }
     }
 
     pub fn bytes(&self) -> usize {
-        self.slot.capacity() * 44
+        self.rays.bytes()
     }
 }
 
 /// Appends shadow rays to a `ShadowQueue` (see `ShadowQueue::writer`); the queue's length is set
 /// when the writer is dropped.
 pub struct ShadowWriter<'a> {
-    origin_x: &'a mut [f32],
-    origin_y: &'a mut [f32],
-    origin_z: &'a mut [f32],
-    dir_x: &'a mut [f32],
-    dir_y: &'a mut [f32],
-    dir_z: &'a mut [f32],
-    contrib_r: &'a mut [f32],
-    contrib_g: &'a mut [f32],
-    contrib_b: &'a mut [f32],
-    tmax: &'a mut [f32],
-    slot: &'a mut [u32],
+    rays: ShadowSlices<'a>,
     written: usize,
     len: &'a mut usize,
 }
@@ -358,18 +274,18 @@ impl ShadowWriter<'_> {
     /// writes).
     #[inline(always)]
     pub fn push(&mut self, s: ShadowItem) {
-        let w = self.written;
-        self.origin_x[w] = s.origin[0];
-        self.origin_y[w] = s.origin[1];
-        self.origin_z[w] = s.origin[2];
-        self.dir_x[w] = s.dir[0];
-        self.dir_y[w] = s.dir[1];
-        self.dir_z[w] = s.dir[2];
-        self.contrib_r[w] = s.contribution[0];
-        self.contrib_g[w] = s.contribution[1];
-        self.contrib_b[w] = s.contribution[2];
-        self.tmax[w] = s.tmax;
-        self.slot[w] = s.slot;
+        let (w, r) = (self.written, &mut self.rays);
+        r.origin_x[w] = s.origin[0];
+        r.origin_y[w] = s.origin[1];
+        r.origin_z[w] = s.origin[2];
+        r.dir_x[w] = s.dir[0];
+        r.dir_y[w] = s.dir[1];
+        r.dir_z[w] = s.dir[2];
+        r.contrib_r[w] = s.contribution[0];
+        r.contrib_g[w] = s.contribution[1];
+        r.contrib_b[w] = s.contribution[2];
+        r.tmax[w] = s.tmax;
+        r.slot[w] = s.slot;
         self.written = w + 1;
     }
 }
@@ -425,6 +341,18 @@ mod tests {
     }
 
     #[test]
+    fn byte_counts_follow_the_declared_columns() {
+        assert_eq!(PathQueue::BYTES_PER_ENTRY, 4 + 8 + 11 * 4 + 1);
+        assert_eq!(HitQueue::BYTES_PER_ENTRY, 16);
+        assert_eq!(ShadowRays::BYTES_PER_ENTRY, 44);
+        let q = PathQueue::with_capacity(1000);
+        assert!(q.bytes() >= 1000 * PathQueue::BYTES_PER_ENTRY);
+        let mut h = HitQueue::default();
+        h.make_room(10);
+        assert_eq!(h.prim, vec![NO_HIT; 10]);
+    }
+
+    #[test]
     fn shadow_writer_appends_in_order_and_sets_the_length_on_drop() {
         let mut q = ShadowQueue::with_capacity(2);
         let item = |k: u32| ShadowItem {
@@ -441,11 +369,11 @@ mod tests {
             }
         }
         assert_eq!(q.len(), 3);
-        assert_eq!(&q.slot[..3], &[10, 11, 12]);
-        assert_eq!(&q.origin_x[..3], &[0.0, 1.0, 2.0]);
-        assert_eq!(&q.contrib_b[..3], &[0.0, 0.5, 1.0]);
+        assert_eq!(&q.rays.slot[..3], &[10, 11, 12]);
+        assert_eq!(&q.rays.origin_x[..3], &[0.0, 1.0, 2.0]);
+        assert_eq!(&q.rays.contrib_b[..3], &[0.0, 0.5, 1.0]);
         // A new writer starts empty; the columns keep their length.
         drop(q.writer(3));
-        assert!(q.is_empty() && q.slot.len() >= 3);
+        assert!(q.is_empty() && q.rays.slot.len() >= 3);
     }
 }

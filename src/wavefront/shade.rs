@@ -7,11 +7,14 @@
 //! per-worker scratch (bumpalo), then each group runs one monomorphised kernel, so a kernel never
 //! branches on the material kind and a scene without glass never runs glass code.
 
-use super::queues::{HitQueue, PathColumns, PathQueue, ShadowItem, ShadowQueue, ShadowWriter, NO_HIT};
-use crate::bvh::Hit;
+use super::queues::{
+    HitQueue, PathColumns, PathQueue, ShadowItem, ShadowQueue, ShadowWriter, NO_HIT,
+};
 use crate::materials::{with_bsdf, MaterialKind};
 use crate::scene::Scene;
-use crate::transport::{shade_miss, shade_surface, shade_vertex, FromHit, PathState, RenderPlan, VertexResult};
+use crate::transport::{
+    shade_miss, shade_surface, shade_vertex, FromHit, PathState, RenderPlan, VertexResult,
+};
 use bumpalo::Bump;
 use glam::Vec3A;
 
@@ -62,37 +65,6 @@ fn store(
     }
 }
 
-/// The hit columns of the first `n` entries, sliced to one length (no per-column bounds checks in
-/// loops over `0..n`).
-struct HitColumns<'a> {
-    t: &'a [f32],
-    prim: &'a [u32],
-    b1: &'a [f32],
-    b2: &'a [f32],
-}
-
-impl<'a> HitColumns<'a> {
-    #[inline(always)]
-    fn of(hits: &'a HitQueue, n: usize) -> Self {
-        HitColumns {
-            t: &hits.t[..n],
-            prim: &hits.prim[..n],
-            b1: &hits.b1[..n],
-            b2: &hits.b2[..n],
-        }
-    }
-
-    #[inline(always)]
-    fn at(&self, i: usize) -> Hit {
-        Hit {
-            t: self.t[i],
-            prim: self.prim[i],
-            b1: self.b1[i],
-            b2: self.b2[i],
-        }
-    }
-}
-
 /// One kind's kernel over its index list.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
@@ -108,7 +80,7 @@ fn shade_group<B: FromHit>(
     failed: &mut u64,
 ) {
     let mut paths = paths.columns();
-    let hits = HitColumns::of(hits, paths.slot.len());
+    let hits = hits.view(paths.slot.len());
     for &i in idx {
         let i = i as usize;
         let mut path = load(&paths, i);
@@ -141,7 +113,7 @@ pub fn shade_hits(
     let shadows = &mut shadows.writer(n);
     if !plan.split_by_material {
         let mut paths = paths.columns();
-        let hits = HitColumns::of(hits, n);
+        let hits = hits.view(n);
         for i in 0..n {
             let mut path = load(&paths, i);
             let hit = (hits.prim[i] != NO_HIT).then(|| hits.at(i));
@@ -212,4 +184,3 @@ pub fn shade_hits(
         ));
     }
 }
-

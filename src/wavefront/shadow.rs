@@ -4,8 +4,8 @@
 //! identical to per-ray `Accel::occluded`. Reads `ShadowQueue`; writes the wave radiance buffer.
 
 use super::queues::ShadowQueue;
-use crate::transport::SHADOW_TMAX;
 use crate::bvh::{build_rays, Accel};
+use crate::transport::SHADOW_TMAX;
 use bumpalo::Bump;
 
 #[inline(never)]
@@ -16,7 +16,7 @@ pub fn trace_shadow_rays(
     scratch: &mut Bump,
 ) {
     let n = shadows.len();
-    let s = shadows;
+    let s = &shadows.rays;
     let (cr, cg, cb) = (&s.contrib_r[..n], &s.contrib_g[..n], &s.contrib_b[..n]);
     let (tmax, slot) = (&s.tmax[..n], &s.slot[..n]);
     debug_assert!(tmax.iter().all(|&t| t == SHADOW_TMAX || t == f32::INFINITY));

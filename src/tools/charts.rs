@@ -2,9 +2,9 @@
 //! wavefront at the most threads and the first wave size) and the thread scaling (samples/s
 //! against threads, one line per scene and integrator). Reads a `BenchReport`; writes SVG files.
 
-use crate::bench::BenchReport;
 use crate::render::Integrator;
 use crate::stats::Stage;
+use crate::tools::bench::BenchReport;
 use plotters::prelude::*;
 use std::path::Path;
 

@@ -3,10 +3,10 @@
 //! records per step the wall time, spp, MSE, relMSE and FLIP (metrics.rs) against a reference image —
 //! given, or rendered here at high spp with an independent seed. Reads a scene; writes steps.
 
-use crate::metrics::{errors, Errors};
 use crate::render::{render, RenderOptions};
 use crate::scene::file::{load_scene, Overrides};
 use crate::scene::Scene;
+use crate::tools::metrics::{errors, Errors};
 use serde::Serialize;
 use std::path::Path;
 
@@ -77,7 +77,7 @@ pub fn run(
             mse,
             rel_mse,
             efficiency: 1.0 / (rel_mse * seconds).max(1e-300),
-            flip: crate::metrics::flip(&img, reference, w, h),
+            flip: crate::tools::metrics::flip(&img, reference, w, h),
         });
         spp = spp.saturating_mul(2);
         k += 1;
@@ -182,7 +182,7 @@ pub fn plot_svg(curves: &[(String, Vec<Step>)], title: &str, path: &Path) -> Res
             .draw_series(line.into_iter().map(|p| Circle::new(p, 3, color.filled())))
             .map_err(|e| e.to_string())?;
     }
-    crate::charts::legend_and_present(&mut chart, &root)
+    crate::tools::charts::legend_and_present(&mut chart, &root)
 }
 
 pub fn to_csv(steps: &[Step]) -> String {

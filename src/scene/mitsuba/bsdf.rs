@@ -1,0 +1,351 @@
+//! BSDFs and textures: Mitsuba's diffuse, conductors, dielectrics, plastics and principled
+//! mapped onto wavepath's materials, named IORs and conductor presets, bitmap textures.
+//! Reads `<bsdf>` and `<texture>` elements; writes materials and textures into the builder.
+
+use super::*;
+
+/// RGB complex index of refraction (eta, k) of Mitsuba's conductor presets, at about 650, 550
+/// and 450 nm (from the same measured data Mitsuba tabulates).
+pub(super) const CONDUCTORS: &[(&str, [f64; 3], [f64; 3])] = &[
+    ("Ag", [0.155, 0.117, 0.138], [4.283, 3.362, 2.378]),
+    ("Al", [1.657, 0.880, 0.521], [9.224, 6.270, 4.837]),
+    ("Au", [0.143, 0.374, 1.442], [3.983, 2.386, 1.603]),
+    ("Cu", [0.200, 0.924, 1.102], [3.912, 2.452, 2.142]),
+    ("Cr", [3.180, 3.180, 2.010], [3.300, 3.330, 3.040]),
+    ("Hg", [2.390, 1.740, 1.170], [5.470, 4.660, 3.800]),
+    ("Ni", [2.030, 1.850, 1.690], [3.830, 3.420, 3.010]),
+    ("Pt", [2.380, 2.070, 1.800], [4.260, 3.710, 3.130]),
+    ("W", [3.580, 3.490, 3.300], [2.800, 2.700, 2.500]),
+];
+
+/// Mitsuba's named indices of refraction.
+pub(super) const IORS: &[(&str, f64)] = &[
+    ("vacuum", 1.0),
+    ("helium", 1.000036),
+    ("hydrogen", 1.000132),
+    ("air", 1.000277),
+    ("carbon dioxide", 1.00045),
+    ("water", 1.3330),
+    ("acetone", 1.36),
+    ("ethanol", 1.361),
+    ("carbon tetrachloride", 1.461),
+    ("glycerol", 1.4729),
+    ("benzene", 1.501),
+    ("silicone oil", 1.52045),
+    ("bromine", 1.661),
+    ("water ice", 1.31),
+    ("fused quartz", 1.458),
+    ("pyrex", 1.470),
+    ("acrylic glass", 1.49),
+    ("polypropylene", 1.49),
+    ("bk7", 1.5046),
+    ("sodium chloride", 1.544),
+    ("amber", 1.55),
+    ("pet", 1.5750),
+    ("diamond", 2.419),
+];
+
+/// Normal-incidence reflectance of a conductor with complex index eta + i k.
+pub(super) fn conductor_f0(eta: DVec3, k: DVec3) -> DVec3 {
+    let f = |n: f64, k: f64| ((n - 1.0).powi(2) + k * k) / ((n + 1.0).powi(2) + k * k);
+    DVec3::new(f(eta.x, k.x), f(eta.y, k.y), f(eta.z, k.z))
+}
+
+/// Hemispherical average of the dielectric Fresnel reflectance seen from inside a medium of
+/// relative index `eta` (> 1), total internal reflection included (Mitsuba's fdr_int).
+pub(super) fn internal_diffuse_fresnel(eta: f64) -> f64 {
+    let steps = 4096;
+    let mut sum = 0.0;
+    for i in 0..steps {
+        let mu = (i as f64 + 0.5) / steps as f64;
+        sum += crate::materials::specular::fresnel_dielectric(mu as f32, 1.0 / eta as f32) as f64
+            * 2.0
+            * mu;
+    }
+    sum / steps as f64
+}
+
+impl Importer {
+    pub(super) fn ior(&self, p: &mut Params, k: &str, default: f64) -> Result<f64> {
+        match p.take(k) {
+            None => Ok(default),
+            Some((Value::Number(x), e)) => {
+                if x.is_finite() && x > 0.0 {
+                    Ok(x)
+                } else {
+                    e.err(format!("{k} must be > 0"))
+                }
+            }
+            Some((Value::Str(s), e)) => IORS
+                .iter()
+                .find(|(n, _)| n.eq_ignore_ascii_case(&s))
+                .map(|(_, x)| *x)
+                .ok_or_else(|| {
+                    SceneError(format!(
+                        "{}: unknown material '{s}' (known: {})",
+                        e.at(),
+                        IORS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+                    ))
+                }),
+            Some((_, e)) => e.err(format!("{k} must be a number or a material name")),
+        }
+    }
+
+    /// Microfacet roughness: alpha (or the mean of alpha_u, alpha_v), and the distribution.
+    pub(super) fn alpha(&mut self, p: &mut Params, e: &Elem) -> Result<f64> {
+        let dist = p
+            .string("distribution")?
+            .unwrap_or_else(|| "beckmann".into());
+        match dist.as_str() {
+            "ggx" => {}
+            "beckmann" => self.warn(format!(
+                "{}: the Beckmann distribution is rendered as GGX with the \
+                    same alpha (wavepath has GGX only); highlights get longer \
+                    tails",
+                e.at()
+            )),
+            d => return e.err(format!("unknown microfacet distribution '{d}'")),
+        }
+        p.boolean("sample_visible", true)?;
+        let alpha = match (p.opt_number("alpha_u")?, p.opt_number("alpha_v")?) {
+            (Some(u), Some(v)) => {
+                if (u - v).abs() > 1e-6 * u.max(v) {
+                    self.warn(format!(
+                        "{}: anisotropic roughness (alpha_u {u}, alpha_v {v}) is \
+                        rendered isotropic with alpha = sqrt(alpha_u alpha_v)",
+                        e.at()
+                    ));
+                }
+                (u * v).sqrt()
+            }
+            (None, None) => p.number("alpha", 0.1)?,
+            _ => return e.err("alpha_u and alpha_v come together"),
+        };
+        if !(alpha.is_finite() && alpha >= 0.0) {
+            return e.err(format!("alpha must be >= 0, got {alpha}"));
+        }
+        if alpha > 1.0 {
+            self.warn(format!(
+                "{}: alpha {alpha} > 1 is clamped to 1 (wavepath's roughness range)",
+                e.at()
+            ));
+        }
+        Ok(alpha.min(1.0))
+    }
+
+    /// Conductor F0 from `material`, or `eta` / `k`, times `specular_reflectance`.
+    pub(super) fn conductor(&mut self, p: &mut Params, e: &Elem) -> Result<Vec3A> {
+        let preset = p.string("material")?;
+        let eta = p.rgb("eta")?;
+        let k = p.rgb("k")?;
+        let f0 = match (eta, k) {
+            (Some((eta, _)), Some((k, _))) => conductor_f0(eta, k),
+            (None, None) => match preset.as_deref().unwrap_or("none") {
+                "none" => DVec3::ONE,
+                name => match CONDUCTORS.iter().find(|(n, ..)| *n == name) {
+                    Some((_, eta, k)) => conductor_f0(DVec3::from(*eta), DVec3::from(*k)),
+                    None => {
+                        return e.err(format!(
+                            "unknown conductor material '{name}' (known: none, {})",
+                            CONDUCTORS
+                                .iter()
+                                .map(|c| c.0)
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ))
+                    }
+                },
+            },
+            _ => return e.err("eta and k come together"),
+        };
+        let spec = p.rgb("specular_reflectance")?.map_or(DVec3::ONE, |c| c.0);
+        self.reflectance(f0 * spec, e, "conductor reflectance")
+    }
+
+    pub(super) fn bsdf(&mut self, r: &Rc<Elem>) -> Result<u32> {
+        let e = self.resolve(r)?;
+        if e.tag != "bsdf" {
+            return e.err("expected a <bsdf>");
+        }
+        if let Some(id) = e.attr("id") {
+            if let Some(&m) = self.materials.get(id) {
+                return Ok(m);
+            }
+            if self.in_progress.iter().any(|p| p == id) {
+                let chain = self.in_progress.join(" -> ");
+                return r.err(format!(
+                    "reference cycle: bsdf '{id}' contains itself ({chain} -> {id})"
+                ));
+            }
+            self.in_progress.push(id.to_string());
+        }
+        let m = self.bsdf_uncached(&e);
+        if e.attr("id").is_some() {
+            self.in_progress.pop();
+        }
+        let m = m?;
+        if let Some(id) = e.attr("id") {
+            self.materials.insert(id.to_string(), m);
+        }
+        Ok(m)
+    }
+
+    pub(super) fn bsdf_uncached(&mut self, e: &Elem) -> Result<u32> {
+        let ty = e.required("type")?;
+        let mut p = Params::new(e)?;
+        let material = match ty {
+            "twosided" => {
+                let m = match p.nested.as_slice() {
+                    [one] => self.bsdf(one)?,
+                    _ => {
+                        return e.err(
+                            "twosided with a different BSDF per side is not supported (it \
+                        needs exactly one nested <bsdf>)",
+                        )
+                    }
+                };
+                p.finish(&mut self.builder.warnings);
+                return Ok(m);
+            }
+            "diffuse" => {
+                let texture = match p.object("reflectance") {
+                    Some(t) => Some(self.texture(t)?),
+                    None => None,
+                };
+                let albedo = match p.rgb("reflectance")? {
+                    Some((c, ce)) => self.reflectance(c, ce, "reflectance")?,
+                    None => Vec3A::splat(0.5),
+                };
+                Material::Diffuse { albedo, texture }
+            }
+            "conductor" => Material::Mirror {
+                tint: self.conductor(&mut p, e)?,
+            },
+            "roughconductor" => {
+                let alpha = self.alpha(&mut p, e)?;
+                Material::MetallicRoughness(MetallicRoughness {
+                    albedo: self.conductor(&mut p, e)?,
+                    roughness: alpha.sqrt() as f32,
+                    metalness: 1.0,
+                })
+            }
+            "plastic" | "roughplastic" => {
+                let alpha = if ty == "plastic" {
+                    0.0
+                } else {
+                    self.alpha(&mut p, e)?
+                };
+                let eta =
+                    self.ior(&mut p, "int_ior", 1.49)? / self.ior(&mut p, "ext_ior", 1.000277)?;
+                if !(1.4..=1.6).contains(&eta) {
+                    return e.err(format!(
+                        "relative index {eta:.3}: wavepath's coating has F0 = 0.04 \
+                        (index 1.5); only indices in [1.4, 1.6] map faithfully"
+                    ));
+                }
+                if p.boolean("nonlinear", false)? {
+                    return e.err("nonlinear = true is not supported");
+                }
+                if let Some((s, se)) = p.rgb("specular_reflectance")? {
+                    if (s - DVec3::ONE).abs().max_element() > 1e-6 {
+                        return se.err("specular_reflectance other than 1 is not supported");
+                    }
+                }
+                let rho = match p.rgb("diffuse_reflectance")? {
+                    Some((c, ce)) => self.reflectance(c, ce, "diffuse_reflectance")?,
+                    None => Vec3A::splat(0.5),
+                };
+                // Mitsuba's coated diffuse: rho / (1 - fdr_int) / eta^2 behind the two Fresnel
+                // transmissions; wavepath's diffuse lobe has the transmissions, so the albedo
+                // carries the rest.
+                let gain = 1.0 / ((1.0 - internal_diffuse_fresnel(eta)) * eta * eta);
+                let albedo = rho * gain as f32;
+                if albedo.max_element() > 1.0 {
+                    self.warn(format!(
+                        "{}: diffuse_reflectance {rho} needs an albedo of {albedo} \
+                        behind the coating; clamped to 1",
+                        e.at()
+                    ));
+                }
+                Material::MetallicRoughness(MetallicRoughness {
+                    albedo: albedo.min(Vec3A::ONE),
+                    roughness: alpha.sqrt() as f32,
+                    metalness: 0.0,
+                })
+            }
+            "dielectric" | "thindielectric" | "roughdielectric" => {
+                let eta =
+                    self.ior(&mut p, "int_ior", 1.5046)? / self.ior(&mut p, "ext_ior", 1.000277)?;
+                for k in ["specular_reflectance", "specular_transmittance"] {
+                    if let Some((s, se)) = p.rgb(k)? {
+                        if (s - DVec3::ONE).abs().max_element() > 1e-6 {
+                            return se.err(format!("{k} other than 1 is not supported"));
+                        }
+                    }
+                }
+                if !(eta < 100.0) {
+                    return e.err(format!("relative index {eta} must be < 100"));
+                }
+                if ty == "roughdielectric" {
+                    let alpha = self.alpha(&mut p, e)?;
+                    Material::RoughDielectric {
+                        ior: eta as f32,
+                        roughness: alpha.sqrt() as f32,
+                    }
+                } else if ty == "thindielectric" {
+                    if !(eta >= 1.0) {
+                        return e.err(format!(
+                            "a thin sheet needs int_ior >= ext_ior (relative index {eta})"
+                        ));
+                    }
+                    Material::ThinDielectric { ior: eta as f32 }
+                } else {
+                    Material::Dielectric { ior: eta as f32 }
+                }
+            }
+            other => {
+                return e.err(format!(
+                    "BSDF type '{other}' is not supported (supported: diffuse, \
+                        twosided, conductor, roughconductor, plastic, roughplastic, \
+                        dielectric, thindielectric, roughdielectric)"
+                ))
+            }
+        };
+        p.finish(&mut self.builder.warnings);
+        Ok(self.builder.add_material(material))
+    }
+
+    pub(super) fn texture(&mut self, t: &Rc<Elem>) -> Result<u32> {
+        let t = self.resolve(t)?;
+        if t.tag != "texture" || t.attr("type") != Some("bitmap") {
+            return t.err("only <texture type=\"bitmap\"> is supported");
+        }
+        let mut p = Params::new(&t)?;
+        let file = p
+            .string("filename")?
+            .ok_or_else(|| SceneError(format!("{}: needs a filename", t.at())))?;
+        if p.boolean("raw", false)? {
+            return t.err("raw = true (linear 8-bit textures) is not supported");
+        }
+        if let Some(f) = p.string("filter_type")? {
+            if f != "bilinear" {
+                self.warn(format!(
+                    "{}: filter_type '{f}' is rendered bilinear",
+                    t.at()
+                ));
+            }
+        }
+        if let Some(w) = p.string("wrap_mode")? {
+            if w != "repeat" {
+                return t.err(format!("wrap_mode '{w}' is not supported (repeat only)"));
+            }
+        }
+        if p.transform("to_uv")? != DMat4::IDENTITY {
+            return t.err("to_uv is not supported");
+        }
+        p.finish(&mut self.builder.warnings);
+        self.builder.inputs.push(self.base.join(&file));
+        let tex = Texture::load(&self.base.join(&file), &t.at()).map_err(SceneError)?;
+        Ok(self.builder.add_texture(tex))
+    }
+}
