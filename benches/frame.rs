@@ -12,14 +12,17 @@ fn frame(c: &mut Criterion) {
             spp: Some(4),
             width: Some(128),
             height: Some(128),
-            threads: Some(threads),
             ..Default::default()
         };
         let scene = load_scene(Path::new("scenes/cornell-box.toml"), &o).expect("scene");
         group.throughput(Throughput::Elements(128 * 128 * 4));
         group.bench_function(format!("cornell-box 128x128x4spp {threads}t"), |b| {
             b.iter(|| {
-                std::hint::black_box(render(&scene, &RenderOptions::default()).film.samples())
+                let opts = RenderOptions {
+                    threads,
+                    ..Default::default()
+                };
+                std::hint::black_box(render(&scene, &opts).film.samples())
             })
         });
     }

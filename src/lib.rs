@@ -15,6 +15,7 @@ pub mod output;
 pub mod render;
 pub mod sampling;
 pub mod scene;
+pub mod settings;
 pub mod stats;
 #[cfg(feature = "tools")]
 pub mod tools;
@@ -22,4 +23,5 @@ pub mod transport;
 pub mod wavefront;
 
 pub use render::{render, Integrator, RenderOptions, RenderOutput};
-pub use scene::{file::load_scene, file::parse_scene, file::Overrides, Scene};
+pub use scene::{file::parse_scene, load_scene, Scene};
+pub use settings::{Overrides, RenderSettings};

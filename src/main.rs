@@ -6,7 +6,6 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use wavepath::output::{write_image, ToneMap};
-use wavepath::scene::LightStrategy;
 use wavepath::{load_scene, render, Integrator, Overrides, RenderOptions};
 
 #[derive(Parser)]
@@ -127,60 +126,24 @@ struct RenderArgs {
     /// Output image: .exr (linear float) or .png (tone-mapped sRGB).
     #[arg(short, long, default_value = "render.exr")]
     output: PathBuf,
-    /// Samples per pixel.
-    #[arg(long)]
-    spp: Option<u32>,
-    /// Scattering events per path (pbrt convention; Mitsuba's max_depth minus 1); -1 = unlimited.
-    #[arg(long, allow_hyphen_values = true)]
-    max_depth: Option<i64>,
-    #[arg(long)]
-    width: Option<u32>,
-    #[arg(long)]
-    height: Option<u32>,
+    /// The render settings (the scene file's `[render]` keys, and the resolution).
+    #[command(flatten)]
+    settings: Overrides,
     /// WIDTHxHEIGHT, e.g. 1024x576.
     #[arg(long, value_parser = parse_resolution, conflicts_with_all = ["width", "height"])]
     resolution: Option<(u32, u32)>,
     /// Worker threads (default: all cores).
-    #[arg(long)]
-    threads: Option<usize>,
-    #[arg(long)]
-    seed: Option<u64>,
-    /// Depth from which Russian roulette may end paths.
-    #[arg(long)]
-    rr_start_depth: Option<u32>,
+    #[arg(long, default_value_t = 0, hide_default_value = true)]
+    threads: usize,
     /// Paths per wave.
-    #[arg(long)]
-    wave_size: Option<usize>,
+    #[arg(long, default_value_t = RenderOptions::default().wave_size)]
+    wave_size: usize,
     /// PNG exposure in stops (the EXR is always written unscaled).
-    #[arg(long, default_value_t = 0.0, value_parser = finite)]
+    #[arg(long, default_value_t = 0.0, value_parser = wavepath::settings::finite)]
     exposure: f32,
     /// PNG tone mapping.
     #[arg(long, value_enum, default_value_t = ToneMap::Clamp)]
     tonemap: ToneMap,
-    /// How direct light is estimated.
-    #[arg(long, value_enum)]
-    light_strategy: Option<LightStrategy>,
-    /// Render without the scene's emitters (environment only).
-    #[arg(long)]
-    no_area_lights: bool,
-    /// Render without the scene's environment / background.
-    #[arg(long)]
-    no_environment: bool,
-    /// Fixed Russian-roulette survival probability (default: the throughput rule).
-    #[arg(long, value_parser = probability)]
-    rr_survival: Option<f32>,
-    /// Clamp each sample's luminance (biased: trades fireflies for energy).
-    #[arg(long, value_parser = positive)]
-    clamp: Option<f32>,
-    /// Random numbers: independent, or Owen-scrambled Sobol.
-    #[arg(long, value_enum)]
-    sampler: Option<wavepath::sampling::SamplerKind>,
-    /// How next-event estimation samples the environment.
-    #[arg(long, value_enum)]
-    env_sampling: Option<wavepath::scene::EnvSampling>,
-    /// Shade hits in queue order instead of grouped by material kind (to measure the grouping).
-    #[arg(long)]
-    no_material_split: bool,
     /// Which integrator runs the paths.
     #[arg(long, value_enum, default_value_t = Integrator::Wavefront)]
     integrator: Integrator,
@@ -205,27 +168,6 @@ fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
         .parse()
         .map_err(|_| format!("bad height in '{s}'"))?;
     Ok((w, h))
-}
-
-fn finite(s: &str) -> Result<f32, String> {
-    match s.parse::<f32>() {
-        Ok(v) if v.is_finite() => Ok(v),
-        _ => Err(format!("'{s}' is not a finite number")),
-    }
-}
-
-fn positive(s: &str) -> Result<f32, String> {
-    match finite(s) {
-        Ok(v) if v > 0.0 => Ok(v),
-        _ => Err(format!("'{s}' must be a finite number > 0")),
-    }
-}
-
-fn probability(s: &str) -> Result<f32, String> {
-    match finite(s) {
-        Ok(v) if v > 0.0 && v <= 1.0 => Ok(v),
-        _ => Err(format!("'{s}' must be a probability in (0, 1]")),
-    }
 }
 
 /// Prints to stdout; a closed or broken stdout (`| head`, `| true`) is not an error worth losing
@@ -419,12 +361,7 @@ fn reference_key(scene: &wavepath::Scene) -> u64 {
             Err(_) => h = fnv1a(h, b"<absent>"),
         }
     }
-    let settings = wavepath::scene::RenderSettings {
-        threads: 0,
-        wave_size: 0,
-        ..scene.settings.clone()
-    };
-    h = fnv1a(h, format!("{settings:?}").as_bytes());
+    h = fnv1a(h, format!("{:?}", scene.settings).as_bytes());
     fnv1a(h, env!("CARGO_PKG_VERSION").as_bytes())
 }
 
@@ -453,27 +390,22 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
         width: a.resolution.map(|r| r.0),
         height: a.resolution.map(|r| r.1),
         max_depth: a.max_depth,
-        threads: a.threads,
         ..Default::default()
     };
+    let opts = RenderOptions {
+        threads: a.threads.unwrap_or(0),
+        ..Default::default()
+    };
+    let base = Overrides {
+        sampler: a.sampler,
+        ..o.clone()
+    };
     let settings = match &a.sweep {
-        Some(spec) => match wavepath::tools::converge::sweep(
-            spec,
-            &Overrides {
-                sampler: a.sampler,
-                ..o.clone()
-            },
-        ) {
+        Some(spec) => match wavepath::tools::converge::sweep(spec, &base, &opts) {
             Ok(v) => v,
             Err(e) => return fail(e),
         },
-        None => vec![(
-            "default".to_string(),
-            Overrides {
-                sampler: a.sampler,
-                ..o.clone()
-            },
-        )],
+        None => vec![("default".to_string(), base, opts.clone())],
     };
     let reference = match &a.reference {
         Some(p) => match wavepath::output::read_exr(p) {
@@ -517,7 +449,7 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
                         &scene,
                         &RenderOptions {
                             progress: true,
-                            ..Default::default()
+                            ..opts.clone()
                         },
                     );
                     if let Some(e) = &out.error {
@@ -535,8 +467,17 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
         }
     };
     let mut curves = Vec::new();
-    for (label, o) in &settings {
-        match wavepath::tools::converge::run(&a.scene, o, &reference, a.start_spp, a.max_spp, 1) {
+    for (label, o, opts) in &settings {
+        let steps = wavepath::tools::converge::run(
+            &a.scene,
+            o,
+            opts,
+            &reference,
+            a.start_spp,
+            a.max_spp,
+            1,
+        );
+        match steps {
             Ok(steps) => curves.push((label.clone(), steps)),
             Err(e) => return fail(format!("{label}: {e}")),
         }
@@ -830,28 +771,21 @@ fn run_render(a: RenderArgs, trace: Option<Trace>) -> ExitCode {
     if let Err(e) = wavepath::output::check_output(&a.output, "-o", image_exts) {
         return fail(e);
     }
-    let (width, height) = match a.resolution {
-        Some((w, h)) => (Some(w), Some(h)),
-        None => (a.width, a.height),
-    };
     let overrides = Overrides {
-        spp: a.spp,
-        max_depth: a.max_depth,
-        width,
-        height,
-        seed: a.seed,
-        rr_start_depth: a.rr_start_depth,
-        wave_size: a.wave_size,
-        threads: a.threads,
-        light_strategy: a.light_strategy,
-        split_by_material: a.no_material_split.then_some(false),
-        env_sampling: a.env_sampling,
-        sampler: a.sampler,
-        rr_survival: a.rr_survival.map(Some),
-        clamp: a.clamp,
-        no_area_lights: a.no_area_lights,
-        no_environment: a.no_environment,
+        width: a.resolution.map(|r| r.0).or(a.settings.width),
+        height: a.resolution.map(|r| r.1).or(a.settings.height),
+        ..a.settings.clone()
     };
+    let opts = RenderOptions {
+        progress: !a.quiet,
+        integrator: a.integrator,
+        threads: a.threads,
+        wave_size: a.wave_size,
+        interrupt: Some(interrupt),
+    };
+    if let Err(e) = opts.validate() {
+        return fail(format!("--wave-size: {e}"));
+    }
     let load_start = std::time::Instant::now();
     let scene = match load_scene(&a.scene, &overrides) {
         Ok(s) => s,
@@ -872,7 +806,7 @@ fn run_render(a: RenderArgs, trace: Option<Trace>) -> ExitCode {
     if let Err(e) = wavepath::render::check_memory(&scene.settings) {
         return fail(format!("{}: {e}", a.scene.display()));
     }
-    let (threads, capped) = wavepath::render::worker_threads(scene.settings.threads);
+    let (threads, capped) = wavepath::render::worker_threads(opts.threads);
     if let Some(c) = capped {
         tell!("warning: {c}");
     }
@@ -892,19 +826,12 @@ fn run_render(a: RenderArgs, trace: Option<Trace>) -> ExitCode {
         s.height,
         s.spp,
         s.max_depth.map_or("unlimited".to_string(), |d| d.to_string()),
-        s.wave_size
+        opts.wave_size
     );
     // A stop that arrived while loading was handled by the handler (exit); from here on it
     // stops the render.
     phase.store(RENDERING, Ordering::SeqCst);
-    let out = render(
-        &scene,
-        &RenderOptions {
-            progress: !a.quiet,
-            integrator: a.integrator,
-            interrupt: Some(interrupt),
-        },
-    );
+    let out = render(&scene, &opts);
     phase.store(WRITING, Ordering::SeqCst);
     let mut code = ExitCode::SUCCESS;
     if out.interrupted || out.error.is_some() || !out.complete(&scene) {

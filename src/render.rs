@@ -27,12 +27,45 @@ pub enum Integrator {
     Megakernel,
 }
 
-#[derive(Clone, Default)]
+/// How a render executes: none of these change the image (it is the same on any thread count
+/// and wave size, and the two integrators agree bit for bit).
+#[derive(Clone)]
 pub struct RenderOptions {
     pub progress: bool,
     pub integrator: Integrator,
+    /// Worker threads; 0 = one per core.
+    pub threads: usize,
+    /// Paths per wave (per worker task).
+    pub wave_size: usize,
     /// Set (by a Ctrl-C handler, say) to stop after the waves in flight.
     pub interrupt: Option<Arc<AtomicBool>>,
+}
+
+/// Most paths a wave may hold.
+pub const MAX_WAVE_SIZE: usize = 1 << 24;
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            progress: false,
+            integrator: Integrator::Wavefront,
+            threads: 0,
+            wave_size: 4096,
+            interrupt: None,
+        }
+    }
+}
+
+impl RenderOptions {
+    pub fn validate(&self) -> Result<(), String> {
+        if self.wave_size == 0 || self.wave_size > MAX_WAVE_SIZE {
+            return Err(format!(
+                "wave_size {} must be in 1..={MAX_WAVE_SIZE}",
+                self.wave_size
+            ));
+        }
+        Ok(())
+    }
 }
 
 pub struct RenderOutput {
@@ -133,7 +166,7 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> RenderOutput {
     let plan = RenderPlan::new(scene);
     let mut film = Film::new(settings.width, settings.height);
     let pool = match rayon::ThreadPoolBuilder::new()
-        .num_threads(worker_threads(settings.threads).0)
+        .num_threads(worker_threads(opts.threads).0)
         .build()
     {
         Ok(p) => p,
@@ -150,7 +183,7 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> RenderOutput {
         }
     };
     let threads = pool.current_num_threads();
-    let wave = settings.wave_size.min(film.pixels.len()).max(1);
+    let wave = opts.wave_size.min(film.pixels.len()).max(1);
     let total = film.pixels.len() as u64 * settings.spp as u64;
     let bar = if opts.progress {
         ProgressBar::new(total)

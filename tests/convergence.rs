@@ -18,8 +18,8 @@ fn mse_falls_as_one_over_spp() {
         height: Some(64),
         ..Default::default()
     };
-    let (reference, _) = render_image(scene, &o, 2048, 0xfeed).unwrap();
-    let steps = run(scene, &o, &reference, 4, 256, 1).unwrap();
+    let (reference, _) = render_image(scene, &o, &RenderOptions::default(), 2048, 0xfeed).unwrap();
+    let steps = run(scene, &o, &RenderOptions::default(), &reference, 4, 256, 1).unwrap();
     let mse: Vec<(f64, f64)> = steps.iter().map(|s| (s.spp as f64, s.mse)).collect();
     let slope = log_log_slope(&mse);
     let rel: Vec<(f64, f64)> = steps.iter().map(|s| (s.spp as f64, s.rel_mse)).collect();
@@ -83,7 +83,7 @@ fn sobol_has_lower_error_than_independent_numbers_at_equal_spp() {
         height: Some(48),
         ..Default::default()
     };
-    let (reference, _) = render_image(scene, &o, 2048, 0xbeef).unwrap();
+    let (reference, _) = render_image(scene, &o, &RenderOptions::default(), 2048, 0xbeef).unwrap();
     for spp in [16, 64] {
         let err = |s| {
             let (img, _) = render_image(
@@ -92,6 +92,7 @@ fn sobol_has_lower_error_than_independent_numbers_at_equal_spp() {
                     sampler: Some(s),
                     ..o.clone()
                 },
+                &RenderOptions::default(),
                 spp,
                 3,
             )
@@ -121,7 +122,7 @@ fn fixed_roulette_survival_is_unbiased_and_clamping_is_bounded() {
                [[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"g\"\nemission = [1, 1, 1]\ntwo_sided = true\n";
     for survival in [Some(0.8f32), Some(0.5)] {
         let o = Overrides {
-            rr_survival: Some(survival),
+            rr_survival: survival,
             ..Default::default()
         };
         let s = parse_scene(src, "rr.toml", Path::new("."), &o).unwrap();
@@ -154,7 +155,7 @@ fn fixed_roulette_survival_is_unbiased_and_clamping_is_bounded() {
         "rr.toml",
         Path::new("."),
         &Overrides {
-            rr_survival: Some(Some(1.5)),
+            rr_survival: Some(1.5),
             ..Default::default()
         },
     )

@@ -10,13 +10,16 @@ fn film_bits(threads: usize, wave_size: usize, seed: u64) -> Vec<u64> {
         spp: Some(4),
         width: Some(48),
         height: Some(48),
-        threads: Some(threads),
-        wave_size: Some(wave_size),
         seed: Some(seed),
         ..Default::default()
     };
     let scene = load_scene(Path::new("scenes/cornell-box.toml"), &o).unwrap();
-    common::film_bits(&render(&scene, &RenderOptions::default()).film)
+    let opts = RenderOptions {
+        threads,
+        wave_size,
+        ..Default::default()
+    };
+    common::film_bits(&render(&scene, &opts).film)
 }
 
 #[test]

@@ -13,7 +13,6 @@ fn film(scene_file: &str, integrator: Integrator, seed: u64, spp: u32) -> Film {
         width: Some(64),
         height: Some(64),
         seed: Some(seed),
-        wave_size: Some(1000),
         ..Default::default()
     };
     let scene = load_scene(Path::new(scene_file), &o).unwrap();
@@ -21,6 +20,7 @@ fn film(scene_file: &str, integrator: Integrator, seed: u64, spp: u32) -> Film {
         &scene,
         &RenderOptions {
             integrator,
+            wave_size: 1000,
             ..Default::default()
         },
     )

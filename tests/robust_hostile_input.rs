@@ -148,19 +148,17 @@ fn bad_numbers_and_absurd_parameters_are_refused_by_name() {
             },
             "max_depth",
         ),
-        (
-            Overrides {
-                wave_size: Some(0),
-                ..Default::default()
-            },
-            "wave_size",
-        ),
     ] {
         let e = parse_scene(&ok, "p.toml", Path::new("."), &o)
             .unwrap_err()
             .0;
         assert!(e.contains(needle), "{needle}: {e}");
     }
+    let zero_wave = wavepath::RenderOptions {
+        wave_size: 0,
+        ..Default::default()
+    };
+    assert!(zero_wave.validate().unwrap_err().contains("wave_size"));
     for (bad, needle) in [
         ("radius = 1", "radius = nan"),
         ("radius = 1", "radius = 0"),

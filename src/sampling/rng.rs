@@ -44,7 +44,7 @@ pub fn mix64(mut x: u64) -> u64 {
 }
 
 /// Where the random numbers of a path come from.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[cfg_attr(feature = "tools", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum SamplerKind {

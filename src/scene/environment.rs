@@ -72,7 +72,7 @@ pub enum Environment {
 }
 
 /// How directions toward the environment are sampled for next-event estimation.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[cfg_attr(feature = "tools", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum EnvSampling {

@@ -4,13 +4,15 @@
 
 use super::environment::{EnvFilter, EnvMap, Environment, RowLayout, SkyParams};
 use super::mesh::{load_obj, load_placed_ply, ObjOptions, Placement};
+use super::{radiance, reflectance};
 use super::{CameraDesc, Emission, LineIndex, RenderSettings, Scene, SceneBuilder, SceneError};
+use crate::settings::Overrides;
 use crate::lights::DeltaLightDesc;
 use crate::materials::{texture::Texture, Material, MetallicRoughness};
 use glam::{DMat4, DQuat, DVec3, Vec3A};
 use serde::Deserialize;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use toml::Spanned;
 
 #[derive(Deserialize)]
@@ -18,7 +20,7 @@ use toml::Spanned;
 struct SceneFile {
     camera: Spanned<CameraSection>,
     #[serde(default)]
-    render: Option<Spanned<RenderSection>>,
+    render: Option<Spanned<Overrides>>,
     #[serde(default)]
     background: Option<Spanned<BackgroundSection>>,
     #[serde(default)]
@@ -51,21 +53,6 @@ struct CameraSection {
 
 fn default_up() -> [f64; 3] {
     [0.0, 1.0, 0.0]
-}
-
-#[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-struct RenderSection {
-    spp: Option<u32>,
-    /// -1 = unlimited.
-    max_depth: Option<i64>,
-    seed: Option<u64>,
-    rr_start_depth: Option<u32>,
-    /// Fixed survival probability for Russian roulette (default: the throughput rule).
-    rr_survival: Option<f64>,
-    /// Luminance clamp per sample (default: none).
-    clamp: Option<f64>,
-    wave_size: Option<usize>,
 }
 
 #[derive(Deserialize)]
@@ -265,61 +252,6 @@ struct TransformSection {
     matrix: Option<[[f64; 4]; 4]>,
 }
 
-/// Command-line values that replace the scene file's.
-#[derive(Clone, Debug, Default)]
-pub struct Overrides {
-    pub spp: Option<u32>,
-    pub max_depth: Option<i64>,
-    pub width: Option<u32>,
-    pub height: Option<u32>,
-    pub seed: Option<u64>,
-    pub rr_start_depth: Option<u32>,
-    pub wave_size: Option<usize>,
-    pub threads: Option<usize>,
-    pub light_strategy: Option<super::LightStrategy>,
-    pub split_by_material: Option<bool>,
-    pub env_sampling: Option<super::EnvSampling>,
-    pub sampler: Option<crate::sampling::SamplerKind>,
-    /// `Some(None)` switches a file's fixed survival back to the throughput rule.
-    pub rr_survival: Option<Option<f32>>,
-    pub clamp: Option<f32>,
-    /// Drop every emitter's emission (the lab's "environment only" experiments).
-    pub no_area_lights: bool,
-    /// Drop the environment / background.
-    pub no_environment: bool,
-}
-
-/// Loads a scene file from disk: Mitsuba 3 XML when the name ends in `.xml`, else wavepath TOML.
-pub fn load_scene(path: &Path, overrides: &Overrides) -> Result<Scene, SceneError> {
-    // A folder, a device or a pipe (`/dev/zero`) is refused before it is read.
-    if path.exists() && !path.is_file() {
-        return Err(SceneError(format!(
-            "{}: not a regular file (a folder, device or pipe)",
-            path.display()
-        )));
-    }
-    if path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("xml"))
-    {
-        return super::mitsuba::load_mitsuba(path, overrides);
-    }
-    let src = std::fs::read_to_string(path).map_err(|e| {
-        SceneError(format!(
-            "{}: cannot read the scene file: {e}",
-            path.display()
-        ))
-    })?;
-    let base = path
-        .parent()
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| PathBuf::from("."));
-    let src = src.strip_prefix('\u{feff}').unwrap_or(&src);
-    let mut scene = parse_scene(src, &path.display().to_string(), &base, overrides)?;
-    scene.inputs.insert(0, path.to_path_buf());
-    Ok(scene)
-}
-
 /// ` (line n, key 'k' in [table])` for a byte offset of a TOML text: the line, the key its line
 /// assigns and the table header above it, whichever are there.
 fn where_in_toml(src: &str, offset: usize) -> String {
@@ -346,17 +278,6 @@ fn where_in_toml(src: &str, offset: usize) -> String {
     at + ")"
 }
 
-pub(crate) fn depth_from(v: i64, ctx: &str) -> Result<Option<u32>, SceneError> {
-    match v {
-        -1 => Ok(None),
-        d if d >= 0 && d <= super::DEPTH_HARD_LIMIT as i64 => Ok(Some(d as u32)),
-        d => Err(SceneError(format!(
-            "{ctx}: max_depth {d} must be -1 (unlimited) or in 0..={}",
-            super::DEPTH_HARD_LIMIT
-        ))),
-    }
-}
-
 fn finite_f32(v: f64, what: &str) -> Result<f32, SceneError> {
     if v.is_finite() && v.abs() <= f32::MAX as f64 {
         Ok(v as f32)
@@ -373,34 +294,6 @@ fn finite3(v: [f64; 3], what: &str) -> Result<DVec3, SceneError> {
     } else {
         Err(SceneError(format!("{what} must be finite, got {v:?}")))
     }
-}
-
-/// Largest radiance (or reflectance) value accepted in a scene file.
-pub const MAX_RADIANCE: f64 = 1e30;
-
-pub(crate) fn radiance(v: [f64; 3], what: &str) -> Result<Vec3A, SceneError> {
-    // Finite in f64 is not enough: the renderer works in f32 (max 3.4e38), and a radiance must
-    // leave room for the products of shading (throughput / pdf), hence the 1e30 bound.
-    if v.iter()
-        .all(|x| x.is_finite() && *x >= 0.0 && *x <= MAX_RADIANCE)
-    {
-        Ok(Vec3A::new(v[0] as f32, v[1] as f32, v[2] as f32))
-    } else {
-        Err(SceneError(format!(
-            "{what} must be finite, >= 0 and at most 1e30, got {v:?}"
-        )))
-    }
-}
-
-/// A reflectance: a radiance (finite, >= 0) that is also at most 1.
-pub(crate) fn reflectance(v: [f64; 3], what: &str) -> Result<Vec3A, SceneError> {
-    let a = radiance(v, what)?;
-    if a.max_element() > 1.0 {
-        return Err(SceneError(format!(
-            "{what} {v:?} must be <= 1 (a surface cannot reflect more than it receives)"
-        )));
-    }
-    Ok(a)
 }
 
 /// A shape's world-from-object matrix (the identity without a `transform`).
@@ -461,30 +354,6 @@ fn transform_matrix(t: &TransformSection, ctx: &str) -> Result<DMat4, SceneError
 }
 
 /// Applies the command line's values to settings read from a scene file, then validates them.
-pub fn apply_overrides(
-    s: &mut RenderSettings,
-    o: &Overrides,
-    name: &str,
-) -> Result<(), SceneError> {
-    s.spp = o.spp.unwrap_or(s.spp);
-    if let Some(d) = o.max_depth {
-        s.max_depth = depth_from(d, "--max-depth")?;
-    }
-    s.width = o.width.unwrap_or(s.width);
-    s.height = o.height.unwrap_or(s.height);
-    s.seed = o.seed.unwrap_or(s.seed);
-    s.rr_start_depth = o.rr_start_depth.unwrap_or(s.rr_start_depth);
-    s.wave_size = o.wave_size.unwrap_or(s.wave_size);
-    s.threads = o.threads.unwrap_or(s.threads);
-    s.light_strategy = o.light_strategy.unwrap_or(s.light_strategy);
-    s.split_by_material = o.split_by_material.unwrap_or(s.split_by_material);
-    s.env_sampling = o.env_sampling.unwrap_or(s.env_sampling);
-    s.sampler = o.sampler.unwrap_or(s.sampler);
-    s.rr_survival = o.rr_survival.unwrap_or(s.rr_survival);
-    s.clamp = o.clamp.or(s.clamp);
-    s.validate().map_err(|e| SceneError(format!("{name}: {e}")))
-}
-
 /// Parses a scene from TOML text. `name` names the file in messages, `base` resolves mesh paths.
 pub fn parse_scene(
     src: &str,
@@ -516,28 +385,8 @@ pub fn parse_scene(
         height: cam.resolution[1],
         ..Default::default()
     };
-    if let Some(v) = r.spp {
-        s.spp = v;
-    }
-    if let Some(v) = r.max_depth {
-        s.max_depth = depth_from(v, &render_ctx)?;
-    }
-    if let Some(v) = r.seed {
-        s.seed = v;
-    }
-    if let Some(v) = r.rr_start_depth {
-        s.rr_start_depth = v;
-    }
-    if let Some(v) = r.rr_survival {
-        s.rr_survival = Some(v as f32);
-    }
-    if let Some(v) = r.clamp {
-        s.clamp = Some(v as f32);
-    }
-    if let Some(v) = r.wave_size {
-        s.wave_size = v;
-    }
-    apply_overrides(&mut s, overrides, name)?;
+    s.apply(&r, &render_ctx).map_err(SceneError)?;
+    s.apply(overrides, name).map_err(SceneError)?;
 
     let camera = CameraDesc {
         aperture_radius: cam.aperture_radius,

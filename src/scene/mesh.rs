@@ -276,7 +276,7 @@ pub fn say_when_large(path: &Path, ctx: &str) {
 
 /// An MTL colour under the limits the scene formats apply (finite, >= 0, at most 1e30).
 fn checked_rgb(c: [f32; 3], what: &str) -> Result<Vec3A, SceneError> {
-    let max = super::file::MAX_RADIANCE as f32;
+    let max = super::MAX_RADIANCE as f32;
     if c.iter().all(|x| x.is_finite() && *x >= 0.0 && *x <= max) {
         Ok(Vec3A::from(c))
     } else {

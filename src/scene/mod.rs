@@ -21,125 +21,68 @@ pub use camera::Camera;
 pub use environment::{EnvSampling, Environment};
 use glam::{DVec3, Vec2, Vec3A};
 use std::fmt;
+use std::path::{Path, PathBuf};
 
-/// Render settings, after the scene file and command-line overrides are merged.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RenderSettings {
-    pub width: u32,
-    pub height: u32,
-    pub spp: u32,
-    /// Scattering events per path (pbrt's convention: 0 = emitters seen directly, 1 = direct light).
-    /// `None` = no limit (Russian roulette alone ends paths).
-    pub max_depth: Option<u32>,
-    /// First depth at which Russian roulette may end a path.
-    pub rr_start_depth: u32,
-    /// Fixed Russian-roulette survival probability in (0, 1]; `None` = the throughput rule.
-    pub rr_survival: Option<f32>,
-    /// Luminance clamp per sample (> 0); `None` = no clamping.
-    pub clamp: Option<f32>,
-    pub seed: u64,
-    /// Paths per wave (per worker task).
-    pub wave_size: usize,
-    /// Worker threads; 0 = all cores.
-    pub threads: usize,
-    pub light_strategy: LightStrategy,
-    pub env_sampling: EnvSampling,
-    pub sampler: crate::sampling::SamplerKind,
-    /// Group hits by material kind in the shade stage (the default; off for measuring what it buys).
-    pub split_by_material: bool,
+pub use crate::settings::Overrides;
+pub use crate::settings::{LightStrategy, RenderSettings, DEPTH_HARD_LIMIT, MAX_PIXELS, MAX_RESOLUTION};
+
+/// Loads a scene file from disk: Mitsuba 3 XML when the name ends in `.xml`, else wavepath TOML.
+pub fn load_scene(path: &Path, overrides: &Overrides) -> Result<Scene, SceneError> {
+    // A folder, a device or a pipe (`/dev/zero`) is refused before it is read.
+    if path.exists() && !path.is_file() {
+        return Err(SceneError(format!(
+            "{}: not a regular file (a folder, device or pipe)",
+            path.display()
+        )));
+    }
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("xml"))
+    {
+        return mitsuba::load_mitsuba(path, overrides);
+    }
+    let src = std::fs::read_to_string(path).map_err(|e| {
+        SceneError(format!(
+            "{}: cannot read the scene file: {e}",
+            path.display()
+        ))
+    })?;
+    let base = path
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."));
+    let src = src.strip_prefix('\u{feff}').unwrap_or(&src);
+    let mut scene = file::parse_scene(src, &path.display().to_string(), &base, overrides)?;
+    scene.inputs.insert(0, path.to_path_buf());
+    Ok(scene)
 }
 
-/// How direct light is estimated.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
-#[cfg_attr(feature = "tools", derive(clap::ValueEnum))]
-#[serde(rename_all = "snake_case")]
-pub enum LightStrategy {
-    /// Light sampling and BSDF sampling combined by the power heuristic.
-    #[default]
-    Mis,
-    /// Light sampling only (emitters hit by BSDF rays count only after delta bounces).
-    LightOnly,
-    /// BSDF sampling only (no shadow rays).
-    BsdfOnly,
-}
+/// Largest radiance (or reflectance) value accepted in a scene file.
+pub const MAX_RADIANCE: f64 = 1e30;
 
-impl Default for RenderSettings {
-    fn default() -> Self {
-        RenderSettings {
-            width: 512,
-            height: 512,
-            spp: 16,
-            max_depth: Some(7),
-            rr_start_depth: 5,
-            rr_survival: None,
-            clamp: None,
-            seed: 0,
-            wave_size: 4096,
-            threads: 0,
-            light_strategy: LightStrategy::Mis,
-            env_sampling: EnvSampling::Alias,
-            sampler: crate::sampling::SamplerKind::Independent,
-            split_by_material: true,
-        }
+pub(crate) fn radiance(v: [f64; 3], what: &str) -> Result<Vec3A, SceneError> {
+    // Finite in f64 is not enough: the renderer works in f32 (max 3.4e38), and a radiance must
+    // leave room for the products of shading (throughput / pdf), hence the 1e30 bound.
+    if v.iter()
+        .all(|x| x.is_finite() && *x >= 0.0 && *x <= MAX_RADIANCE)
+    {
+        Ok(Vec3A::new(v[0] as f32, v[1] as f32, v[2] as f32))
+    } else {
+        Err(SceneError(format!(
+            "{what} must be finite, >= 0 and at most 1e30, got {v:?}"
+        )))
     }
 }
 
-/// Largest accepted image side and sample count; beyond these a render cannot finish or fit memory.
-pub const MAX_RESOLUTION: u32 = 65_536;
-pub const MAX_PIXELS: u64 = 1 << 28;
-/// Depth cap that `None` (unlimited) still respects, so a path in a lossless box ends.
-pub const DEPTH_HARD_LIMIT: u32 = 65_536;
-
-impl RenderSettings {
-    /// Refuses settings no render can honour, naming the field.
-    pub fn validate(&self) -> Result<(), String> {
-        if self.width == 0 || self.height == 0 {
-            return Err(format!(
-                "resolution {}x{} has a zero side",
-                self.width, self.height
-            ));
-        }
-        if self.width > MAX_RESOLUTION
-            || self.height > MAX_RESOLUTION
-            || (self.width as u64 * self.height as u64) > MAX_PIXELS
-        {
-            return Err(format!(
-                "resolution {}x{} is too large (at most {MAX_RESOLUTION} per side and {MAX_PIXELS} pixels)",
-                self.width, self.height
-            ));
-        }
-        if self.spp == 0 {
-            return Err("spp is 0: at least one sample per pixel is needed".into());
-        }
-        if let Some(d) = self.max_depth {
-            if d > DEPTH_HARD_LIMIT {
-                return Err(format!(
-                    "max_depth {d} exceeds the limit {DEPTH_HARD_LIMIT} (use -1 for unlimited)"
-                ));
-            }
-        }
-        if let Some(p) = self.rr_survival {
-            if !(p > 0.0 && p <= 1.0) {
-                return Err(format!("rr_survival {p} must be in (0, 1]"));
-            }
-        }
-        if let Some(c) = self.clamp {
-            if !(c > 0.0 && c.is_finite()) {
-                return Err(format!("clamp {c} must be a finite number > 0"));
-            }
-        }
-        if self.wave_size == 0 || self.wave_size > (1 << 24) {
-            return Err(format!(
-                "wave_size {} must be in 1..=16777216",
-                self.wave_size
-            ));
-        }
-        Ok(())
+/// A reflectance: a radiance (finite, >= 0) that is also at most 1.
+pub(crate) fn reflectance(v: [f64; 3], what: &str) -> Result<Vec3A, SceneError> {
+    let a = radiance(v, what)?;
+    if a.max_element() > 1.0 {
+        return Err(SceneError(format!(
+            "{what} {v:?} must be <= 1 (a surface cannot reflect more than it receives)"
+        )));
     }
-
-    pub fn depth_limit(&self) -> u32 {
-        self.max_depth.unwrap_or(DEPTH_HARD_LIMIT)
-    }
+    Ok(a)
 }
 
 /// What the scene contains; the render plan runs only the work these call for.

@@ -6,7 +6,8 @@
 //! commit and the settings recorded. Reads scene files; writes reports.
 
 use crate::render::{render, Integrator, RenderOptions, RenderOutput};
-use crate::scene::file::{load_scene, Overrides};
+use crate::scene::load_scene;
+use crate::settings::Overrides;
 use crate::stats::Stage;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -217,16 +218,13 @@ fn measure(
     threads: usize,
     wave: usize,
 ) -> Result<Vec<BenchResult>, String> {
-    let o = Overrides {
-        threads: Some(threads),
-        wave_size: Some(wave),
-        ..cfg.overrides.clone()
-    };
-    let scene = load_scene(scene_path, &o).map_err(|e| e.0)?;
+    let scene = load_scene(scene_path, &cfg.overrides).map_err(|e| e.0)?;
     let opts: Vec<RenderOptions> = integrators
         .iter()
         .map(|&integrator| RenderOptions {
             integrator,
+            threads,
+            wave_size: wave,
             ..Default::default()
         })
         .collect();

@@ -4,7 +4,8 @@
 //! given, or rendered here at high spp with an independent seed. Reads a scene; writes steps.
 
 use crate::render::{render, RenderOptions};
-use crate::scene::file::{load_scene, Overrides};
+use crate::scene::load_scene;
+use crate::settings::Overrides;
 use crate::scene::Scene;
 use crate::tools::metrics::{errors, Errors};
 use serde::Serialize;
@@ -27,20 +28,26 @@ pub struct Step {
 pub fn render_image(
     scene: &Path,
     o: &Overrides,
+    opts: &RenderOptions,
     spp: u32,
     seed: u64,
 ) -> Result<(Vec<[f32; 3]>, f64), String> {
     let mut s = load_scene(scene, o).map_err(|e| e.0)?;
-    render_loaded(&mut s, spp, seed)
+    render_loaded(&mut s, opts, spp, seed)
 }
 
 /// Renders an already loaded scene at `spp` with `seed` (only the settings change between steps,
 /// so the scene file, meshes, maps and BVH are loaded once).
-fn render_loaded(s: &mut Scene, spp: u32, seed: u64) -> Result<(Vec<[f32; 3]>, f64), String> {
+fn render_loaded(
+    s: &mut Scene,
+    opts: &RenderOptions,
+    spp: u32,
+    seed: u64,
+) -> Result<(Vec<[f32; 3]>, f64), String> {
     s.settings.spp = spp;
     s.settings.seed = seed;
     s.settings.validate()?;
-    let out = render(s, &RenderOptions::default());
+    let out = render(s, opts);
     if let Some(e) = out.error {
         return Err(e);
     }
@@ -51,6 +58,7 @@ fn render_loaded(s: &mut Scene, spp: u32, seed: u64) -> Result<(Vec<[f32; 3]>, f
 pub fn run(
     scene: &Path,
     o: &Overrides,
+    opts: &RenderOptions,
     reference: &[[f32; 3]],
     start: u32,
     max: u32,
@@ -61,7 +69,7 @@ pub fn run(
     let mut spp = start.max(1);
     let mut k = 0u64;
     while spp <= max {
-        let (img, seconds) = render_loaded(&mut loaded, spp, seed.wrapping_add(k))?;
+        let (img, seconds) = render_loaded(&mut loaded, opts, spp, seed.wrapping_add(k))?;
         if img.len() != reference.len() {
             return Err(format!(
                 "the reference has {} pixels, the render {}",
@@ -99,31 +107,30 @@ pub fn log_log_slope(points: &[(f64, f64)]) -> f64 {
     (n * sxy - sx * sy) / (n * sxx - sx * sx)
 }
 
-/// One setting to sweep: `key=v1,v2,...` with key one of sampler, light_strategy, env_sampling,
-/// rr_start_depth, rr_survival (a probability or `throughput`), clamp (a luminance or `none`),
-/// max_depth, wave_size, threads. Returns (label, overrides) per value.
-pub fn sweep(spec: &str, base: &Overrides) -> Result<Vec<(String, Overrides)>, String> {
-    use clap::ValueEnum;
+/// One setting to sweep: `key=v1,v2,...` with key any `[render]` setting (sampler,
+/// light_strategy, env_sampling, rr_start_depth, rr_survival (a probability or `throughput`),
+/// clamp (a luminance or `none`), max_depth, ...) or an execution option (threads, wave_size).
+/// Returns (label, settings, options) per value.
+pub fn sweep(
+    spec: &str,
+    base: &Overrides,
+    opts: &RenderOptions,
+) -> Result<Vec<(String, Overrides, RenderOptions)>, String> {
     let (key, values) = spec
         .split_once('=')
         .ok_or_else(|| format!("--sweep '{spec}': expected KEY=V1,V2,..."))?;
+    let key = key.trim();
     let mut out = Vec::new();
     for v in values.split(',').map(str::trim).filter(|v| !v.is_empty()) {
         let bad = |e: String| format!("--sweep {key}: bad value '{v}': {e}");
-        let mut o = base.clone();
-        match key.trim() {
-            "sampler" => o.sampler = Some(crate::sampling::SamplerKind::from_str(v, true).map_err(bad)?),
-            "light_strategy" => o.light_strategy = Some(crate::scene::LightStrategy::from_str(v, true).map_err(bad)?),
-            "env_sampling" => o.env_sampling = Some(crate::scene::EnvSampling::from_str(v, true).map_err(bad)?),
-            "rr_start_depth" => o.rr_start_depth = Some(v.parse().map_err(|e| bad(format!("{e}")))?),
-            "max_depth" => o.max_depth = Some(v.parse().map_err(|e| bad(format!("{e}")))?),
-            "wave_size" => o.wave_size = Some(v.parse().map_err(|e| bad(format!("{e}")))?),
-            "threads" => o.threads = Some(v.parse().map_err(|e| bad(format!("{e}")))?),
-            "rr_survival" => o.rr_survival = Some(if v == "throughput" { None } else { Some(v.parse().map_err(|e| bad(format!("{e}")))?) }),
-            "clamp" => o.clamp = if v == "none" { None } else { Some(v.parse().map_err(|e| bad(format!("{e}")))?) },
-            k => return Err(format!("--sweep: unknown setting '{k}' (sampler, light_strategy, env_sampling, rr_start_depth, rr_survival, clamp, max_depth, wave_size, threads)")),
+        let (mut o, mut r) = (base.clone(), opts.clone());
+        match key {
+            "threads" => r.threads = v.parse().map_err(|e| bad(format!("{e}")))?,
+            "wave_size" => r.wave_size = v.parse().map_err(|e| bad(format!("{e}")))?,
+            k => o.set(k, v).map_err(|e| format!("--sweep: {e}"))?,
         }
-        out.push((format!("{}={v}", key.trim()), o));
+        r.validate().map_err(bad)?;
+        out.push((format!("{key}={v}"), o, r));
     }
     if out.is_empty() {
         return Err(format!("--sweep '{spec}': no values"));

@@ -13,7 +13,8 @@ mod shape;
 mod xml;
 
 use super::environment::{EnvFilter, EnvMap, RowLayout};
-use super::file::{apply_overrides, depth_from, radiance, reflectance, Overrides};
+use super::{radiance, reflectance, Overrides};
+use crate::settings::depth_from;
 use super::mesh::{add_placed_mesh, load_obj, load_placed_ply, ObjOptions, ObjectMesh, Placement};
 use super::{
     CameraDesc, Emission, Environment, LineIndex, RenderSettings, Scene, SceneBuilder, SceneError,
@@ -152,7 +153,7 @@ pub fn load_mitsuba(path: &Path, overrides: &Overrides) -> Result<Scene> {
     }
     let (camera, far_clip, sensor_at) =
         camera.ok_or_else(|| SceneError(format!("{name}: the scene has no <sensor>")))?;
-    apply_overrides(&mut s, overrides, &name)?;
+    s.apply(overrides, &name).map_err(SceneError)?;
     im.builder.warnings.splice(0..0, warnings);
     let mut scene = im
         .builder

@@ -183,7 +183,7 @@ pub(super) fn integrator(
                 0 => return e.err("max_depth 0 renders nothing"),
                 -1 => None,
                 d if d < -1 => return e.err(format!("max_depth {d} must be -1 or >= 1")),
-                d => depth_from(d - 1, &e.at())?,
+                d => depth_from(d - 1, &e.at()).map_err(SceneError)?,
             };
             let rr = p.number("rr_depth", 5.0)?;
             if !(rr >= 1.0 && rr.fract() == 0.0 && rr <= u32::MAX as f64) {

@@ -16,7 +16,7 @@ fuzz_target!(|data: &[u8]| {
     std::fs::write(dir.join("f.obj"), obj_text).unwrap();
     std::fs::write(dir.join("f.mtl"), mtl).unwrap();
     let src = "[camera]\nposition = [0, 0, -5]\nlook_at = [0, 0, 0]\nfov = 40\nresolution = [2, 2]\n[render]\nspp = 1\nmax_depth = 2\n[background]\nradiance = [1, 1, 1]\n[[shapes]]\ntype = \"obj\"\nfile = \"f.obj\"\n";
-    let o = Overrides { threads: Some(1), ..Default::default() };
+    let o = Overrides::default();
     if let Ok(scene) = parse_scene(src, "fuzz.toml", &dir, &o) {
         assert_eq!(render(&scene, &RenderOptions::default()).film.nonfinite(), 0);
     }

@@ -92,7 +92,7 @@ fuzz_target!(|data: &[u8]| {
     let path: PathBuf = dir.join(main);
     std::fs::write(&path, text).unwrap();
     std::fs::write(dir.join(other), second).unwrap();
-    let o = Overrides { spp: Some(1), width: Some(2), height: Some(2), max_depth: Some(2), threads: Some(1), ..Default::default() };
+    let o = Overrides { spp: Some(1), width: Some(2), height: Some(2), max_depth: Some(2), ..Default::default() };
     match load_scene(&path, &o) {
         Ok(scene) => assert_eq!(render(&scene, &RenderOptions::default()).film.nonfinite(), 0),
         // Every refusal names a file.
