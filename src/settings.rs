@@ -159,7 +159,11 @@ pub struct Overrides {
     /// measure what the grouping buys).
     #[cfg_attr(
         feature = "tools",
-        arg(long = "no-material-split", num_args = 0, default_missing_value = "false")
+        arg(
+            long = "no-material-split",
+            num_args = 0,
+            default_missing_value = "false"
+        )
     )]
     pub split_by_material: Option<bool>,
     /// Render without the scene's emitters (environment and point, spot, directional lights only).
@@ -284,16 +288,23 @@ mod tests {
             spp: Some(0),
             ..Default::default()
         };
-        assert!(s.clone().apply(&later, "cli").unwrap_err().contains("spp is 0"));
+        assert!(s
+            .clone()
+            .apply(&later, "cli")
+            .unwrap_err()
+            .contains("spp is 0"));
         let e = Overrides::default().set("sppp", "3").unwrap_err();
         assert!(e.contains("sppp"), "{e}");
         let e = Overrides::default().set("sampler", "halton").unwrap_err();
         assert!(e.contains("halton"), "{e}");
-        let e = Overrides::default().set("rr_survival", "1.5").map(|_| ()).and_then(|_| {
-            let mut o = Overrides::default();
-            o.set("rr_survival", "1.5")?;
-            RenderSettings::default().apply(&o, "sweep")
-        });
+        let e = Overrides::default()
+            .set("rr_survival", "1.5")
+            .map(|_| ())
+            .and_then(|_| {
+                let mut o = Overrides::default();
+                o.set("rr_survival", "1.5")?;
+                RenderSettings::default().apply(&o, "sweep")
+            });
         assert!(e.unwrap_err().contains("rr_survival 1.5"));
     }
 }

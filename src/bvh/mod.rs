@@ -84,7 +84,7 @@ impl Accel {
             .all(|p| matches!(p, BvhPrimitive::Sphere { .. })));
         // obvhs's slab tests are not conservative: a ray aimed exactly at a vertex or edge can
         // graze the boxes of all the triangles sharing it and miss them. Padding every primitive
-        // box by a few ulps of its magnitude keeps such rays inside (see tests/ray_robustness.rs).
+        // box by a few ulps of its magnitude keeps such rays inside (see tests/robustness/ray_robustness.rs).
         let aabbs: Vec<Aabb> = prims
             .iter()
             .map(|p| {

@@ -4,7 +4,7 @@
 //!   f = D G2 F(wo . h) / (4 cos_o cos_i) + (1 - metalness) (1 - F(cos_o)) (1 - F(cos_i)) albedo / pi.
 //! The assignment writes the diffuse lobe as (1 - metalness)(1 - F) albedo / pi; with F = F(wo . h)
 //! that lobe reflects more than it receives (directional albedo 1.025 for a white dielectric at
-//! roughness 0.05 and 60 degrees, measured by tests/materials.rs), so wavepath uses the reciprocal,
+//! roughness 0.05 and 60 degrees, measured by tests/rendering/materials.rs), so wavepath uses the reciprocal,
 //! energy-bounded product (1 - F(cos_o))(1 - F(cos_i)) for the "(1 - F)".
 //! The assignment's alpha = (0.02 + 0.98 r)^2 is roughness' = 0.02 + 0.98 r in this mapping.
 //! Sampling picks the specular lobe (visible normals) with probability proportional to the

@@ -24,7 +24,9 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 pub use crate::settings::Overrides;
-pub use crate::settings::{LightStrategy, RenderSettings, DEPTH_HARD_LIMIT, MAX_PIXELS, MAX_RESOLUTION};
+pub use crate::settings::{
+    LightStrategy, RenderSettings, DEPTH_HARD_LIMIT, MAX_PIXELS, MAX_RESOLUTION,
+};
 
 /// Loads a scene file from disk: Mitsuba 3 XML when the name ends in `.xml`, else wavepath TOML.
 pub fn load_scene(path: &Path, overrides: &Overrides) -> Result<Scene, SceneError> {

@@ -5,8 +5,8 @@
 
 use crate::render::{render, RenderOptions};
 use crate::scene::load_scene;
-use crate::settings::Overrides;
 use crate::scene::Scene;
+use crate::settings::Overrides;
 use crate::tools::metrics::{errors, Errors};
 use serde::Serialize;
 use std::path::Path;

@@ -1,8 +1,33 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+use std::path::PathBuf;
 use wavepath::film::Film;
+use wavepath::sampling::rng::mix64;
 use wavepath::scene::environment::EnvMap;
+
+/// A scratch folder for one test, `wavepath-<tag>-<pid>` under the system temp folder, created
+/// (left in place afterwards, for inspection).
+pub fn scratch_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("wavepath-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A small deterministic generator for test inputs (splitmix64 steps through `mix64`).
+pub struct Rng(pub u64);
+
+impl Rng {
+    /// Uniform in [0, 1), 24 bits.
+    pub fn f(&mut self) -> f32 {
+        self.0 = mix64(self.0.wrapping_add(0x9e37_79b9_7f4a_7c15));
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    pub fn u2(&mut self) -> glam::Vec2 {
+        glam::Vec2::new(self.f(), self.f())
+    }
+}
 
 /// Mean of the green channel over the image and its standard error (from per-pixel sample
 /// variances; one channel, so no covariance between channels is needed).
@@ -93,4 +118,66 @@ pub fn film_bits(f: &Film) -> Vec<u64> {
         .iter()
         .flat_map(|p| p.sum.iter().chain(&p.sum_sq).map(|x| x.to_bits()))
         .collect()
+}
+
+/// The white furnace: a unit sphere of material `material` (the body of a `[materials.m]` table)
+/// filling a 10-degree view, under a uniform background of radiance 1.
+pub fn furnace_scene(material: &str, resolution: u32, spp: u32, max_depth: i64) -> String {
+    format!(
+        r#"
+[camera]
+position = [0, 0, -4]
+look_at = [0, 0, 0]
+fov = 10
+resolution = [{resolution}, {resolution}]
+
+[render]
+spp = {spp}
+max_depth = {max_depth}
+
+[background]
+radiance = [1, 1, 1]
+
+[materials.m]
+{material}
+
+[[shapes]]
+type = "sphere"
+center = [0, 0, 0]
+radius = 1
+material = "m"
+"#
+    )
+}
+
+/// The closed emitting sphere seen from inside: albedo 0.5, emission 1 on both sides, so the
+/// image is sum over bounces of 0.5^k = 2 unlimited, 32x32 pixels.
+pub fn closed_sphere_scene(max_depth: i64, spp: u32, rr_start_depth: u32, seed: u64) -> String {
+    format!(
+        r#"
+[camera]
+position = [0, 0, 0]
+look_at = [0, 0, 1]
+fov = 60
+resolution = [32, 32]
+
+[render]
+spp = {spp}
+max_depth = {max_depth}
+rr_start_depth = {rr_start_depth}
+seed = {seed}
+
+[materials.grey]
+type = "diffuse"
+albedo = [0.5, 0.5, 0.5]
+
+[[shapes]]
+type = "sphere"
+center = [0, 0, 0]
+radius = 1
+material = "grey"
+emission = [1, 1, 1]
+two_sided = true
+"#
+    )
 }

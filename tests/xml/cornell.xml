@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="utf-8"?>
-<!-- The twin of cornell.toml in Mitsuba 3 XML (tests/mitsuba_xml.rs: identical images). -->
+<!-- The twin of cornell.toml in Mitsuba 3 XML (tests/rendering/mitsuba_xml.rs: identical images). -->
 <scene version="3.0.0">
     <default name="spp" value="4"/>
     <integrator type="path">

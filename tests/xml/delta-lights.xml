@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="utf-8"?>
 <!-- Point, spot and directional lights over a floor and a back wall with a glossy and a diffuse
      sphere; no area light, no environment. delta-lights-mitsuba.exr is Mitsuba 3's rendering of
-     this file (profiling/mitsuba_reference.py), which tests/lights.rs renders against. -->
+     this file (profiling/mitsuba_reference.py), which tests/rendering/lights.rs renders against. -->
 <scene version="3.0.0">
     <default name="spp" value="64"/>
     <integrator type="path">

@@ -13,14 +13,14 @@ mod shape;
 mod xml;
 
 use super::environment::{EnvFilter, EnvMap, RowLayout};
-use super::{radiance, reflectance, Overrides};
-use crate::settings::depth_from;
 use super::mesh::{add_placed_mesh, load_obj, load_placed_ply, ObjOptions, ObjectMesh, Placement};
+use super::{radiance, reflectance, Overrides};
 use super::{
     CameraDesc, Emission, Environment, LineIndex, RenderSettings, Scene, SceneBuilder, SceneError,
 };
 use crate::lights::DeltaLightDesc;
 use crate::materials::{texture::Texture, Material, MetallicRoughness};
+use crate::settings::depth_from;
 use glam::{DMat3, DMat4, DVec3, Mat3A, Vec3A};
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::path::{Path, PathBuf};

@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- Every element of the supported subset (scenes/README.md, "Mitsuba 3 XML"), for
-     tests/mitsuba_xml.rs. Not a pretty scene. -->
+     tests/rendering/mitsuba_xml.rs. Not a pretty scene. -->
 <scene version="3.0.0">
     <default name="res" value="32"/>
     <default name="lamp" value="8, 8, 6"/>

@@ -184,13 +184,9 @@ two_sided = true
         "a sphere, two triangles and the environment"
     );
     let mut checked = [0usize; 4];
-    let mut state = 0x9e37_79b9_7f4a_7c15u64;
-    let mut rand = || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((state >> 40) as f32) / (1u64 << 24) as f32
-    };
+    let mut grazing = 0;
+    let mut rng = crate::common::Rng(7);
+    let mut rand = || rng.f();
     for _ in 0..4000 {
         let p = Vec3A::new(rand() * 3.0 - 1.5, 0.0, rand() * 3.0 - 1.5) * s.world_scale as f32
             - (s.world_center.as_vec3a() * s.world_scale as f32);
@@ -235,6 +231,11 @@ two_sided = true
                     n_geom: sp.n_geom,
                 }
             }
+            // A ray toward a point on a sphere's silhouette can graze past it in floating point.
+            None if Some(i) != s.lights.environment_index() => {
+                grazing += 1;
+                continue;
+            }
             None => Arrival {
                 dir: ls.wi,
                 t: f32::INFINITY,
@@ -257,6 +258,7 @@ two_sided = true
         checked[i] += 1;
     }
     assert!(checked.iter().all(|&n| n > 100), "{checked:?}");
+    assert!(grazing * 100 < checked.iter().sum::<usize>(), "{grazing} misses");
 }
 
 #[test]

@@ -1,6 +1,8 @@
 //! Sampler edge inputs: every sampling routine at u = 0, u = 1 - 2^-24 and the corners gives finite
 //! directions, weights and pdfs (warps are covered in src/sampling/warps.rs, the metallic-roughness
-//! BSDF in tests/materials.rs); and a failed sample ends the path and is counted.
+//! BSDF in tests/rendering/materials.rs); and a failed sample ends the path and is counted.
+
+use crate::common;
 
 use glam::{Vec2, Vec3A};
 use std::path::Path;
@@ -103,8 +105,7 @@ fn bsdfs_lights_and_environments_are_finite_at_edge_inputs() {
 fn failed_samples_end_the_path_and_are_counted() {
     // Vertex normals leaning 85 degrees: many cosine samples around the shading normal fall under
     // the geometric surface; each ends its path and is counted, none yields NaN.
-    let dir = std::env::temp_dir().join(format!("wavepath-fail-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch_dir("fail");
     let (s, c) = (85f32.to_radians().sin(), 85f32.to_radians().cos());
     std::fs::write(dir.join("q.obj"), format!("v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvn {s} 0 -{c}\nvn {s} 0 -{c}\nvn {s} 0 -{c}\nvn {s} 0 -{c}\nf 1//1 2//2 3//3 4//4\n")).unwrap();
     let src = "[camera]\nposition = [0, 0, -3]\nlook_at = [0, 0, 0]\nfov = 20\nresolution = [8, 8]\n[render]\nspp = 16\n[background]\nradiance = [1, 1, 1]\n[[shapes]]\ntype = \"obj\"\nfile = \"q.obj\"\n";

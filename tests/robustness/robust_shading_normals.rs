@@ -1,7 +1,7 @@
 //! Shading normals far from the geometric ones, and flipped ones: no NaN, no black speckles, no
 //! energy gain (furnace), no light through a wall.
 
-mod common;
+use crate::common;
 
 use wavepath::{parse_scene, render, Overrides, RenderOptions};
 
@@ -24,8 +24,7 @@ fn low_poly_sphere(flip: bool) -> String {
 
 #[test]
 fn smooth_and_flipped_normals_in_a_furnace() {
-    let dir = std::env::temp_dir().join(format!("wavepath-sn-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch_dir("sn");
     for flip in [false, true] {
         std::fs::write(dir.join("ico.obj"), low_poly_sphere(flip)).unwrap();
         let src = r#"
@@ -77,8 +76,7 @@ material = "white"
 fn no_light_through_a_wall_with_tilted_normals() {
     // A wall (quad) whose vertex normals lean 80 degrees toward a light behind it. The camera side
     // must stay exactly black: light may only arrive through the wall if shading normals leak.
-    let dir = std::env::temp_dir().join(format!("wavepath-wall-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch_dir("wall");
     let (s, c) = (80f32.to_radians().sin(), 80f32.to_radians().cos());
     // Face normal -z (toward the camera); vertex normals tilted toward +z (the light's side).
     std::fs::write(dir.join("wall.obj"), format!("v -5 -5 0\nv -5 5 0\nv 5 5 0\nv 5 -5 0\nvn 0 {s} {c}\nvn {s} 0 {c}\nvn 0 -{s} {c}\nvn -{s} 0 {c}\nf 1//1 2//2 3//3 4//4\n")).unwrap();

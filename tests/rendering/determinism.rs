@@ -1,6 +1,6 @@
 //! The same scene and seed give the same image, bit for bit, on any thread count and wave size.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use wavepath::{load_scene, render, Overrides, RenderOptions};

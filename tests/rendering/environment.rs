@@ -1,7 +1,7 @@
 //! Environment light: chi-square of the alias-table direction sampling against its pdf, the
 //! irradiance a map delivers to a plane, and what importance sampling buys on a sun.
 
-mod common;
+use crate::common;
 
 use glam::{Vec2, Vec3A};
 use std::path::Path;
@@ -87,15 +87,14 @@ fn alias_sampling_passes_chi2_on_sun_smooth_and_pole_maps() {
     }
 }
 
-use common::plane_irradiance;
+use crate::common::plane_irradiance;
 
 #[test]
 fn irradiance_on_a_plane_matches_the_integrated_map() {
     // Write a map as EXR, light a white Lambertian plane with it, look straight down: the plane's
     // radiance is E / pi. Direct light only (max_depth 1). 1% tolerance; the render's standard
     // error is printed and is far below it.
-    let dir = std::env::temp_dir().join(format!("wavepath-env-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch_dir("env");
     let (w, h) = (64usize, 32usize);
     let texel = |r: usize, c: usize| {
         let (t, p) = (
@@ -196,8 +195,7 @@ fn alias_sampling_beats_uniform_by_ten_times_on_the_sun_scene() {
 
 #[test]
 fn hdr_and_exr_maps_load_with_scale_and_errors_name_the_file() {
-    let dir = std::env::temp_dir().join(format!("wavepath-maps-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch_dir("maps");
     // A 4x2 Radiance HDR (RGBE keeps ~1% precision) and the same as EXR.
     let px: Vec<image::Rgb<f32>> = (0..8)
         .map(|i| image::Rgb([0.5 + i as f32, 2.0, 0.25]))

@@ -1,8 +1,6 @@
 //! Materials in whole renders: MIS is unbiased and beats either strategy alone, glass and mirrors
 //! conserve energy, textures and MTL keys map as documented, shading normals never add energy.
 
-mod common;
-
 use std::path::Path;
 use wavepath::film::Film;
 use wavepath::materials::{Material, MaterialKind};
@@ -17,7 +15,8 @@ fn rendered(src: &str, o: Overrides) -> Film {
     render(&scene(src, &o), &RenderOptions::default()).film
 }
 
-use common::green_mean_se as mean_se;
+use crate::common;
+use crate::common::green_mean_se as mean_se;
 
 fn rel_mse(f: &Film, reference: &Film) -> f64 {
     let mut s = 0.0;
@@ -111,31 +110,7 @@ fn mis_is_unbiased_and_beats_each_strategy_alone() {
 }
 
 fn furnace(material: &str, max_depth: i64) -> String {
-    format!(
-        r#"
-[camera]
-position = [0, 0, -4]
-look_at = [0, 0, 0]
-fov = 10
-resolution = [16, 16]
-
-[render]
-spp = 8
-max_depth = {max_depth}
-
-[background]
-radiance = [1, 1, 1]
-
-[materials.m]
-{material}
-
-[[shapes]]
-type = "sphere"
-center = [0, 0, 0]
-radius = 1
-material = "m"
-"#
-    )
+    crate::common::furnace_scene(material, 16, 8, max_depth)
 }
 
 #[test]
@@ -161,8 +136,7 @@ fn glass_and_mirror_spheres_are_invisible_in_energy() {
 
 #[test]
 fn textures_and_mtl_keys_map_as_documented() {
-    let dir = std::env::temp_dir().join(format!("wavepath-mtl-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch_dir("mtl");
     // A 2x1 texture: left texel red, right texel blue (sRGB 255 -> linear 1).
     let mut img = image::RgbImage::new(2, 1);
     img.put_pixel(0, 0, image::Rgb([255, 0, 0]));
@@ -260,8 +234,7 @@ file = "m.obj"
 fn tilted_shading_normals_never_add_energy_or_nan() {
     // A diffuse quad whose vertex normals lean 80 degrees away from the face normal, under a white
     // background: a sample is albedo (escaped) or 0 (sampled under the geometric surface), never more.
-    let dir = std::env::temp_dir().join(format!("wavepath-normals-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch_dir("normals");
     let (s, c) = (80f32.to_radians().sin(), 80f32.to_radians().cos());
     std::fs::write(
         dir.join("q.obj"),

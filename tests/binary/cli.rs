@@ -1,6 +1,8 @@
 //! The command line: renders the shipped scene to EXR and PNG, honours overrides, and fails with a
 //! message naming the file on bad input.
 
+use crate::common;
+
 use std::process::Command;
 
 fn wavepath() -> Command {
@@ -9,8 +11,7 @@ fn wavepath() -> Command {
 
 #[test]
 fn renders_exr_and_png_with_overrides() {
-    let dir = std::env::temp_dir().join(format!("wavepath-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch_dir("cli");
     let exr = dir.join("c.exr");
     let out = wavepath()
         .args([
@@ -74,8 +75,7 @@ fn renders_exr_and_png_with_overrides() {
 
 #[test]
 fn bad_input_fails_with_a_message_naming_the_file() {
-    let dir = std::env::temp_dir().join(format!("wavepath-cli-bad-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch_dir("cli-bad");
     let scene = dir.join("broken.toml");
     std::fs::write(&scene, "[camera]\nposition = [0, 0, 0]\nlook_at = [0, 0, 1]\nfov = 40\nresolution = [8, 8]\n[[shapes]]\ntype = \"obj\"\nfile = \"missing.obj\"\n").unwrap();
     let out = wavepath()

@@ -1,6 +1,8 @@
 //! Degenerate and hostile input: each case is skipped with a warning or refused with a clear error
 //! that names the element; none panics, none yields NaN.
 
+use crate::common;
+
 use std::path::Path;
 use wavepath::{parse_scene, render, Overrides, RenderOptions, Scene};
 
@@ -193,8 +195,7 @@ fn bad_numbers_and_absurd_parameters_are_refused_by_name() {
 #[test]
 fn malformed_mtl_found_by_fuzzing_is_an_error_not_a_panic() {
     // tests/fuzz obj_mtl crash: `Ke 1 ` (one number) made tobj panic.
-    let dir = std::env::temp_dir().join(format!("wavepath-mtl-fuzz-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch_dir("mtl-fuzz");
     std::fs::write(
         dir.join("f.obj"),
         "mtllib f.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n",

@@ -1,7 +1,7 @@
 //! Convergence: with independent random numbers the Cornell box's MSE against a converged
 //! reference falls as 1/spp, and max_depth leaves exactly its analytic truncation bias.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use wavepath::tools::converge::{log_log_slope, render_image, run};
@@ -39,14 +39,7 @@ fn max_depth_bias_is_the_analytic_truncation_error() {
     // Closed emitting sphere, albedo a = 0.5, Le = 1: the unlimited image is Le / (1 - a) = 2, and
     // max_depth = D leaves the bias -Le a^(D+1) / (1 - a). Measured bias within 5 combined
     // standard errors of the analytic value (false-failure rate < 1e-6 per case).
-    let src = |d: i64| {
-        format!(
-            "[camera]\nposition = [0, 0, 0]\nlook_at = [0, 0, 1]\nfov = 60\nresolution = [32, 32]\n\
-             [render]\nspp = 64\nmax_depth = {d}\nrr_start_depth = 3\nseed = 5\n\
-             [materials.g]\ntype = \"diffuse\"\nalbedo = [0.5, 0.5, 0.5]\n\
-             [[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"g\"\nemission = [1, 1, 1]\ntwo_sided = true\n"
-        )
-    };
+    let src = |d: i64| common::closed_sphere_scene(d, 64, 3, 5);
     let mean_se = |d: i64| {
         let s = parse_scene(
             &src(d),
@@ -116,10 +109,7 @@ fn fixed_roulette_survival_is_unbiased_and_clamping_is_bounded() {
     // The closed emitting sphere without a depth limit shows 2 (a = 0.5, Le = 1) under either
     // roulette rule (5 standard errors); clamping each sample's luminance at 1 caps every pixel
     // at 1 and so loses energy (the bias the accuracy report shows).
-    let src = "[camera]\nposition = [0, 0, 0]\nlook_at = [0, 0, 1]\nfov = 60\nresolution = [32, 32]\n\
-               [render]\nspp = 64\nmax_depth = -1\nrr_start_depth = 1\nseed = 9\n\
-               [materials.g]\ntype = \"diffuse\"\nalbedo = [0.5, 0.5, 0.5]\n\
-               [[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"g\"\nemission = [1, 1, 1]\ntwo_sided = true\n";
+    let src = &common::closed_sphere_scene(-1, 64, 1, 9);
     for survival in [Some(0.8f32), Some(0.5)] {
         let o = Overrides {
             rr_survival: survival,

@@ -4,6 +4,8 @@
 //! `cargo run` command in them runs, at a tiny resolution and sample count and
 //! with its output files sent to a scratch folder.
 
+use crate::common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use wavepath::{parse_scene, render, Overrides, RenderOptions};
@@ -98,8 +100,7 @@ fn set(args: &mut Vec<String>, key: &str, value: &str) {
 
 #[test]
 fn every_documented_command_runs() {
-    let scratch = std::env::temp_dir().join(format!("wavepath-docs-{}", std::process::id()));
-    std::fs::create_dir_all(&scratch).unwrap();
+    let scratch = common::scratch_dir("docs");
     let mut ran = 0;
     for doc in DOCS {
         let text = std::fs::read_to_string(root().join(doc)).unwrap();

@@ -5,33 +5,7 @@ use std::path::Path;
 use wavepath::{parse_scene, render, Overrides, RenderOptions};
 
 fn closed_sphere(max_depth: i64) -> String {
-    format!(
-        r#"
-[camera]
-position = [0, 0, 0]
-look_at = [0, 0, 1]
-fov = 60
-resolution = [32, 32]
-
-[render]
-spp = 64
-max_depth = {max_depth}
-rr_start_depth = 3
-seed = 11
-
-[materials.grey]
-type = "diffuse"
-albedo = [0.5, 0.5, 0.5]
-
-[[shapes]]
-type = "sphere"
-center = [0, 0, 0]
-radius = 1
-material = "grey"
-emission = [1, 1, 1]
-two_sided = true
-"#
-    )
+    crate::common::closed_sphere_scene(max_depth, 64, 3, 11)
 }
 
 fn mean_of(src: &str) -> ([f64; 3], f64) {
@@ -70,30 +44,8 @@ fn closed_emitting_sphere_matches_the_truncated_series() {
 
 #[test]
 fn white_furnace_sphere_shows_its_albedo() {
-    let src = r#"
-[camera]
-position = [0, 0, -4]
-look_at = [0, 0, 0]
-fov = 10
-resolution = [24, 24]
-
-[render]
-spp = 64
-max_depth = -1
-
-[background]
-radiance = [1, 1, 1]
-
-[materials.white]
-type = "diffuse"
-albedo = [0.8, 0.8, 0.8]
-
-[[shapes]]
-type = "sphere"
-center = [0, 0, 0]
-radius = 1
-material = "white"
-"#;
+    let src =
+        &crate::common::furnace_scene("type = \"diffuse\"\nalbedo = [0.8, 0.8, 0.8]", 24, 64, -1);
     let scene = parse_scene(src, "furnace.toml", Path::new("."), &Overrides::default()).unwrap();
     let out = render(&scene, &RenderOptions::default());
     // A 10-degree view of a unit sphere at distance 4 is filled by the sphere, and a convex

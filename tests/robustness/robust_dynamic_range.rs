@@ -2,7 +2,7 @@
 //! sun of radiance 1e5. All output is finite, and the light reaching a white diffuse plane matches
 //! the analytic irradiance.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use wavepath::scene::Environment;

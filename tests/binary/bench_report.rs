@@ -1,11 +1,12 @@
 //! A tiny bench run produces JSON with the documented schema (stable keys) and matching CSV.
 
+use crate::common;
+
 use std::process::Command;
 
 #[test]
 fn tiny_bench_writes_the_documented_json_and_csv() {
-    let dir = std::env::temp_dir().join(format!("wavepath-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch_dir("bench");
     let (json, csv, charts) = (dir.join("b.json"), dir.join("b.csv"), dir.join("charts"));
     let out = Command::new(env!("CARGO_BIN_EXE_wavepath"))
         .args([

@@ -2,24 +2,20 @@
 //! offset spawned origins never re-hit their own triangle, and no ray escapes a closed mesh through
 //! its vertices or edges.
 
-mod common;
+use crate::common;
 
-use glam::{Vec2, Vec3A};
+use crate::common::Rng;
+use glam::Vec3A;
 use wavepath::bvh::{Accel, BvhPrimitive};
 use wavepath::geometry::{intersect_triangle, triangle_surface, ShearedRay};
 use wavepath::math::offset_ray_origin;
-use wavepath::sampling::rng::mix64;
 use wavepath::sampling::warps::{sample_uniform_sphere, sample_uniform_triangle};
 
-struct Rng(u64);
-impl Rng {
-    fn f(&mut self) -> f32 {
-        self.0 = mix64(self.0.wrapping_add(0x9e37_79b9_7f4a_7c15));
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn u2(&mut self) -> Vec2 {
-        Vec2::new(self.f(), self.f())
-    }
+trait RngExt {
+    fn log_uniform(&mut self, lo: f32, hi: f32) -> f32;
+}
+
+impl RngExt for Rng {
     /// Log-uniform magnitude in [10^lo, 10^hi] with a random sign.
     fn log_uniform(&mut self, lo: f32, hi: f32) -> f32 {
         let m = 10f32.powf(lo + (hi - lo) * self.f());

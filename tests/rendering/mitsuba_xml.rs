@@ -3,7 +3,7 @@
 //! Mitsuba's convention; every unsupported element and malformed file gives the documented
 //! warning or error, naming file, line and element.
 
-mod common;
+use crate::common;
 
 use glam::Vec3A;
 use std::path::{Path, PathBuf};
@@ -103,8 +103,7 @@ fn every_supported_element_loads() {
 
 /// A scratch folder for XML files written by the tests below.
 fn scratch() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wavepath-xml-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
+    let d = common::scratch_dir("xml");
     d
 }
 

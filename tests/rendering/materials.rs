@@ -1,6 +1,7 @@
 //! Materials: chi-square of every sampling routine against its pdf, reciprocity, energy bounds,
 //! the exact behaviour of the delta lobes, and MTL / TOML mapping.
 
+use crate::common::Rng;
 use glam::{Vec2, Vec3A};
 use wavepath::materials::specular::{
     fresnel_dielectric, sample_dielectric, sample_mirror, sample_thin_dielectric,
@@ -27,12 +28,11 @@ fn material(roughness: f32, metalness: f32) -> MetallicRoughness {
     }
 }
 
-struct Rng(u64);
-impl Rng {
-    fn f(&mut self) -> f32 {
-        self.0 = mix64(self.0.wrapping_add(0x9e37_79b9_7f4a_7c15));
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
+trait RngExt {
+    fn dir(&mut self) -> Vec3A;
+}
+
+impl RngExt for Rng {
     fn dir(&mut self) -> Vec3A {
         let w = wavepath::sampling::warps::sample_cosine_hemisphere(Vec2::new(self.f(), self.f()));
         w.normalize()
