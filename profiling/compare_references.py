@@ -1,14 +1,14 @@
 #!/usr/bin/env python3
-"""Renders the Mitsuba 3 XML benchmark scenes in ../shared/scenes (where present) with wavepath and
+"""Renders the Mitsuba 3 XML benchmark scenes in a folder given by --shared (each scene in its own folder, as Bitterli's rendering resources ship them) with wavepath and
 compares them (`wavepath diff`: MSE, relMSE, FLIP, 16x16 block means, whole-image mean ratio)
   1. against the reference render that ships with the scene (Bitterli's TungstenRender.exr), at
      the reference's resolution, and
   2. with --mitsuba, against Mitsuba 3 rendering the same XML file (scalar_rgb, or the variant
      given), at --resolution: this checks the importer's reading of the file, since both renderers
      then see the same scene description.
-Not part of CI (it needs the shared scenes and minutes of rendering). Run from the repository root:
+Not part of CI (it needs the published scenes and minutes of rendering). Run from the repository root:
     cargo build --release
-    python3 profiling/compare_references.py [--spp 64] [--mitsuba] [--mitsuba-spp 256]
+    python3 profiling/compare_references.py --shared DIR [--spp 64] [--mitsuba] [--mitsuba-spp 256]
 """
 import argparse
 import os
@@ -64,7 +64,7 @@ def mitsuba_render(xml, out, spp, res, variant):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--shared", default="../shared/scenes")
+    ap.add_argument("--shared", required=True, help="folder of published scene folders")
     ap.add_argument("--binary", default="target/release/wavepath")
     ap.add_argument("--spp", type=int, default=64, help="wavepath spp against the Tungsten references")
     ap.add_argument("--mitsuba", action="store_true", help="also compare with Mitsuba 3 on the same XML")

@@ -530,7 +530,7 @@ fn bad_scene_files_name_the_file_the_element_and_the_line() {
         s("negative near clip", "fov = 40", "fov = 40\nnear_clip = -1", &["[camera]", "near_clip"]),
         s("spp 0 in the file", "spp = 1", "spp = 0", &["s.toml", "spp"]),
         s("max_depth -5 in the file", "spp = 1", "spp = 1\nmax_depth = -5", &["[render]", "max_depth -5"]),
-        s("wave_size 0 in the file", "spp = 1", "spp = 1\nwave_size = 0", &["wave_size"]),
+        s("wave_size in the file (a render option, not a setting)", "spp = 1", "spp = 1\nwave_size = 4096", &["[render]", "wave_size"]),
         s("rr_survival 0 in the file", "spp = 1", "spp = 1\nrr_survival = 0.0", &["rr_survival"]),
         s("clamp negative in the file", "spp = 1", "spp = 1\nclamp = -1.0", &["clamp"]),
         s("unknown render key", "spp = 1", "spp = 1\nsamples = 4", &["samples"]),
