@@ -71,14 +71,15 @@ pub fn shade_miss(
                 t: f32::INFINITY,
                 n_geom: Vec3A::ZERO,
             };
-            let env_index = scene.lights.environment_index();
-            let pick_pmf = env_index.map_or(0.0, |i| scene.lights.pick_pmf(i));
-            let (le, pdf_light) = env.eval_and_pdf(&arrival, pick_pmf, plan.env_sampling);
-            let weight = match (plan.light_strategy, env_index) {
+            // The pick probability multiplies the density only where MIS needs it.
+            let (le, env_pdf) = env.eval_and_pdf(&arrival, 1.0, plan.env_sampling);
+            let weight = match (plan.light_strategy, scene.lights.environment_index()) {
                 _ if !plan.nee || path.prev_pdf == f32::INFINITY => 1.0,
                 (LightStrategy::BsdfOnly, _) | (_, None) => 1.0,
                 (LightStrategy::LightOnly, _) => 0.0,
-                (LightStrategy::Mis, Some(_)) => power_heuristic(path.prev_pdf, pdf_light),
+                (LightStrategy::Mis, Some(i)) => {
+                    power_heuristic(path.prev_pdf, scene.lights.pick_pmf(i) * env_pdf)
+                }
             };
             add(radiance, path.beta * le * weight);
         }
@@ -157,17 +158,18 @@ pub fn shade_surface<B: FromHit>(
             p_error: sp.p_error,
             n: n_geom,
         };
-        let sampled = scene
-            .lights
-            .pick(u_pick, u_keep)
-            .and_then(|(li, pick_pmf)| {
+        let sampled = match scene.lights.pick(u_pick, u_keep) {
+            Some((li, pick_pmf)) => {
                 let l = scene.light(li);
                 if plan.light_strategy == LightStrategy::BsdfOnly && !l.is_delta() {
-                    return None;
+                    None
+                } else {
+                    let more = || samples::<2>(key, stream, Dim::ENV_BIN);
+                    l.sample_li(&at, pick_pmf, Vec2::new(lu, lv), more, plan.env_sampling)
                 }
-                let more = || samples::<2>(key, stream, Dim::ENV_BIN);
-                l.sample_li(&at, pick_pmf, Vec2::new(lu, lv), more, plan.env_sampling)
-            });
+            }
+            None => None,
+        };
         if let Some(ls) = sampled {
             let wi_local = frame.to_local(ls.wi);
             if ls.radiance != Vec3A::ZERO && ls.wi.dot(n_geom) > 0.0 && ls.pdf > 0.0 {
