@@ -67,7 +67,8 @@ impl SpotLight {
     /// Fraction of the axis intensity emitted at angle acos(`cos_theta`) from the axis.
     #[inline(always)]
     pub fn falloff(&self, cos_theta: f32) -> f32 {
-        if !(cos_theta > self.cos_cutoff) {
+        // NaN falls in the first branch: no light.
+        if cos_theta.partial_cmp(&self.cos_cutoff) != Some(std::cmp::Ordering::Greater) {
             0.0
         } else if cos_theta >= self.cos_beam_width {
             1.0

@@ -10,3 +10,4 @@ mod cli;
 mod docs_examples;
 mod hostile_cli;
 mod interruption;
+mod structure;

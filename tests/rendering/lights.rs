@@ -89,6 +89,40 @@ fn delta_lights_give_the_analytic_irradiance() {
         );
     }
 
+    // Through the interface: a delta light's sample carries the pick probability as its pdf and
+    // is marked delta; no BSDF-sampled ray can find it (eval and pdf_li are zero).
+    let sc = scene(&floor_under(
+        "type = \"point\"\nposition = [0, 2, 0]\nintensity = [3, 3, 3]",
+    ));
+    let light = sc.light(0);
+    assert!(light.is_delta() && sc.lights.len() == 1);
+    let at = Receiver {
+        p: Vec3A::ZERO,
+        p_error: Vec3A::ZERO,
+        n: Vec3A::Y,
+    };
+    let ls = light
+        .sample_li(
+            &at,
+            0.25,
+            glam::Vec2::splat(0.5),
+            || [0.5; 2],
+            EnvSampling::Alias,
+        )
+        .unwrap();
+    assert!(ls.delta && ls.pdf == 0.25 && ls.tmax < 1.0);
+    let wavepath::lights::DeltaLight::Point(point) = sc.lights.delta[0] else {
+        panic!("expected a point light, got {:?}", sc.lights.delta[0]);
+    };
+    assert!((ls.wi - (point.position - at.p).normalize()).length() < 1e-6);
+    let arrival = Arrival {
+        dir: ls.wi,
+        t: 1.0,
+        n_geom: -ls.wi,
+    };
+    assert_eq!(light.eval(&arrival), Vec3A::ZERO);
+    assert_eq!(light.pdf_li(&arrival, 0.25, EnvSampling::Alias), 0.0);
+
     // A directional light 60 degrees from the normal delivers E cos 60.
     let dir = mean_green(&floor_under(
         "type = \"directional\"\ndirection = [0.8660254, -0.5, 0]\nirradiance = [2, 2, 2]",
@@ -258,7 +292,10 @@ two_sided = true
         checked[i] += 1;
     }
     assert!(checked.iter().all(|&n| n > 100), "{checked:?}");
-    assert!(grazing * 100 < checked.iter().sum::<usize>(), "{grazing} misses");
+    assert!(
+        grazing * 100 < checked.iter().sum::<usize>(),
+        "{grazing} misses"
+    );
 }
 
 #[test]

@@ -103,8 +103,7 @@ fn every_supported_element_loads() {
 
 /// A scratch folder for XML files written by the tests below.
 fn scratch() -> PathBuf {
-    let d = common::scratch_dir("xml");
-    d
+    common::scratch_dir("xml")
 }
 
 fn write(name: &str, text: &str) -> PathBuf {
