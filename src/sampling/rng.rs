@@ -2,6 +2,8 @@
 //! Nothing here depends on queue slots, threads or wave size, so images are bit-identical on any
 //! thread count and for any wave size. Reads and writes nothing but its arguments.
 
+use sobol_burley::parts as sobol_parts;
+
 /// Dimensions used within one stream. Stream 0 belongs to the camera; bounce `b` uses stream `b + 1`.
 pub struct Dim;
 
@@ -53,12 +55,16 @@ pub enum SamplerKind {
     Independent,
     /// Owen-scrambled Sobol (Burley 2020, the sobol_burley crate), one sequence per pixel: sample
     /// index = the pixel's sample index, dimension = stream x 16 + dim. Dimensions beyond the
-    /// crate's 256 (bounce 15 and deeper) and sample indices beyond 2^16 fall back to independent.
+    /// crate's 256 (bounce 15 and deeper) and sample indices from 2^16 on are independent numbers.
     Sobol,
 }
 
-/// Marks a Sobol key: bit 63 set, bits 32..63 the pixel's scramble seed, bits 0..32 the sample.
+/// Marks a Sobol key: bit 63 set, bits 32..63 the pixel's scramble seed, bits 16..32 the
+/// sample's shuffled (Owen-scrambled, bit-reversed) index — computed once per path instead of once
+/// per call — and bits 0..16 the sample index. Samples from 2^16 on get independent keys.
 const SOBOL_FLAG: u64 = 1 << 63;
+/// The shuffled-index bits of a Sobol key.
+const SOBOL_SHUFFLED: u64 = 0xffff_0000;
 
 /// The key of one path: hashes the seed, the pixel index and the sample index (independent
 /// numbers; bit 63 is always clear).
@@ -72,12 +78,31 @@ pub fn path_key(seed: u64, pixel: u32, sample: u32) -> u64 {
 #[inline(always)]
 pub fn path_key_for(kind: SamplerKind, seed: u64, pixel: u32, sample: u32) -> u64 {
     match kind {
-        SamplerKind::Independent => path_key(seed, pixel, sample),
-        SamplerKind::Sobol => {
-            let scramble = (mix64(mix64(seed ^ 0x3c6e_f372_fe94_f82b) ^ pixel as u64) >> 33) as u64;
-            SOBOL_FLAG | (scramble << 32) | sample as u64
+        SamplerKind::Sobol if sample < (1 << 16) => {
+            let scramble = mix64(mix64(seed ^ 0x3c6e_f372_fe94_f82b) ^ pixel as u64) >> 33;
+            // sobol_burley's index shuffle (the first step of its `sample_4d`), once per path.
+            let shuffled = sobol_parts::owen_scramble_rev(
+                sample.reverse_bits(),
+                sobol_parts::hash(scramble as u32 ^ 0x79c6_8e4a),
+            );
+            SOBOL_FLAG | (scramble << 32) | (shuffled as u64 & SOBOL_SHUFFLED) | sample as u64
         }
+        _ => path_key(seed, pixel, sample),
     }
+}
+
+/// The scramble seed and the shuffled, bit-reversed sample index (its top 16 bits: the only
+/// ones sobol_burley reads) of a Sobol key.
+#[inline(always)]
+fn sobol_parts_of(key: u64) -> (u32, u32) {
+    ((key >> 32) as u32 & 0x7fff_ffff, (key & SOBOL_SHUFFLED) as u32)
+}
+
+/// sobol_burley's per-dimension scramble seed (as its `sample` and `sample_4d` compute it).
+#[inline(always)]
+fn dimension_scramble(seed: u32, dimension_set: u32, lane: u32) -> u32 {
+    const LANE: [u32; 4] = [0x912f_69ba, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8];
+    seed.wrapping_mul(0x9c8f_2d3b) ^ dimension_set ^ LANE[lane as usize & 3]
 }
 
 /// A uniform number in [0, 1 - 2^-24] for one (path key, stream, dimension).
@@ -85,12 +110,17 @@ pub fn path_key_for(kind: SamplerKind, seed: u64, pixel: u32, sample: u32) -> u6
 pub fn sample_1d(key: u64, stream: u32, dim: u32) -> f32 {
     let index = stream as u64 * Dim::PER_STREAM + dim as u64;
     if key & SOBOL_FLAG != 0 {
-        let sample = key as u32;
-        if index < sobol_burley::NUM_DIMENSIONS as u64 && sample < (1 << 16) {
+        if index < sobol_burley::NUM_DIMENSIONS as u64 {
+            // sobol_burley::sample with the index shuffle taken from the key: the same number.
+            let (seed, shuffled) = sobol_parts_of(key);
+            let d = index as u32;
+            let sobol = sobol_parts::sobol_rev(shuffled, d);
+            let scramble = sobol_parts::hash(dimension_scramble(seed, d >> 2, d & 3));
+            let v = sobol_parts::owen_scramble_rev(sobol, scramble).reverse_bits();
             // [0, 1) in f32 steps of 2^-24 at most, like the independent numbers.
-            return sobol_burley::sample(sample, index as u32, (key >> 32) as u32 & 0x7fff_ffff)
-                .min(1.0 - 1.0 / (1u64 << 24) as f32);
+            return sobol_parts::u32_to_f32_norm(v).min(1.0 - 1.0 / (1u64 << 24) as f32);
         }
+        return independent(key & !SOBOL_SHUFFLED, index);
     }
     independent(key, index)
 }
@@ -104,11 +134,17 @@ pub fn samples<const N: usize>(key: u64, stream: u32, first: u32) -> [f32; N] {
     debug_assert!(N <= 4 && first % 4 + N as u32 <= 4);
     let index = stream as u64 * Dim::PER_STREAM + first as u64;
     if key & SOBOL_FLAG != 0 {
-        let sample = key as u32;
         let group = index / 4;
-        if group < sobol_burley::NUM_DIMENSION_SETS_4D as u64 && sample < (1 << 16) {
-            let four =
-                sobol_burley::sample_4d(sample, group as u32, (key >> 32) as u32 & 0x7fff_ffff);
+        if group < sobol_burley::NUM_DIMENSION_SETS_4D as u64 {
+            // sobol_burley::sample_4d with the index shuffle taken from the key.
+            let (seed, shuffled) = sobol_parts_of(key);
+            let set = group as u32;
+            let sobol = sobol_parts::sobol_int4_rev(shuffled, set);
+            let scramble: sobol_parts::Int4 =
+                [0, 1, 2, 3].map(|lane| dimension_scramble(seed, set, lane)).into();
+            let four = sobol_parts::owen_scramble_int4_rev(sobol, sobol_parts::hash_int4(scramble))
+                .reverse_bits()
+                .to_f32_norm();
             let at = (index % 4) as usize;
             let mut out = [0.0; N];
             for (i, o) in out.iter_mut().enumerate() {
@@ -119,6 +155,11 @@ pub fn samples<const N: usize>(key: u64, stream: u32, first: u32) -> [f32; N] {
     }
     // `sample_1d`'s independent numbers. (`array::from_fn` is not inlined here and costs more
     // than the hashes.)
+    let key = if key & SOBOL_FLAG != 0 {
+        key & !SOBOL_SHUFFLED
+    } else {
+        key
+    };
     let mut out = [0.0; N];
     for (i, o) in out.iter_mut().enumerate() {
         *o = independent(key, index + i as u64);
@@ -136,6 +177,27 @@ fn independent(key: u64, index: u64) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sobol_numbers_are_sobol_burleys() {
+        // The index shuffle moved into the key; every number must stay the crate's.
+        let cap = |x: f32| x.min(1.0 - 1.0 / (1u64 << 24) as f32).to_bits();
+        for (pixel, sample) in [(0, 0), (77, 3), (4095, 65535), (12, 1000)] {
+            let key = path_key_for(SamplerKind::Sobol, 11, pixel, sample);
+            let seed = (key >> 32) as u32 & 0x7fff_ffff;
+            for d in 0..sobol_burley::NUM_DIMENSIONS {
+                let want = cap(sobol_burley::sample(sample, d, seed));
+                assert_eq!(sample_1d(key, d / 16, d % 16).to_bits(), want, "{d}");
+            }
+            for set in 0..sobol_burley::NUM_DIMENSION_SETS_4D {
+                let want = sobol_burley::sample_4d(sample, set, seed);
+                let got = samples::<4>(key, set / 4, (set % 4) * 4);
+                for i in 0..4 {
+                    assert_eq!(got[i].to_bits(), cap(want[i]), "set {set}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn grouped_samples_equal_one_at_a_time_ones() {
