@@ -8,6 +8,7 @@
 //!   counted); otherwise `weight` = f |cos(wi)| / pdf (for delta lobes, the lobe's throughput), and
 //!   `f`, `pdf` agree with `eval` and `pdf`.
 
+pub mod conductor;
 pub mod diffuse;
 pub mod metallic_roughness;
 pub mod microfacet;
@@ -15,6 +16,7 @@ pub mod rough_dielectric;
 pub mod specular;
 pub mod texture;
 
+pub use conductor::{Reflectance, RoughConductor, SmoothConductor};
 use glam::Vec3A;
 pub use metallic_roughness::MetallicRoughness;
 pub use rough_dielectric::RoughDielectricBsdf;
@@ -56,6 +58,13 @@ pub enum Material {
     RoughDielectric {
         ior: f32,
         roughness: f32,
+    },
+    /// A metal: exact Fresnel of a complex index (or perfect), times `tint`; smooth when
+    /// `alpha` is 0, else GGX with that alpha.
+    Conductor {
+        reflectance: Reflectance,
+        tint: Vec3A,
+        alpha: f32,
     },
 }
 
@@ -125,6 +134,8 @@ material_kinds! {$
     Dielectric => DielectricBsdf, "dielectric";
     ThinDielectric => ThinDielectricBsdf, "thin_dielectric";
     RoughDielectric => RoughDielectricBsdf, "rough_dielectric";
+    SmoothConductor => SmoothConductor, "smooth_conductor";
+    RoughConductor => RoughConductor, "rough_conductor";
 }
 
 impl Material {
@@ -136,6 +147,8 @@ impl Material {
             Material::Dielectric { .. } => MaterialKind::Dielectric,
             Material::ThinDielectric { .. } => MaterialKind::ThinDielectric,
             Material::RoughDielectric { .. } => MaterialKind::RoughDielectric,
+            Material::Conductor { alpha, .. } if *alpha == 0.0 => MaterialKind::SmoothConductor,
+            Material::Conductor { .. } => MaterialKind::RoughConductor,
         }
     }
 }
@@ -264,5 +277,33 @@ impl Bsdf for RoughDielectricBsdf {
     #[inline(always)]
     fn sample(&self, wo: Vec3A, u_lobe: f32, u: glam::Vec2) -> Option<BsdfSample> {
         RoughDielectricBsdf::sample(self, wo, u_lobe, u)
+    }
+}
+
+impl Bsdf for SmoothConductor {
+    const DELTA: bool = true;
+    const GLOSSY: bool = false;
+    const TRANSMISSION: bool = false;
+    #[inline(always)]
+    fn sample(&self, wo: Vec3A, _u_lobe: f32, _u: glam::Vec2) -> Option<BsdfSample> {
+        SmoothConductor::sample(self, wo)
+    }
+}
+
+impl Bsdf for RoughConductor {
+    const DELTA: bool = false;
+    const GLOSSY: bool = true;
+    const TRANSMISSION: bool = false;
+    #[inline(always)]
+    fn eval(&self, wo: Vec3A, wi: Vec3A) -> Vec3A {
+        RoughConductor::eval(self, wo, wi)
+    }
+    #[inline(always)]
+    fn pdf(&self, wo: Vec3A, wi: Vec3A) -> f32 {
+        RoughConductor::pdf(self, wo, wi)
+    }
+    #[inline(always)]
+    fn sample(&self, wo: Vec3A, _u_lobe: f32, u: glam::Vec2) -> Option<BsdfSample> {
+        RoughConductor::sample(self, wo, u)
     }
 }

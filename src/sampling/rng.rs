@@ -95,7 +95,10 @@ pub fn path_key_for(kind: SamplerKind, seed: u64, pixel: u32, sample: u32) -> u6
 /// ones sobol_burley reads) of a Sobol key.
 #[inline(always)]
 fn sobol_parts_of(key: u64) -> (u32, u32) {
-    ((key >> 32) as u32 & 0x7fff_ffff, (key & SOBOL_SHUFFLED) as u32)
+    (
+        (key >> 32) as u32 & 0x7fff_ffff,
+        (key & SOBOL_SHUFFLED) as u32,
+    )
 }
 
 /// sobol_burley's per-dimension scramble seed (as its `sample` and `sample_4d` compute it).
@@ -140,8 +143,9 @@ pub fn samples<const N: usize>(key: u64, stream: u32, first: u32) -> [f32; N] {
             let (seed, shuffled) = sobol_parts_of(key);
             let set = group as u32;
             let sobol = sobol_parts::sobol_int4_rev(shuffled, set);
-            let scramble: sobol_parts::Int4 =
-                [0, 1, 2, 3].map(|lane| dimension_scramble(seed, set, lane)).into();
+            let scramble: sobol_parts::Int4 = [0, 1, 2, 3]
+                .map(|lane| dimension_scramble(seed, set, lane))
+                .into();
             let four = sobol_parts::owen_scramble_int4_rev(sobol, sobol_parts::hash_int4(scramble))
                 .reverse_bits()
                 .to_f32_norm();

@@ -7,7 +7,7 @@ use super::mesh::{load_obj, load_placed_ply, ObjOptions, Placement};
 use super::{radiance, reflectance};
 use super::{CameraDesc, Emission, LineIndex, RenderSettings, Scene, SceneBuilder, SceneError};
 use crate::lights::DeltaLightDesc;
-use crate::materials::{texture::Texture, Material, MetallicRoughness};
+use crate::materials::{conductor, texture::Texture, Material, MetallicRoughness};
 use crate::settings::Overrides;
 use glam::{DMat4, DQuat, DVec3, Vec3A};
 use serde::Deserialize;
@@ -152,6 +152,17 @@ enum MaterialSection {
     RoughDielectric {
         ior: f64,
         roughness: f64,
+    },
+    /// A metal by its complex index: a `preset` ("Au", "Ag", "Cu", "Al", ...; "none" = perfect)
+    /// or `eta` and `k` (RGB); `alpha` = GGX roughness (0 = smooth).
+    Conductor {
+        preset: Option<String>,
+        eta: Option<[f64; 3]>,
+        k: Option<[f64; 3]>,
+        #[serde(default = "white")]
+        tint: [f64; 3],
+        #[serde(default)]
+        alpha: f64,
     },
 }
 
@@ -576,6 +587,18 @@ pub fn parse_scene(
                     roughness: unit(*roughness, "roughness")?,
                 }
             }
+            MaterialSection::Conductor {
+                preset,
+                eta,
+                k,
+                tint,
+                alpha,
+            } => Material::Conductor {
+                reflectance: conductor::reflectance_of(preset.as_deref(), *eta, *k)
+                    .map_err(|e| SceneError(format!("{ctx}: {e}")))?,
+                tint: reflectance(*tint, "tint")?,
+                alpha: unit(*alpha, "alpha")?,
+            },
         };
         material_ids.insert(mname.clone(), b.add_material(mat));
     }

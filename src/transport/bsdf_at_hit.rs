@@ -4,8 +4,8 @@
 
 use crate::bvh::Hit;
 use crate::materials::{
-    Bsdf, DielectricBsdf, DiffuseBsdf, Material, MetallicRoughness, MirrorBsdf,
-    RoughDielectricBsdf, ThinDielectricBsdf,
+    Bsdf, DielectricBsdf, DiffuseBsdf, Material, MetallicRoughness, MirrorBsdf, RoughConductor,
+    RoughDielectricBsdf, SmoothConductor, ThinDielectricBsdf,
 };
 use crate::scene::Scene;
 
@@ -79,6 +79,36 @@ impl FromHit for ThinDielectricBsdf {
         match *m {
             Material::ThinDielectric { ior } => ThinDielectricBsdf { eta: ior },
             _ => unreachable!("thin dielectric kernel given {m:?}"),
+        }
+    }
+}
+
+impl FromHit for SmoothConductor {
+    #[inline(always)]
+    fn from_hit(_: &Scene, m: &Material, _: &Hit, _: bool) -> Self {
+        match *m {
+            Material::Conductor {
+                reflectance, tint, ..
+            } => SmoothConductor { reflectance, tint },
+            _ => unreachable!("smooth conductor kernel given {m:?}"),
+        }
+    }
+}
+
+impl FromHit for RoughConductor {
+    #[inline(always)]
+    fn from_hit(_: &Scene, m: &Material, _: &Hit, _: bool) -> Self {
+        match *m {
+            Material::Conductor {
+                reflectance,
+                tint,
+                alpha,
+            } => RoughConductor {
+                reflectance,
+                tint,
+                alpha,
+            },
+            _ => unreachable!("rough conductor kernel given {m:?}"),
         }
     }
 }

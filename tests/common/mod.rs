@@ -181,3 +181,32 @@ two_sided = true
 "#
     )
 }
+
+/// Renders a Mitsuba XML scene at `spp` (fixed `seed`) and compares it with Mitsuba 3's image of
+/// the same file (`profiling/mitsuba_reference.py` made the `*-mitsuba.exr` files): relMSE and
+/// 8x8-block differences.
+pub fn against_mitsuba(
+    xml: &str,
+    reference: &str,
+    spp: u32,
+    seed: u64,
+) -> (
+    wavepath::tools::metrics::Errors,
+    wavepath::tools::metrics::BlockDifference,
+) {
+    let o = wavepath::Overrides {
+        spp: Some(spp),
+        seed: Some(seed),
+        ..Default::default()
+    };
+    let s = wavepath::load_scene(std::path::Path::new(xml), &o).unwrap();
+    let out = wavepath::render(&s, &wavepath::RenderOptions::default());
+    assert_eq!(out.film.nonfinite(), 0);
+    let image = out.film.to_rgb();
+    let (w, h, r) = wavepath::output::read_exr(std::path::Path::new(reference)).unwrap();
+    assert_eq!((w as u32, h as u32), (s.settings.width, s.settings.height));
+    let e = wavepath::tools::metrics::errors(&image, &r);
+    let b = wavepath::tools::metrics::block_difference(&image, &r, w as u32, h as u32, 8);
+    println!("{xml}: relMSE {:.3e}, blocks {b:?}", e.rel_mse);
+    (e, b)
+}

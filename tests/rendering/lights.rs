@@ -5,10 +5,8 @@
 use glam::Vec3A;
 use std::path::Path;
 use wavepath::lights::{Arrival, Light, Receiver};
-use wavepath::output::read_exr;
 use wavepath::scene::EnvSampling;
-use wavepath::tools::metrics::{block_difference, errors};
-use wavepath::{load_scene, parse_scene, render, Overrides, RenderOptions, Scene};
+use wavepath::{parse_scene, render, Overrides, RenderOptions, Scene};
 
 fn scene(src: &str) -> Scene {
     parse_scene(
@@ -306,23 +304,12 @@ fn point_spot_and_directional_lights_match_mitsuba() {
     // whole-image mean ratios within 0.25% and 8x8-block means within 3%; a spot 10% too bright,
     // or a beam 3 degrees too wide, fails. Fixed seed; for other seeds each bound holds with
     // margins of more than 4 standard deviations (false-failure rate < 1e-4).
-    let s = load_scene(
-        Path::new("tests/xml/delta-lights.xml"),
-        &Overrides {
-            spp: Some(1024),
-            seed: Some(5),
-            ..Overrides::default()
-        },
-    )
-    .unwrap();
-    assert_eq!(s.lights.delta.len(), 3);
-    let out = render(&s, &RenderOptions::default());
-    let image = out.film.to_rgb();
-    let (w, h, reference) = read_exr(Path::new("tests/xml/delta-lights-mitsuba.exr")).unwrap();
-    assert_eq!((w, h), (64, 48));
-    let e = errors(&image, &reference);
-    let b = block_difference(&image, &reference, 64, 48, 8);
-    println!("relMSE {:.3e}, blocks {b:?}", e.rel_mse);
+    let (e, b) = crate::common::against_mitsuba(
+        "tests/xml/delta-lights.xml",
+        "tests/xml/delta-lights-mitsuba.exr",
+        1024,
+        5,
+    );
     assert!(e.rel_mse < 1.2e-3, "relMSE {}", e.rel_mse);
     for r in b.mean_ratio {
         assert!((r - 1.0).abs() < 0.01, "mean ratio {r}");

@@ -387,3 +387,152 @@ mod rough_glass {
         }
     }
 }
+
+mod conductors {
+    //! The conductor BSDFs: exact Fresnel of a complex index (smooth and GGX-rough).
+    use super::*;
+    use wavepath::materials::conductor::PRESETS;
+    use wavepath::materials::{Reflectance, RoughConductor, SmoothConductor};
+
+    fn gold() -> Reflectance {
+        let (_, eta, k) = PRESETS.iter().find(|p| p.0 == "Au").unwrap();
+        Reflectance::Complex {
+            eta: Vec3A::from(*eta),
+            k: Vec3A::from(*k),
+        }
+    }
+
+    fn rough(alpha: f32, reflectance: Reflectance) -> RoughConductor {
+        RoughConductor {
+            reflectance,
+            tint: Vec3A::new(1.0, 0.9, 0.8),
+            alpha,
+        }
+    }
+
+    const ALPHAS: [f32; 3] = [0.01, 0.1, 0.5];
+
+    #[test]
+    fn rough_conductor_sampling_passes_chi2() {
+        let mut configs = Vec::new();
+        for &deg in &ANGLES_DEG {
+            for &a in &ALPHAS {
+                configs.push((deg, a));
+            }
+        }
+        chi2_family(&configs, |&(deg, a)| {
+            let mat = rough(a, gold());
+            let wo = wo_at(deg);
+            chi2_test_sphere(
+                |u| mat.sample(wo, u).map(|s| s.wi),
+                |wi| mat.pdf(wo, wi),
+                1_000_000,
+                101,
+                700 + deg as u64 * 10 + (a * 100.0) as u64,
+            )
+        });
+    }
+
+    #[test]
+    fn weights_reciprocity_and_energy() {
+        let mut rng = Rng(21);
+        for &a in &ALPHAS {
+            for refl in [gold(), Reflectance::Perfect] {
+                let mat = rough(a, refl);
+                // weight = f cos / pdf.
+                for &deg in &ANGLES_DEG {
+                    let wo = wo_at(deg);
+                    for _ in 0..2000 {
+                        let Some(s) = mat.sample(wo, rng.u2()) else {
+                            continue;
+                        };
+                        let expect = mat.eval(wo, s.wi) * s.wi.z / mat.pdf(wo, s.wi);
+                        assert!(
+                            (s.weight - expect).abs().max_element()
+                                <= 1e-4 * expect.max_element().max(1.0)
+                        );
+                    }
+                }
+                // Reciprocity.
+                for _ in 0..5000 {
+                    let (x, y) = (rng.dir(), rng.dir());
+                    let (f_xy, f_yx) = (mat.eval(x, y), mat.eval(y, x));
+                    assert!(
+                        (f_xy - f_yx).abs().max_element() <= 1e-5 * f_xy.max_element().max(1e-3),
+                        "{f_xy} vs {f_yx}"
+                    );
+                }
+                // Directional albedo <= 1 (perfect reflectance, white tint: the masking loss
+                // only). 2e5 samples; 1% plus 5 standard errors.
+                let white = RoughConductor {
+                    tint: Vec3A::ONE,
+                    ..mat
+                };
+                for &deg in &ANGLES_DEG {
+                    let wo = wo_at(deg);
+                    let n = 200_000;
+                    let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+                    for _ in 0..n {
+                        let w = white
+                            .sample(wo, rng.u2())
+                            .map_or(0.0, |s| s.weight.max_element() as f64);
+                        sum += w;
+                        sum2 += w * w;
+                    }
+                    let mean = sum / n as f64;
+                    let se = ((sum2 / n as f64 - mean * mean).max(0.0) / n as f64).sqrt();
+                    assert!(
+                        mean <= 1.01 + 5.0 * se,
+                        "alpha {a}, {deg} deg: albedo {mean}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn conductors_match_mitsuba() {
+        // tests/xml/conductors.xml: smooth gold (preset Au), rough copper (eta, k; GGX alpha 0.3)
+        // and a tinted rough perfect reflector. Against Mitsuba 3.9.1's 65,536-spp image, 1024 spp
+        // of wavepath (seeds 5, 6, 7) measure relMSE 1.28e-3..1.36e-3, mean ratios within 0.15%,
+        // 8x8-block differences at most 0.022. (The F0-and-Schlick approximation these replaced:
+        // block difference 0.030.) Fixed seed; the bounds leave 1.5x margins.
+        let (e, b) = crate::common::against_mitsuba(
+            "tests/xml/conductors.xml",
+            "tests/xml/conductors-mitsuba.exr",
+            1024,
+            5,
+        );
+        assert!(e.rel_mse < 2e-3, "relMSE {}", e.rel_mse);
+        for r in b.mean_ratio {
+            assert!((r - 1.0).abs() < 0.01, "mean ratio {r}");
+        }
+        assert!(
+            b.max_relative < 0.035,
+            "block difference {}",
+            b.max_relative
+        );
+    }
+
+    #[test]
+    fn smooth_conductor_reflects_by_the_fresnel_of_its_index() {
+        let mat = SmoothConductor {
+            reflectance: gold(),
+            tint: Vec3A::ONE,
+        };
+        for &deg in &ANGLES_DEG {
+            let wo = wo_at(deg);
+            let s = mat.sample(wo).unwrap();
+            assert!(s.delta && s.pdf.is_infinite());
+            assert_eq!(s.wi, Vec3A::new(-wo.x, -wo.y, wo.z));
+            let Reflectance::Complex { eta, k } = gold() else {
+                unreachable!()
+            };
+            let f = wavepath::materials::conductor::fresnel_conductor(wo.z, eta, k);
+            assert_eq!(s.weight, f);
+        }
+        // Gold at normal incidence: red reflects far more than blue.
+        let s = mat.sample(Vec3A::Z).unwrap();
+        assert!(s.weight.x > 0.9 && s.weight.z < 0.45, "{:?}", s.weight);
+    }
+}

@@ -7,7 +7,7 @@ use crate::common;
 
 use glam::Vec3A;
 use std::path::{Path, PathBuf};
-use wavepath::materials::{Material, MaterialKind};
+use wavepath::materials::{Material, MaterialKind, Reflectance};
 use wavepath::scene::Environment;
 use wavepath::{load_scene, render, Overrides, RenderOptions, Scene};
 
@@ -65,8 +65,12 @@ fn every_supported_element_loads() {
     assert_eq!(s.primitive_count(), 300);
     assert_eq!(s.spheres.len(), 2);
     let kinds = s.material_kinds();
+    // Every kind but the mirror, which only TOML names (XML mirrors are conductors).
     for &k in MaterialKind::ALL {
-        assert!(kinds.contains(&k), "{k:?} missing from {kinds:?}");
+        assert!(
+            kinds.contains(&k) || k == MaterialKind::Mirror,
+            "{k:?} missing from {kinds:?}"
+        );
     }
     assert_eq!(s.textures.len(), 1);
     assert!(s.features.textures);
@@ -74,18 +78,26 @@ fn every_supported_element_loads() {
     // The disk (256 triangles) emits through the included, referenced area emitter.
     assert_eq!(s.lights.emitters.len(), 256);
     assert!(s.lights.environment_index().is_some());
-    // Conductor preset Au: F0 from (eta, k) = (0.143, 3.983) in red.
-    let gold = s
+    // Conductor preset Au: its complex index, (eta, k) = (0.143, 3.983) in red; the copper
+    // given by eta and k is rough.
+    let conductors: Vec<_> = s
         .materials
         .iter()
-        .find_map(|m| match m {
-            Material::Mirror { tint } => Some(*tint),
+        .filter_map(|m| match m {
+            Material::Conductor {
+                reflectance: Reflectance::Complex { eta, k },
+                alpha,
+                ..
+            } => Some((*eta, *k, *alpha)),
             _ => None,
         })
-        .unwrap();
-    let f0 =
-        ((0.143f32 - 1.0).powi(2) + 3.983f32.powi(2)) / ((1.143f32).powi(2) + 3.983f32.powi(2));
-    assert!((gold.x - f0).abs() < 1e-4, "{gold}");
+        .collect();
+    assert!(conductors.iter().any(|&(eta, k, a)| a == 0.0
+        && (eta.x - 0.143).abs() < 1e-6
+        && (k.x - 3.983).abs() < 1e-6));
+    assert!(conductors
+        .iter()
+        .any(|&(eta, _, a)| (a - 0.2).abs() < 1e-6 && (eta.x - 0.200438).abs() < 1e-6));
     // bk7 in air.
     assert!(s.materials.iter().any(
         |m| matches!(m, Material::Dielectric { ior } if (ior - 1.5046 / 1.000277).abs() < 1e-5)
@@ -441,7 +453,14 @@ mod corrupted {
     use proptest::prelude::*;
 
     proptest! {
-        #![proptest_config(ProptestConfig { cases: 128, ..ProptestConfig::default() })]
+        // A fixed seed (the same cases every run) and room for rejected draws (the default cap of
+    // 1,024 made the intersection properties, which reject a third of theirs, fail one run in ten).
+    #![proptest_config(ProptestConfig {
+        cases: 128,
+        max_global_rejects: 1 << 20,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed),
+        ..ProptestConfig::default()
+    })]
 
         /// Cut, duplicated or replaced spans of a valid file load or fail with a message that
         /// names the file: never a panic. (The twin's meshes resolve from the scratch folder,

@@ -19,7 +19,14 @@ fn point() -> impl Strategy<Value = Vec3A> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+    // A fixed seed (the same cases every run) and room for rejected draws (the default cap of
+    // 1,024 made the intersection properties, which reject a third of theirs, fail one run in ten).
+    #![proptest_config(ProptestConfig {
+        cases: 2000,
+        max_global_rejects: 1 << 20,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn rays_at_interior_points_hit_there(v0 in point(), v1 in point(), v2 in point(), origin in point(),

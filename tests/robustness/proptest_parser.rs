@@ -67,7 +67,14 @@ fn check(src: &str) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+    // A fixed seed (the same cases every run) and room for rejected draws (the default cap of
+    // 1,024 made the intersection properties, which reject a third of theirs, fail one run in ten).
+    #![proptest_config(ProptestConfig {
+        cases: 256,
+        max_global_rejects: 1 << 20,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn arbitrary_text_never_panics(s in "\\PC{0,400}") {

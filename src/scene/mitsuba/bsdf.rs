@@ -1,22 +1,9 @@
 //! BSDFs and textures: Mitsuba's diffuse, conductors, dielectrics, plastics and principled
-//! mapped onto wavepath's materials, named IORs and conductor presets, bitmap textures.
+//! mapped onto wavepath's materials (conductors by their complex index), named IORs, bitmap
+//! textures.
 //! Reads `<bsdf>` and `<texture>` elements; writes materials and textures into the builder.
 
 use super::*;
-
-/// RGB complex index of refraction (eta, k) of Mitsuba's conductor presets, at about 650, 550
-/// and 450 nm (from the same measured data Mitsuba tabulates).
-pub(super) const CONDUCTORS: &[(&str, [f64; 3], [f64; 3])] = &[
-    ("Ag", [0.155, 0.117, 0.138], [4.283, 3.362, 2.378]),
-    ("Al", [1.657, 0.880, 0.521], [9.224, 6.270, 4.837]),
-    ("Au", [0.143, 0.374, 1.442], [3.983, 2.386, 1.603]),
-    ("Cu", [0.200, 0.924, 1.102], [3.912, 2.452, 2.142]),
-    ("Cr", [3.180, 3.180, 2.010], [3.300, 3.330, 3.040]),
-    ("Hg", [2.390, 1.740, 1.170], [5.470, 4.660, 3.800]),
-    ("Ni", [2.030, 1.850, 1.690], [3.830, 3.420, 3.010]),
-    ("Pt", [2.380, 2.070, 1.800], [4.260, 3.710, 3.130]),
-    ("W", [3.580, 3.490, 3.300], [2.800, 2.700, 2.500]),
-];
 
 /// Mitsuba's named indices of refraction.
 pub(super) const IORS: &[(&str, f64)] = &[
@@ -44,12 +31,6 @@ pub(super) const IORS: &[(&str, f64)] = &[
     ("pet", 1.5750),
     ("diamond", 2.419),
 ];
-
-/// Normal-incidence reflectance of a conductor with complex index eta + i k.
-pub(super) fn conductor_f0(eta: DVec3, k: DVec3) -> DVec3 {
-    let f = |n: f64, k: f64| ((n - 1.0).powi(2) + k * k) / ((n + 1.0).powi(2) + k * k);
-    DVec3::new(f(eta.x, k.x), f(eta.y, k.y), f(eta.z, k.z))
-}
 
 /// Hemispherical average of the dielectric Fresnel reflectance seen from inside a medium of
 /// relative index `eta` (> 1), total internal reflection included (Mitsuba's fdr_int).
@@ -134,32 +115,23 @@ impl Importer {
     }
 
     /// Conductor F0 from `material`, or `eta` / `k`, times `specular_reflectance`.
-    pub(super) fn conductor(&mut self, p: &mut Params, e: &Elem) -> Result<Vec3A> {
+    /// A conductor's Fresnel reflectance (a preset, "none" by default, or eta and k) and its
+    /// `specular_reflectance` tint.
+    pub(super) fn conductor(
+        &mut self,
+        p: &mut Params,
+        e: &Elem,
+    ) -> Result<(crate::materials::Reflectance, Vec3A)> {
         let preset = p.string("material")?;
-        let eta = p.rgb("eta")?;
-        let k = p.rgb("k")?;
-        let f0 = match (eta, k) {
-            (Some((eta, _)), Some((k, _))) => conductor_f0(eta, k),
-            (None, None) => match preset.as_deref().unwrap_or("none") {
-                "none" => DVec3::ONE,
-                name => match CONDUCTORS.iter().find(|(n, ..)| *n == name) {
-                    Some((_, eta, k)) => conductor_f0(DVec3::from(*eta), DVec3::from(*k)),
-                    None => {
-                        return e.err(format!(
-                            "unknown conductor material '{name}' (known: none, {})",
-                            CONDUCTORS
-                                .iter()
-                                .map(|c| c.0)
-                                .collect::<Vec<_>>()
-                                .join(", ")
-                        ))
-                    }
-                },
-            },
-            _ => return e.err("eta and k come together"),
-        };
+        let eta = p.rgb("eta")?.map(|c| c.0.to_array());
+        let k = p.rgb("k")?.map(|c| c.0.to_array());
+        let reflectance = crate::materials::conductor::reflectance_of(preset.as_deref(), eta, k)
+            .or_else(|msg| e.err(msg))?;
         let spec = p.rgb("specular_reflectance")?.map_or(DVec3::ONE, |c| c.0);
-        self.reflectance(f0 * spec, e, "conductor reflectance")
+        Ok((
+            reflectance,
+            self.reflectance(spec, e, "specular_reflectance")?,
+        ))
     }
 
     pub(super) fn bsdf(&mut self, r: &Rc<Elem>) -> Result<u32> {
@@ -218,16 +190,23 @@ impl Importer {
                 };
                 Material::Diffuse { albedo, texture }
             }
-            "conductor" => Material::Mirror {
-                tint: self.conductor(&mut p, e)?,
-            },
+            "conductor" => {
+                let (reflectance, tint) = self.conductor(&mut p, e)?;
+                Material::Conductor {
+                    reflectance,
+                    tint,
+                    alpha: 0.0,
+                }
+            }
             "roughconductor" => {
                 let alpha = self.alpha(&mut p, e)?;
-                Material::MetallicRoughness(MetallicRoughness {
-                    albedo: self.conductor(&mut p, e)?,
-                    roughness: alpha.sqrt() as f32,
-                    metalness: 1.0,
-                })
+                let (reflectance, tint) = self.conductor(&mut p, e)?;
+                Material::Conductor {
+                    reflectance,
+                    tint,
+                    // GGX's alpha below MIN_ALPHA is clamped there; 0 would mean smooth.
+                    alpha: (alpha as f32).max(crate::materials::microfacet::MIN_ALPHA),
+                }
             }
             "plastic" | "roughplastic" => {
                 let alpha = if ty == "plastic" {

@@ -279,10 +279,7 @@ mod tests {
     }
 
     #[test]
-    fn conductor_reflectance_and_coating_constants() {
-        // eta 1.5, k 0: the dielectric F0 of 0.04.
-        let f = conductor_f0(DVec3::splat(1.5), DVec3::ZERO);
-        assert!((f.x - 0.04).abs() < 1e-12);
+    fn coating_constants() {
         // Mitsuba's fdr_int for eta 1.5 is about 0.596 (d'Eon's fit).
         let fdr = internal_diffuse_fresnel(1.5);
         assert!((fdr - 0.596).abs() < 0.005, "{fdr}");
