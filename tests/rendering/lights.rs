@@ -300,19 +300,21 @@ two_sided = true
 fn point_spot_and_directional_lights_match_mitsuba() {
     // tests/xml/delta-lights-mitsuba.exr: Mitsuba 3.9.1 (scalar_rgb), 65,536 spp, by
     // `profiling/mitsuba_reference.py tests/xml/delta-lights.xml tests/xml/delta-lights-mitsuba.exr
-    // --spp 65536`. Against it, 1024 spp of wavepath (any seed) measure relMSE 6.5e-4..6.8e-4,
-    // whole-image mean ratios within 0.25% and 8x8-block means within 3%; a spot 10% too bright,
-    // or a beam 3 degrees too wide, fails. Fixed seed; for other seeds each bound holds with
-    // margins of more than 4 standard deviations (false-failure rate < 1e-4).
+    // --spp 65536`. Against it, 4096 spp of wavepath measured (seeds 1, 2, 5): relMSE
+    // 1.6e-4..1.9e-4, whole-image mean ratios within 0.1%, 8x8-block differences 0.0013..0.0017
+    // on average and 0.008..0.017 at most. A spot 10% too bright measured 0.0035 and 0.048, a
+    // beam 3 degrees wider fails harder: the block bounds below catch both, with margins of 1.5x
+    // and 1.8x over the correct renders. Fixed seed, so the outcome is deterministic.
     let (e, b) = crate::common::against_mitsuba(
         "tests/xml/delta-lights.xml",
         "tests/xml/delta-lights-mitsuba.exr",
-        1024,
+        4096,
         5,
     );
-    assert!(e.rel_mse < 1.2e-3, "relMSE {}", e.rel_mse);
+    assert!(e.rel_mse < 3e-4, "relMSE {}", e.rel_mse);
     for r in b.mean_ratio {
-        assert!((r - 1.0).abs() < 0.01, "mean ratio {r}");
+        assert!((r - 1.0).abs() < 0.005, "mean ratio {r}");
     }
-    assert!(b.max_relative < 0.05, "block difference {}", b.max_relative);
+    assert!(b.mean_relative < 0.0026, "mean block difference {}", b.mean_relative);
+    assert!(b.max_relative < 0.03, "block difference {}", b.max_relative);
 }
