@@ -3,6 +3,7 @@
 
 pub mod alias;
 pub mod chi2;
+pub mod filter;
 pub mod rng;
 pub mod warps;
 

@@ -1,6 +1,7 @@
 //! The camera: a pinhole or a thin lens, mapping a film position (and a lens sample) to a primary
 //! ray. Reads camera parameters; writes rays.
 
+use crate::sampling::filter::PixelFilter;
 use crate::sampling::warps::sample_concentric_disk;
 use glam::{Vec2, Vec3A};
 
@@ -20,6 +21,8 @@ pub struct Camera {
     near_clip: f32,
     pub width: u32,
     pub height: u32,
+    /// Where in (and around) its pixel a camera sample lands.
+    pub filter: PixelFilter,
 }
 
 impl Camera {
@@ -50,6 +53,7 @@ impl Camera {
             near_clip: 0.0,
             width,
             height,
+            filter: PixelFilter::Box,
         }
     }
 

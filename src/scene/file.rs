@@ -8,6 +8,7 @@ use super::{radiance, reflectance};
 use super::{CameraDesc, Emission, LineIndex, RenderSettings, Scene, SceneBuilder, SceneError};
 use crate::lights::DeltaLightDesc;
 use crate::materials::{conductor, texture::Texture, Material, MetallicRoughness};
+use crate::sampling::filter::FilterDesc;
 use crate::settings::Overrides;
 use glam::{DMat4, DQuat, DVec3, Vec3A};
 use serde::Deserialize;
@@ -49,6 +50,22 @@ struct CameraSection {
     focus_distance: Option<f64>,
     #[serde(default)]
     near_clip: f64,
+    /// Pixel reconstruction filter: "box" (default), "tent" or "gaussian".
+    #[serde(default)]
+    filter: FilterKind,
+    /// The tent's radius in pixels (default 1).
+    filter_radius: Option<f64>,
+    /// The gaussian's standard deviation in pixels (default 0.5).
+    filter_stddev: Option<f64>,
+}
+
+#[derive(Deserialize, Default, Clone, Copy)]
+#[serde(rename_all = "snake_case")]
+enum FilterKind {
+    #[default]
+    Box,
+    Tent,
+    Gaussian,
 }
 
 fn default_up() -> [f64; 3] {
@@ -399,10 +416,25 @@ pub fn parse_scene(
     s.apply(&r, &render_ctx).map_err(SceneError)?;
     s.apply(overrides, name).map_err(SceneError)?;
 
+    let filter = match (cam.filter, cam.filter_radius, cam.filter_stddev) {
+        (FilterKind::Box, None, None) => FilterDesc::Box,
+        (FilterKind::Tent, r, None) => FilterDesc::Tent {
+            radius: r.unwrap_or(1.0) as f32,
+        },
+        (FilterKind::Gaussian, None, s) => FilterDesc::Gaussian {
+            stddev: s.unwrap_or(0.5) as f32,
+        },
+        _ => {
+            return Err(SceneError(format!(
+                "{cam_ctx}: filter_radius belongs to the tent filter, filter_stddev to the gaussian"
+            )))
+        }
+    };
     let camera = CameraDesc {
         aperture_radius: cam.aperture_radius,
         focus_distance: cam.focus_distance.unwrap_or(1.0),
         near_clip: cam.near_clip,
+        filter,
         ..CameraDesc::pinhole(
             finite3(cam.position, &format!("{cam_ctx}: position"))?,
             finite3(cam.look_at, &format!("{cam_ctx}: look_at"))?,

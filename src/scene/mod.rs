@@ -122,6 +122,8 @@ pub struct CameraDesc {
     pub near_clip: f64,
     /// Mirror the image left-right (a camera transform with a negative determinant).
     pub flip_x: bool,
+    /// The pixel reconstruction filter.
+    pub filter: crate::sampling::filter::FilterDesc,
 }
 
 impl CameraDesc {
@@ -136,6 +138,7 @@ impl CameraDesc {
             focus_distance: 1.0,
             near_clip: 0.0,
             flip_x: false,
+            filter: crate::sampling::filter::FilterDesc::Box,
         }
     }
 }
@@ -596,6 +599,7 @@ impl SceneBuilder {
             (camera.near_clip * scale) as f32,
             camera.flip_x,
         );
+        cam.filter = crate::sampling::filter::PixelFilter::new(camera.filter);
         Ok(Scene {
             camera: cam,
             settings,
@@ -820,6 +824,9 @@ fn push_emitter(
 
 /// Refuses a camera no render can use; `ctx` names it in the message.
 pub(crate) fn validate_camera(c: &CameraDesc, ctx: &str) -> Result<(), SceneError> {
+    c.filter
+        .check()
+        .map_err(|e| SceneError(format!("{ctx}: {e}")))?;
     if !(c.position.is_finite() && c.look_at.is_finite() && c.up.is_finite()) {
         return Err(SceneError(format!(
             "{ctx}: position, look_at and up must be finite"

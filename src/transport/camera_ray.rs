@@ -18,11 +18,11 @@ pub fn camera_ray(
     let (x, y) = (pixel % camera.width, pixel / camera.width);
     if camera.is_pinhole() {
         let [fx, fy] = samples::<2>(key, 0, Dim::FILM_X);
-        let film = Vec2::new(x as f32 + fx, y as f32 + fy);
+        let film = camera.filter.film_point(x, y, Vec2::new(fx, fy));
         return (key, camera.origin, camera.direction(film));
     }
     let [fx, fy, lu, lv] = samples::<4>(key, 0, Dim::FILM_X);
-    let film = Vec2::new(x as f32 + fx, y as f32 + fy);
+    let film = camera.filter.film_point(x, y, Vec2::new(fx, fy));
     let (o, d) = camera.ray(film, Vec2::new(lu, lv));
     (key, o, d)
 }

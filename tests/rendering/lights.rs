@@ -315,6 +315,10 @@ fn point_spot_and_directional_lights_match_mitsuba() {
     for r in b.mean_ratio {
         assert!((r - 1.0).abs() < 0.005, "mean ratio {r}");
     }
-    assert!(b.mean_relative < 0.0026, "mean block difference {}", b.mean_relative);
+    assert!(
+        b.mean_relative < 0.0026,
+        "mean block difference {}",
+        b.mean_relative
+    );
     assert!(b.max_relative < 0.03, "block difference {}", b.max_relative);
 }

@@ -10,6 +10,7 @@ mod convergence;
 mod cornell_box;
 mod determinism;
 mod environment;
+mod filters;
 mod lights;
 mod material_scenes;
 mod materials;

@@ -49,12 +49,16 @@ fn every_supported_element_loads() {
     // Outside the subset but image-preserving: one warning each, with line and element.
     for expect in [
         "(line 20): <sampler type=\"stratified\">",
-        "(line 27): <rfilter type=\"gaussian\">",
         "<bsdf type=\"roughconductor\" id=\"copper\">: the Beckmann distribution",
     ] {
         assert!(w.contains(expect), "missing warning {expect:?} in\n{w}");
     }
-    assert_eq!(s.warnings.len(), 3, "{w}");
+    assert_eq!(s.warnings.len(), 2, "{w}");
+    // The gaussian reconstruction filter is sampled, not approximated.
+    assert!(matches!(
+        s.camera.filter,
+        wavepath::sampling::filter::PixelFilter::Tabulated { radius, .. } if radius == 2.0
+    ));
     // $res substituted, film and sampler read.
     assert_eq!(
         (s.settings.width, s.settings.height, s.settings.spp),

@@ -2,6 +2,7 @@
 //! settings. Reads `<sensor>` and `<integrator>`; writes `CameraDesc` and `RenderSettings`.
 
 use super::*;
+use crate::sampling::filter::FilterDesc;
 
 /// The sensor: camera, resolution, samples per pixel and seed.
 pub(super) fn sensor(
@@ -18,6 +19,7 @@ pub(super) fn sensor(
     let mut p = Params::new(e)?;
     let mut width = 768u32;
     let mut height = 576u32;
+    let mut filter = FilterDesc::Box;
     for c in p.nested.clone() {
         let mut q = Params::new(c)?;
         match c.tag.as_str() {
@@ -54,16 +56,29 @@ pub(super) fn sensor(
                 }
                 q.boolean("banner", false)?;
                 for f in q.nested.clone() {
-                    match f.attr("type") {
-                        Some("box") => {}
-                        Some(t) if f.tag == "rfilter" => warnings.push(format!(
-                            "{}: reconstruction filter '{t}' is rendered as a box filter \
-                                (one uniform sample per pixel); the image is slightly \
-                                sharper and its noise differs",
-                            f.at()
-                        )),
-                        _ => return f.err("unexpected element in a film"),
-                    }
+                    let mut fp = Params::new(f)?;
+                    filter = match f.attr("type") {
+                        _ if f.tag != "rfilter" => return f.err("unexpected element in a film"),
+                        Some("box") => FilterDesc::Box,
+                        Some("tent") => FilterDesc::Tent {
+                            radius: fp.number("radius", 1.0)? as f32,
+                        },
+                        Some("gaussian") => FilterDesc::Gaussian {
+                            stddev: fp.number("stddev", 0.5)? as f32,
+                        },
+                        Some(t) => {
+                            warnings.push(format!(
+                                "{}: reconstruction filter '{t}' (negative lobes) is rendered as a \
+                                 box filter (one uniform sample per pixel); the image is slightly \
+                                 sharper and its noise differs",
+                                f.at()
+                            ));
+                            FilterDesc::Box
+                        }
+                        None => return f.err("an rfilter needs a type"),
+                    };
+                    filter.check().or_else(|m| f.err(m))?;
+                    fp.finish(warnings);
                 }
             }
             "sampler" => {
@@ -154,6 +169,7 @@ pub(super) fn sensor(
         focus_distance,
         near_clip,
         flip_x,
+        filter,
         ..CameraDesc::pinhole(origin, origin + forward, up, fov_y)
     };
     Ok((camera, far_clip, e.at()))
