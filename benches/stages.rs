@@ -38,7 +38,7 @@ fn capture(scene: &Scene, plan: &RenderPlan) -> Captured {
     );
     let mut scratch = bumpalo::Bump::new();
     let mut camera_hits = HitQueue::with_capacity(WAVE as usize);
-    intersect::intersect_closest(&scene.accel, &camera, &mut camera_hits, &mut scratch);
+    intersect::intersect_closest(&scene.accel, &camera, &mut camera_hits, &mut scratch, None);
     let mut bounce = camera.clone();
     let mut shadows = ShadowQueue::with_capacity(WAVE as usize);
     let mut radiance = vec![[0.0f32; 3]; WAVE as usize];
@@ -56,7 +56,7 @@ fn capture(scene: &Scene, plan: &RenderPlan) -> Captured {
     );
     bounce.compact();
     let mut bounce_hits = HitQueue::with_capacity(WAVE as usize);
-    intersect::intersect_closest(&scene.accel, &bounce, &mut bounce_hits, &mut scratch);
+    intersect::intersect_closest(&scene.accel, &bounce, &mut bounce_hits, &mut scratch, None);
     Captured {
         camera,
         camera_hits,
@@ -103,6 +103,7 @@ fn stages(c: &mut Criterion) {
                         black_box(rays),
                         &mut h,
                         &mut scratch,
+                        None,
                     )
                 })
             });

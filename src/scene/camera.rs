@@ -19,6 +19,8 @@ pub struct Camera {
     focus_distance: f32,
     /// Rays start where they cross the plane this far along `forward`.
     near_clip: f32,
+    /// Camera rays see nothing beyond the plane this far along `forward` (infinity = no clip).
+    pub far_clip: f32,
     pub width: u32,
     pub height: u32,
     /// Where in (and around) its pixel a camera sample lands.
@@ -51,6 +53,7 @@ impl Camera {
             lens_radius: 0.0,
             focus_distance: 1.0,
             near_clip: 0.0,
+            far_clip: f32::INFINITY,
             width,
             height,
             filter: PixelFilter::Box,
@@ -72,6 +75,16 @@ impl Camera {
         if flip_x {
             self.right = -self.right;
         }
+    }
+
+    /// How far a camera ray with unit direction `dir` (from its origin, on the near-clip plane or
+    /// the lens) may go before it crosses the far-clip plane.
+    #[inline(always)]
+    pub fn clip_distance(&self, dir: Vec3A) -> f32 {
+        if self.far_clip == f32::INFINITY {
+            return f32::INFINITY;
+        }
+        (self.far_clip - self.near_clip) / dir.dot(self.forward)
     }
 
     pub fn is_pinhole(&self) -> bool {

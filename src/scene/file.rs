@@ -50,6 +50,8 @@ struct CameraSection {
     focus_distance: Option<f64>,
     #[serde(default)]
     near_clip: f64,
+    /// Nothing beyond this distance along the view direction is seen (default: no clip).
+    far_clip: Option<f64>,
     /// Pixel reconstruction filter: "box" (default), "tent" or "gaussian".
     #[serde(default)]
     filter: FilterKind,
@@ -434,6 +436,7 @@ pub fn parse_scene(
         aperture_radius: cam.aperture_radius,
         focus_distance: cam.focus_distance.unwrap_or(1.0),
         near_clip: cam.near_clip,
+        far_clip: cam.far_clip.unwrap_or(f64::INFINITY),
         filter,
         ..CameraDesc::pinhole(
             finite3(cam.position, &format!("{cam_ctx}: position"))?,

@@ -124,6 +124,8 @@ pub struct CameraDesc {
     pub flip_x: bool,
     /// The pixel reconstruction filter.
     pub filter: crate::sampling::filter::FilterDesc,
+    /// Camera rays see nothing beyond this distance along the view direction (infinity: no clip).
+    pub far_clip: f64,
 }
 
 impl CameraDesc {
@@ -139,6 +141,7 @@ impl CameraDesc {
             near_clip: 0.0,
             flip_x: false,
             filter: crate::sampling::filter::FilterDesc::Box,
+            far_clip: f64::INFINITY,
         }
     }
 }
@@ -600,6 +603,7 @@ impl SceneBuilder {
             camera.flip_x,
         );
         cam.filter = crate::sampling::filter::PixelFilter::new(camera.filter);
+        cam.far_clip = (camera.far_clip * scale) as f32;
         Ok(Scene {
             camera: cam,
             settings,
@@ -827,6 +831,12 @@ pub(crate) fn validate_camera(c: &CameraDesc, ctx: &str) -> Result<(), SceneErro
     c.filter
         .check()
         .map_err(|e| SceneError(format!("{ctx}: {e}")))?;
+    if !(c.far_clip > c.near_clip.max(0.0)) {
+        return Err(SceneError(format!(
+            "{ctx}: far_clip {} must be beyond near_clip {}",
+            c.far_clip, c.near_clip
+        )));
+    }
     if !(c.position.is_finite() && c.look_at.is_finite() && c.up.is_finite()) {
         return Err(SceneError(format!(
             "{ctx}: position, look_at and up must be finite"

@@ -1,11 +1,14 @@
 //! Stage `intersect_closest`: closest hit for every ray of the path queue. The queue walks the
 //! BVH as one stream (`Accel::closest_stream`: each node decoded once per stream, not once per
 //! ray), with the hits per-ray `Accel::closest` finds.
-//! Reads `PathQueue` origin/dir; writes `HitQueue` (t, prim, b1, b2), index-aligned.
+//! Camera rays stop at the far-clip plane when the camera has one. Reads `PathQueue` origin/dir;
+//! writes `HitQueue` (t, prim, b1, b2), index-aligned.
 
 use super::queues::{HitQueue, PathQueue, NO_HIT};
 use crate::bvh::{build_rays, Accel};
+use crate::scene::Camera;
 use bumpalo::Bump;
+use glam::Vec3A;
 
 #[inline(never)]
 pub fn intersect_closest(
@@ -13,17 +16,24 @@ pub fn intersect_closest(
     paths: &PathQueue,
     hits: &mut HitQueue,
     scratch: &mut Bump,
+    far_clip: Option<&Camera>,
 ) {
     let n = paths.len();
     hits.make_room(n);
     let p = paths;
     scratch.reset();
-    let rays = build_rays(
-        [&p.origin_x, &p.origin_y, &p.origin_z],
-        [&p.dir_x[..n], &p.dir_y[..n], &p.dir_z[..n]],
-        |_| f32::INFINITY,
-        scratch,
-    );
+    let dirs = [&p.dir_x[..n], &p.dir_y[..n], &p.dir_z[..n]];
+    let origins: [&[f32]; 3] = [&p.origin_x, &p.origin_y, &p.origin_z];
+    let rays = match far_clip {
+        None => build_rays(origins, dirs, |_| f32::INFINITY, scratch),
+        // Camera rays: as far as the far-clip plane.
+        Some(camera) => build_rays(
+            origins,
+            dirs,
+            |i| camera.clip_distance(Vec3A::new(dirs[0][i], dirs[1][i], dirs[2][i])),
+            scratch,
+        ),
+    };
     let found = scratch.alloc_slice_fill_copy(n, None);
     accel.closest_stream(rays, found, scratch);
     let (t, prim, b1, b2) = (

@@ -87,8 +87,9 @@ impl Workspace {
         if depth > 0 {
             self.stats.extension_rays += self.paths.len() as u64;
         }
+        let clip = (depth == 0 && scene.camera.far_clip < f32::INFINITY).then_some(&scene.camera);
         self.timed(Stage::Intersect, |w| {
-            intersect::intersect_closest(&scene.accel, &w.paths, &mut w.hits, &mut w.scratch)
+            intersect::intersect_closest(&scene.accel, &w.paths, &mut w.hits, &mut w.scratch, clip)
         });
     }
 

@@ -494,30 +494,44 @@ mod corrupted {
 }
 
 #[test]
-fn a_far_clip_that_would_cut_geometry_is_reported() {
-    let cam = |far: f64| {
+fn far_clip_cuts_what_lies_beyond_it() {
+    // A unit sphere 5 in front of the eye under a white sky: with far_clip 3 every camera ray
+    // stops short of it and sees the sky (1); with far_clip 4.5 the sphere's near side (4) is
+    // visible, and so it is in the TOML twin.
+    let xml = |far: f64| {
         format!(
-            r#"<scene version="3.0.0"><sensor type="perspective"><float name="fov" value="40"/>
+            r#"<scene version="3.0.0"><sensor type="perspective"><float name="fov" value="5"/>
             <float name="far_clip" value="{far}"/>
             <transform name="to_world"><lookat origin="0, 0, -5" target="0, 0, 0" up="0, 1, 0"/></transform>
-            </sensor><shape type="sphere"><float name="radius" value="1"/></shape></scene>"#
+            <film type="hdrfilm"><integer name="width" value="4"/><integer name="height" value="4"/></film>
+            </sensor><emitter type="constant"/>
+            <shape type="sphere"><float name="radius" value="1"/><bsdf type="diffuse"><rgb name="reflectance" value="0"/></bsdf></shape></scene>"#
         )
     };
-    // The sphere's far side is 6 from the eye.
-    let p = write("far3.xml", &cam(3.0));
-    let s = load_scene(&p, &Overrides::default()).unwrap();
-    assert!(
-        s.warnings
-            .iter()
-            .any(|w| w.contains("far_clip 3 is nearer")),
-        "{:?}",
-        s.warnings
-    );
-    let p = write("far7.xml", &cam(7.0));
-    let s = load_scene(&p, &Overrides::default()).unwrap();
-    assert!(
-        !s.warnings.iter().any(|w| w.contains("far_clip")),
-        "{:?}",
-        s.warnings
-    );
+    let mean = |p: &Path| {
+        let s = load_scene(p, &Overrides::default()).unwrap();
+        render(&s, &RenderOptions::default()).film.image_mean()[1]
+    };
+    assert_eq!(mean(&write("far3.xml", &xml(3.0))), 1.0);
+    assert_eq!(mean(&write("far45.xml", &xml(4.5))), 0.0);
+    let toml = |far: &str| {
+        format!(
+            "[camera]\nposition = [0, 0, -5]\nlook_at = [0, 0, 0]\nfov = 5\nresolution = [4, 4]\n{far}\n\
+             [background]\nradiance = [1, 1, 1]\n[materials.black]\ntype = \"diffuse\"\nalbedo = [0, 0, 0]\n\
+             [[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"black\"\n"
+        )
+    };
+    assert_eq!(mean(&write("far3.toml", &toml("far_clip = 3"))), 1.0);
+    assert_eq!(mean(&write("far45.toml", &toml("far_clip = 4.5"))), 0.0);
+    // Both integrators clip alike.
+    let s = load_scene(
+        &write("far3m.toml", &toml("far_clip = 3")),
+        &Overrides::default(),
+    )
+    .unwrap();
+    let opts = RenderOptions {
+        integrator: wavepath::Integrator::Megakernel,
+        ..Default::default()
+    };
+    assert_eq!(render(&s, &opts).film.image_mean()[1], 1.0);
 }

@@ -151,31 +151,14 @@ pub fn load_mitsuba(path: &Path, overrides: &Overrides) -> Result<Scene> {
             )),
         }
     }
-    let (camera, far_clip, sensor_at) =
+    let (camera, _, _) =
         camera.ok_or_else(|| SceneError(format!("{name}: the scene has no <sensor>")))?;
     s.apply(overrides, &name).map_err(SceneError)?;
     im.builder.warnings.splice(0..0, warnings);
-    let mut scene = im
+    let scene = im
         .builder
         .build(camera, s)
         .map_err(|e| SceneError(format!("{name}: {}", e.0)))?;
-    // wavepath does not clip far geometry; say so where Mitsuba would.
-    let o = scene.camera.origin;
-    let farthest = scene
-        .tri_verts
-        .iter()
-        .flatten()
-        .map(|v| (*v - o).length())
-        .chain(scene.spheres.iter().map(|(c, r)| (*c - o).length() + r))
-        .fold(0.0f32, f32::max) as f64
-        / scene.world_scale;
-    if farthest > far_clip {
-        scene.warnings.push(format!(
-            "{sensor_at}: far_clip {far_clip} is nearer than the farthest \
-                geometry ({farthest:.4}); wavepath does not clip, so \
-                geometry Mitsuba would cut off is visible"
-        ));
-    }
     Ok(scene)
 }
 

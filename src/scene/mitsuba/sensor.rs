@@ -170,6 +170,7 @@ pub(super) fn sensor(
         near_clip,
         flip_x,
         filter,
+        far_clip,
         ..CameraDesc::pinhole(origin, origin + forward, up, fov_y)
     };
     Ok((camera, far_clip, e.at()))
