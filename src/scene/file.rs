@@ -204,6 +204,10 @@ enum ShapeSection {
         emission: Option<[f64; 3]>,
         #[serde(default)]
         two_sided: bool,
+        /// Without vertex normals in the file: compute angle-weighted ones (Mitsuba's default)
+        /// instead of shading flat.
+        #[serde(default)]
+        smooth_normals: bool,
     },
     Ply {
         file: String,
@@ -213,6 +217,8 @@ enum ShapeSection {
         emission: Option<[f64; 3]>,
         #[serde(default)]
         two_sided: bool,
+        #[serde(default)]
+        smooth_normals: bool,
     },
     Quad {
         corner: [f64; 3],
@@ -677,6 +683,7 @@ pub fn parse_scene(
                 material,
                 emission,
                 two_sided,
+                smooth_normals,
             } => {
                 let ctx = format!("{name}: shapes[{i}] (obj, {line})");
                 let world_from_object = placement(transform, &ctx)?;
@@ -684,7 +691,10 @@ pub fn parse_scene(
                 let emission = emission_of(*emission, *two_sided, &ctx)?;
                 let opts = ObjOptions {
                     context: &ctx,
-                    place: Placement::at(world_from_object),
+                    place: Placement {
+                        smooth_missing_normals: *smooth_normals,
+                        ..Placement::at(world_from_object)
+                    },
                     material,
                     emission,
                     two_sided: *two_sided,
@@ -698,6 +708,7 @@ pub fn parse_scene(
                 material,
                 emission,
                 two_sided,
+                smooth_normals,
             } => {
                 let ctx = format!("{name}: shapes[{i}] (ply, {line})");
                 let world_from_object = placement(transform, &ctx)?;
@@ -714,7 +725,10 @@ pub fn parse_scene(
                     &mut b,
                     &base.join(mesh_file),
                     &ctx,
-                    &Placement::at(world_from_object),
+                    &Placement {
+                        smooth_missing_normals: *smooth_normals,
+                        ..Placement::at(world_from_object)
+                    },
                     material,
                     emission,
                 )?;

@@ -25,6 +25,9 @@ pub struct Placement {
     pub face_normals: bool,
     /// Reverse every triangle's winding (turns the face normals around).
     pub flip_winding: bool,
+    /// A mesh without vertex normals gets angle-weighted ones computed from its faces (Mitsuba
+    /// does this for OBJ and PLY unless `face_normals` is set); otherwise it is shaded flat.
+    pub smooth_missing_normals: bool,
 }
 
 impl Placement {
@@ -33,6 +36,7 @@ impl Placement {
             world_from_object,
             face_normals: false,
             flip_winding: false,
+            smooth_missing_normals: false,
         }
     }
 }
@@ -79,6 +83,12 @@ pub fn add_placed_mesh(
     } else {
         &mesh.indices
     };
+    let normals = match normals {
+        None if place.smooth_missing_normals && !place.face_normals => {
+            Some(angle_weighted_normals(&positions, indices))
+        }
+        n => n,
+    };
     builder.add_mesh(
         source,
         &positions,
@@ -88,6 +98,35 @@ pub fn add_placed_mesh(
         material,
         emission,
     )
+}
+
+/// Vertex normals as the sum of the adjacent faces' unit normals, each weighted by the face's
+/// angle at the vertex (Mitsuba's rule). Degenerate faces add nothing; a vertex left with a zero
+/// normal falls back to its faces' normals in `SceneBuilder::add_mesh`.
+pub fn angle_weighted_normals(positions: &[DVec3], indices: &[u32]) -> Vec<Vec3A> {
+    let mut acc = vec![DVec3::ZERO; positions.len()];
+    for t in indices.chunks_exact(3) {
+        let Some(v) = t
+            .iter()
+            .map(|&i| positions.get(i as usize).copied())
+            .collect::<Option<Vec<_>>>()
+        else {
+            continue;
+        };
+        let n = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero();
+        if n == DVec3::ZERO || !n.is_finite() {
+            continue;
+        }
+        for j in 0..3 {
+            let d0 = (v[(j + 1) % 3] - v[j]).normalize_or_zero();
+            let d1 = (v[(j + 2) % 3] - v[j]).normalize_or_zero();
+            let angle = d0.dot(d1).clamp(-1.0, 1.0).acos();
+            acc[t[j] as usize] += n * angle;
+        }
+    }
+    acc.iter()
+        .map(|n| n.normalize_or_zero().as_vec3a())
+        .collect()
 }
 
 /// Loads the PLY `path` and adds it, placed, to `builder` (the file is recorded as an input);
@@ -479,4 +518,46 @@ fn check_mtl_colours(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod normal_tests {
+    use super::*;
+
+    #[test]
+    fn angle_weighted_normals_of_a_cube_corner_and_a_plane() {
+        // Three faces of a unit cube meeting at the origin, each split into two triangles with
+        // outward-facing winding: the corner's normal points along -(1, 1, 1) (outward there).
+        let p = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+        let positions = vec![
+            p(0.0, 0.0, 0.0),
+            p(1.0, 0.0, 0.0),
+            p(1.0, 1.0, 0.0),
+            p(0.0, 1.0, 0.0),
+            p(0.0, 0.0, 1.0),
+            p(1.0, 0.0, 1.0),
+            p(0.0, 1.0, 1.0),
+        ];
+        // z = 0 face (normal -z), y = 0 face (normal -y), x = 0 face (normal -x).
+        let indices = vec![0, 2, 1, 0, 3, 2, 0, 1, 5, 0, 5, 4, 0, 4, 6, 0, 6, 3];
+        let n = angle_weighted_normals(&positions, &indices);
+        let corner = -Vec3A::ONE.normalize();
+        assert!((n[0] - corner).length() < 1e-6, "{:?}", n[0]);
+        // A flat quad: every vertex gets the plane's normal.
+        let quad = vec![
+            p(0.0, 0.0, 0.0),
+            p(1.0, 0.0, 0.0),
+            p(1.0, 1.0, 0.0),
+            p(0.0, 1.0, 0.0),
+        ];
+        for m in angle_weighted_normals(&quad, &[0, 1, 2, 0, 2, 3]) {
+            assert!((m - Vec3A::Z).length() < 1e-6, "{m:?}");
+        }
+        // A degenerate triangle adds nothing; its lone vertex gets zero (add_mesh falls back).
+        let m = angle_weighted_normals(
+            &[p(0.0, 0.0, 0.0), p(1.0, 0.0, 0.0), p(2.0, 0.0, 0.0)],
+            &[0, 1, 2],
+        );
+        assert!(m.iter().all(|v| *v == Vec3A::ZERO));
+    }
 }

@@ -535,3 +535,29 @@ fn far_clip_cuts_what_lies_beyond_it() {
     };
     assert_eq!(render(&s, &opts).film.image_mean()[1], 1.0);
 }
+
+#[test]
+fn the_cornell_box_file_renders_as_mitsuba_renders_it() {
+    // tests/xml/cornell-mitsuba.exr: Mitsuba 3.9.1 (scalar_rgb), 16,384 spp, by
+    // `profiling/mitsuba_reference.py tests/xml/cornell.xml tests/xml/cornell-mitsuba.exr --spp 16384`.
+    // 4096 spp of wavepath (seeds 1-3): relMSE 2.4e-4..2.5e-4, mean ratios within 0.3%, 8x8
+    // blocks 0.0023..0.0025 apart on average and 0.012..0.027 at most. Before the OBJ without
+    // normals got Mitsuba's angle-weighted vertex normals (it was shaded flat) the same file gave
+    // mean ratios 0.943 / 0.964 / 0.998 and blocks 0.046 apart on average, 0.77 at most.
+    let (e, b) = common::against_mitsuba(
+        "tests/xml/cornell.xml",
+        "tests/xml/cornell-mitsuba.exr",
+        4096,
+        1,
+    );
+    assert!(e.rel_mse < 4e-4, "relMSE {}", e.rel_mse);
+    for r in b.mean_ratio {
+        assert!((r - 1.0).abs() < 0.01, "mean ratio {r}");
+    }
+    assert!(
+        b.mean_relative < 0.004,
+        "mean block difference {}",
+        b.mean_relative
+    );
+    assert!(b.max_relative < 0.05, "block difference {}", b.max_relative);
+}

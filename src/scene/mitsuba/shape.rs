@@ -63,6 +63,7 @@ impl Importer {
                 let place = Placement {
                     face_normals: p.boolean("face_normals", false)?,
                     flip_winding: flip,
+                    smooth_missing_normals: true,
                     ..Placement::at(m)
                 };
                 let path = self.base.join(&file);
