@@ -9,7 +9,7 @@ pub(super) fn sensor(
     e: &Elem,
     s: &mut RenderSettings,
     warnings: &mut Vec<String>,
-) -> Result<(CameraDesc, f64, String)> {
+) -> Result<CameraDesc> {
     let ty = e.required("type")?;
     if ty != "perspective" && ty != "thinlens" {
         return e.err(format!(
@@ -173,7 +173,7 @@ pub(super) fn sensor(
         far_clip,
         ..CameraDesc::pinhole(origin, origin + forward, up, fov_y)
     };
-    Ok((camera, far_clip, e.at()))
+    Ok(camera)
 }
 
 pub(super) fn integrator(
