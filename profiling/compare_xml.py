@@ -3,7 +3,8 @@
 scene, the image-mean ratio (wavepath / Mitsuba, per channel), relMSE of wavepath's mean image
 against Mitsuba's, and block-mean z-scores: each BLOCKxBLOCK block's mean over `--runs`
 independent wavepath renders against Mitsuba's, divided by its standard error across the runs
-(Mitsuba's reference, at `--ref-spp`, is taken as exact: give it many more samples).
+(Mitsuba's reference, at `--ref-spp`, is taken as exact: give it many more samples; standard
+errors are floored at 0.1% of the reference block).
 
 Setup:  python3 -m venv venv && venv/bin/pip install mitsuba numpy; cargo build --release
 Usage:  venv/bin/python profiling/compare_xml.py SCENE.xml [...] [--spp 64] [--runs 8]
@@ -66,7 +67,11 @@ def main():
             b = min(a.block, ref.shape[0], ref.shape[1])
             bm = np.stack([block_means(r, b) for r in runs])
             se = bm.std(axis=0, ddof=1) / np.sqrt(a.runs)
-            z = (bm.mean(axis=0) - block_means(ref, b)) / np.maximum(se, 1e-6)
+            # Blocks whose pixels barely vary across runs (only a constant background) would
+            # turn float-level differences into huge z: the standard error is floored at 0.1% of
+            # the reference block (the precision any comparison here can claim).
+            refb = block_means(ref, b)
+            z = (bm.mean(axis=0) - refb) / np.maximum(se, 1e-3 * np.abs(refb) + 1e-9)
             bad = np.argwhere(np.abs(z).max(axis=2) > 5)
             name = pathlib.Path(scene).name
             print(f"{name} | {ratio[0]:.4f} {ratio[1]:.4f} {ratio[2]:.4f} | {mean_z[0]:+.1f} {mean_z[1]:+.1f} {mean_z[2]:+.1f} "
