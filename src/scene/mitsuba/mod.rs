@@ -151,8 +151,7 @@ pub fn load_mitsuba(path: &Path, overrides: &Overrides) -> Result<Scene> {
             )),
         }
     }
-    let camera =
-        camera.ok_or_else(|| SceneError(format!("{name}: the scene has no <sensor>")))?;
+    let camera = camera.ok_or_else(|| SceneError(format!("{name}: the scene has no <sensor>")))?;
     s.apply(overrides, &name).map_err(SceneError)?;
     im.builder.warnings.splice(0..0, warnings);
     let scene = im
