@@ -10,10 +10,19 @@ fuzz_target!(|data: &[u8]| {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../xml");
     let path = dir.join(format!("corrupt-fuzz-{}.xml", std::process::id()));
     std::fs::write(&path, data).unwrap();
-    let o = Overrides { spp: Some(1), width: Some(2), height: Some(2), max_depth: Some(2), ..Default::default() };
+    let o = Overrides {
+        spp: Some(1),
+        width: Some(2),
+        height: Some(2),
+        max_depth: Some(2),
+        ..Default::default()
+    };
     let loaded = load_scene(&path, &o);
     let _ = std::fs::remove_file(&path);
     if let Ok(scene) = loaded {
-        assert_eq!(render(&scene, &RenderOptions::default()).film.nonfinite(), 0);
+        assert_eq!(
+            render(&scene, &RenderOptions::default()).film.nonfinite(),
+            0
+        );
     }
 });

@@ -18,6 +18,9 @@ fuzz_target!(|data: &[u8]| {
     let src = "[camera]\nposition = [0, 0, -5]\nlook_at = [0, 0, 0]\nfov = 40\nresolution = [2, 2]\n[render]\nspp = 1\nmax_depth = 2\n[background]\nradiance = [1, 1, 1]\n[[shapes]]\ntype = \"obj\"\nfile = \"f.obj\"\n";
     let o = Overrides::default();
     if let Ok(scene) = parse_scene(src, "fuzz.toml", &dir, &o) {
-        assert_eq!(render(&scene, &RenderOptions::default()).film.nonfinite(), 0);
+        assert_eq!(
+            render(&scene, &RenderOptions::default()).film.nonfinite(),
+            0
+        );
     }
 });

@@ -42,7 +42,11 @@ fn build(data: &[u8], main: &str, other: &str) -> (String, String) {
             2 => body += &format!(r#"<ref id="b{}"/>"#, arg % 10),
             // A top-level declaration with an id.
             3 if open == 0 => {
-                body += &format!(r#"<bsdf type="twosided" id="b{}"><ref id="b{}"/></bsdf>"#, arg % 8, arg / 8 % 10)
+                body += &format!(
+                    r#"<bsdf type="twosided" id="b{}"><ref id="b{}"/></bsdf>"#,
+                    arg % 8,
+                    arg / 8 % 10
+                )
             }
             // Many levels at once.
             4 => {
@@ -92,9 +96,18 @@ fuzz_target!(|data: &[u8]| {
     let path: PathBuf = dir.join(main);
     std::fs::write(&path, text).unwrap();
     std::fs::write(dir.join(other), second).unwrap();
-    let o = Overrides { spp: Some(1), width: Some(2), height: Some(2), max_depth: Some(2), ..Default::default() };
+    let o = Overrides {
+        spp: Some(1),
+        width: Some(2),
+        height: Some(2),
+        max_depth: Some(2),
+        ..Default::default()
+    };
     match load_scene(&path, &o) {
-        Ok(scene) => assert_eq!(render(&scene, &RenderOptions::default()).film.nonfinite(), 0),
+        Ok(scene) => assert_eq!(
+            render(&scene, &RenderOptions::default()).film.nonfinite(),
+            0
+        ),
         // Every refusal names a file.
         Err(e) => assert!(e.0.contains(".xml"), "{}", e.0),
     }
