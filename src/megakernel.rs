@@ -22,7 +22,7 @@ pub fn render_chunk(
     let start = Instant::now();
     let (mut extension, mut shadow, mut failed, mut kills) = (0u64, 0u64, 0u64, 0u64);
     for (slot, px) in film.iter_mut().enumerate() {
-        let (key, origin, dir, clip) = camera_ray(
+        let (key, origin, dir) = camera_ray(
             &scene.camera,
             plan.seed,
             plan.sampler,
@@ -42,7 +42,11 @@ pub fn render_chunk(
         loop {
             extension += (depth > 0) as u64;
             stats.note_bounce(depth, 1);
-            let tmax = if depth == 0 { clip } else { f32::INFINITY };
+            let tmax = if depth == 0 {
+                scene.camera.clip_distance(path.dir)
+            } else {
+                f32::INFINITY
+            };
             let hit = scene.accel.closest(path.origin, path.dir, tmax);
             let r = shade_vertex(scene, plan, depth, &mut path, hit, &mut radiance);
             failed += r.failed_sample as u64;

@@ -523,9 +523,10 @@ impl SceneBuilder {
         for (i, d) in self.delta_lights.iter().enumerate() {
             let placed = d
                 .place(to_local, scale)
-                .filter(|l| l.power(bounding_radius).is_finite());
+                .map(|l| (l, l.power(bounding_radius)))
+                .filter(|(_, power)| power.is_finite());
             match placed {
-                Some(l) if l.power(bounding_radius) > 0.0 => delta_lights.push(l),
+                Some((l, power)) if power > 0.0 => delta_lights.push(l),
                 Some(_) => self.warnings.push(format!(
                     "light {} ({d:?}) has zero power and is not a light",
                     i + 1

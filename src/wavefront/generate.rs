@@ -30,8 +30,7 @@ pub fn generate_camera_rays(
         &mut paths.dir_z[..n],
     );
     for i in 0..n {
-        // The far clip (if any) is applied by the intersect stage from the direction.
-        let (k, o, d, _) = camera_ray(camera, seed, sampler, sample, first_pixel + i as u32);
+        let (k, o, d) = camera_ray(camera, seed, sampler, sample, first_pixel + i as u32);
         slot[i] = i as u32;
         key[i] = k;
         (ox[i], oy[i], oz[i]) = (o.x, o.y, o.z);

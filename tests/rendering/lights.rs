@@ -21,10 +21,15 @@ fn scene(src: &str) -> Scene {
 /// A grey (albedo 0.5) floor at y = 0 seen straight down from (0, 2, 0) through a 1 degree field
 /// of view, lit only by `light` (a `[[lights]]` table), direct light only.
 fn floor_under(light: &str) -> String {
+    floor_scene(1.0, light)
+}
+
+/// `floor_under` with every length multiplied by `scale`.
+fn floor_scene(scale: f64, light: &str) -> String {
     format!(
         r#"
 [camera]
-position = [0, 2, 0]
+position = [0, {h}, 0]
 look_at = [0, 0, 0]
 up = [0, 0, -1]
 fov = 1
@@ -40,14 +45,17 @@ albedo = [0.5, 0.5, 0.5]
 
 [[shapes]]
 type = "quad"
-corner = [-50, 0, -50]
-edge1 = [0, 0, 100]
-edge2 = [100, 0, 0]
+corner = [{m}, 0, {m}]
+edge1 = [0, 0, {e}]
+edge2 = [{e}, 0, 0]
 material = "grey"
 
 [[lights]]
 {light}
-"#
+"#,
+        h = 2.0 * scale,
+        m = -50.0 * scale,
+        e = 100.0 * scale
     )
 }
 
@@ -137,35 +145,13 @@ fn the_irradiance_of_a_point_light_does_not_depend_on_the_scene_scale() {
     // The loader normalises coordinates (and scales intensities by scale^2): the same floor and
     // light in kilometres and in millimetres render the same.
     let at = |s: f64| {
-        mean_green(&format!(
-            r#"
-[camera]
-position = [0, {h}, 0]
-look_at = [0, 0, 0]
-up = [0, 0, -1]
-fov = 1
-resolution = [4, 4]
-[render]
-spp = 2
-max_depth = 1
-[materials.grey]
-type = "diffuse"
-albedo = [0.5, 0.5, 0.5]
-[[shapes]]
-type = "quad"
-corner = [{m}, 0, {m}]
-edge1 = [0, 0, {e}]
-edge2 = [{e}, 0, 0]
-material = "grey"
-[[lights]]
-type = "point"
-position = [0, {h}, 0]
-intensity = [{i}, {i}, {i}]
-"#,
-            h = 2.0 * s,
-            m = -50.0 * s,
-            e = 100.0 * s,
-            i = 3.0 * s * s
+        mean_green(&floor_scene(
+            s,
+            &format!(
+                "type = \"point\"\nposition = [0, {h}, 0]\nintensity = [{i}, {i}, {i}]",
+                h = 2.0 * s,
+                i = 3.0 * s * s
+            ),
         ))
     };
     let (km, mm) = (at(1e3), at(1e-3));
