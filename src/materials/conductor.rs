@@ -1,24 +1,60 @@
 //! Conductors with a complex index of refraction eta + i k per RGB channel: the exact unpolarised
-//! Fresnel reflectance of a metal, for a smooth surface (a delta reflection) or a rough one (GGX
-//! with height-correlated Smith masking and visible-normal sampling, as `microfacet`). `tint`
-//! multiplies the reflectance (Mitsuba's `specular_reflectance`). Named presets carry measured
-//! (eta, k) at about 650, 550 and 450 nm. Local-frame contracts: see `materials`.
+//! Fresnel reflectance of a metal, for a smooth surface (a delta reflection) or a rough one (a
+//! `Microfacet` distribution, GGX or Beckmann, sampled by visible normals). `tint` multiplies the
+//! reflectance (Mitsuba's `specular_reflectance`). Named metals: `PRESETS`. Local-frame
+//! contracts: see `materials`.
 
-use super::microfacet::{ggx_d, ggx_g1, ggx_g2, reflect, sample_visible_normal, MIN_ALPHA};
+use super::microfacet::{reflect, Microfacet};
 use super::BsdfSample;
 use glam::{Vec2, Vec3A};
 
-/// (name, eta, k) of the conductor presets Mitsuba names, RGB at about 650, 550 and 450 nm.
+/// (name, eta, k) of the named conductors, RGB. Mitsuba 3's names carry the values its RGB
+/// variants use (the measured spectra reduced to sRGB; read from Mitsuba 3.9.1 with `mi.traverse`
+/// on a `conductor` of that `material`), so an XML scene naming one renders the same metal in
+/// both. "Ni" and "Pt" are wavepath's own (not Mitsuba names): measured (eta, k) at about 650,
+/// 550 and 450 nm.
 pub const PRESETS: &[(&str, [f32; 3], [f32; 3])] = &[
-    ("Ag", [0.155, 0.117, 0.138], [4.283, 3.362, 2.378]),
-    ("Al", [1.657, 0.880, 0.521], [9.224, 6.270, 4.837]),
-    ("Au", [0.143, 0.374, 1.442], [3.983, 2.386, 1.603]),
-    ("Cu", [0.200, 0.924, 1.102], [3.912, 2.452, 2.142]),
-    ("Cr", [3.180, 3.180, 2.010], [3.300, 3.330, 3.040]),
-    ("Hg", [2.390, 1.740, 1.170], [5.470, 4.660, 3.800]),
+    ("a-C", [2.9440, 2.2271, 1.9682], [0.8875, 0.7993, 0.8153]),
+    ("Ag", [0.1553, 0.1167, 0.1384], [4.8284, 3.1222, 2.1469]),
+    ("Al", [1.6575, 0.8804, 0.5212], [9.2238, 6.2695, 4.8370]),
+    ("Au", [0.1430, 0.3753, 1.4420], [3.9830, 2.3856, 1.6034]),
+    ("Be", [4.1850, 3.1850, 2.7841], [3.8355, 3.0101, 2.8690]),
+    ("Cr", [4.3697, 2.9165, 1.6549], [5.2065, 4.2313, 3.7547]),
+    ("CsI", [2.1449, 1.7023, 1.6624], [0.0000, 0.0000, 0.0000]),
+    ("Cu", [0.2010, 0.9237, 1.1022], [3.9133, 2.4530, 2.1421]),
+    ("Cu2O", [3.5518, 2.9499, 2.7519], [0.1142, 0.1939, 0.6061]),
+    ("CuO", [3.2475, 2.4478, 2.2102], [0.5211, 0.5700, 0.7222]),
+    ("d-C", [2.7087, 2.3188, 2.2289], [0.0000, 0.0000, 0.0000]),
+    ("Hg", [2.3989, 1.4400, 0.9096], [6.3276, 4.3719, 3.4218]),
+    ("HgTe", [4.7790, 3.2312, 2.6599], [1.6316, 1.5808, 1.7293]),
+    ("Ir", [3.0863, 2.0822, 1.6179], [5.5922, 4.0671, 3.2673]),
+    ("K", [0.0640, 0.0464, 0.0382], [2.1042, 1.3489, 0.9131]),
+    ("Li", [0.2658, 0.1956, 0.2209], [3.5402, 2.3111, 1.6686]),
+    ("Mo", [4.4840, 3.5251, 2.7763], [4.1114, 3.4208, 3.1506]),
+    (
+        "Na_palik",
+        [0.0603, 0.0561, 0.0620],
+        [3.1793, 2.1125, 1.5790],
+    ),
+    ("Nb", [3.4201, 2.7901, 2.3956], [3.4414, 2.7377, 2.5797]),
+    (
+        "Ni_palik",
+        [2.3673, 1.6634, 1.4671],
+        [4.4988, 3.0502, 2.3454],
+    ),
+    ("Rh", [2.5858, 1.8602, 1.5543], [6.7823, 4.7030, 3.9761]),
+    ("Se", [4.0583, 2.8429, 2.8209], [0.7540, 0.6384, 0.5218]),
+    ("SnTe", [4.5242, 1.9816, 1.2816], [0.0000, 0.0000, 0.0000]),
+    ("Ta", [2.0627, 2.3929, 2.6279], [2.4084, 1.7415, 1.9470]),
+    ("Te", [7.3902, 4.4821, 2.6371], [3.2560, 3.5271, 3.2921]),
+    ("ThF4", [1.8307, 1.4422, 1.3876], [0.0000, 0.0000, 0.0000]),
+    ("TiC", [3.7005, 2.8374, 2.5823], [3.2656, 2.3516, 2.1728]),
+    ("TiN", [1.6484, 1.1505, 1.3798], [3.3683, 1.9435, 1.1021]),
+    ("VC", [3.6576, 2.7527, 2.5327], [3.0683, 2.1987, 1.9632]),
+    ("VN", [2.8656, 2.1192, 1.9401], [3.0322, 2.0561, 1.6163]),
+    ("W", [4.3708, 3.3002, 2.9984], [3.5006, 2.6049, 2.2732]),
     ("Ni", [2.030, 1.850, 1.690], [3.830, 3.420, 3.010]),
     ("Pt", [2.380, 2.070, 1.800], [4.260, 3.710, 3.130]),
-    ("W", [3.580, 3.490, 3.300], [2.800, 2.700, 2.500]),
 ];
 
 /// How a conductor reflects: by the Fresnel equations of a complex index, or perfectly (F = 1,
@@ -125,21 +161,16 @@ impl SmoothConductor {
     }
 }
 
-/// A rough conductor: f = tint F(wo . h) D(h) G2(wo, wi) / (4 cos_o cos_i), GGX with `alpha`
-/// (clamped to `MIN_ALPHA`), sampled by visible normals.
+/// A rough conductor: f = tint F(wo . h) D(h) G2(wo, wi) / (4 cos_o cos_i), sampled by visible
+/// normals.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RoughConductor {
     pub reflectance: Reflectance,
     pub tint: Vec3A,
-    pub alpha: f32,
+    pub microfacet: Microfacet,
 }
 
 impl RoughConductor {
-    #[inline(always)]
-    fn alpha(&self) -> f32 {
-        self.alpha.max(MIN_ALPHA)
-    }
-
     #[inline(always)]
     pub fn eval(&self, wo: Vec3A, wi: Vec3A) -> Vec3A {
         if wo.z <= 0.0 || wi.z <= 0.0 {
@@ -149,9 +180,9 @@ impl RoughConductor {
         if h == Vec3A::ZERO {
             return Vec3A::ZERO;
         }
-        let alpha = self.alpha();
+        let m = &self.microfacet;
         let f = self.tint * self.reflectance.at(wo.dot(h));
-        f * (ggx_d(h, alpha) * ggx_g2(wo, wi, alpha) / (4.0 * wo.z * wi.z))
+        f * (m.d(h) * m.g2(wo, wi) / (4.0 * wo.z * wi.z))
     }
 
     #[inline(always)]
@@ -163,8 +194,8 @@ impl RoughConductor {
         if h == Vec3A::ZERO {
             return 0.0;
         }
-        let alpha = self.alpha();
-        ggx_g1(wo, alpha) * ggx_d(h, alpha) / (4.0 * wo.z)
+        let m = &self.microfacet;
+        m.g1(wo) * m.d(h) / (4.0 * wo.z)
     }
 
     #[inline(always)]
@@ -172,7 +203,7 @@ impl RoughConductor {
         if wo.z <= 0.0 {
             return None;
         }
-        let h = sample_visible_normal(wo, self.alpha(), u);
+        let h = self.microfacet.sample_visible_normal(wo, u);
         if h == Vec3A::ZERO {
             return None;
         }

@@ -1,6 +1,7 @@
 //! The metallic-roughness BRDF of the original assignment's framework, done with a modern GGX:
-//! F0 = lerp(0.04, albedo, metalness), Schlick Fresnel F(c) = F0 + (1 - F0)(1 - c)^5, GGX D with
-//! alpha = roughness^2 (clamped to `MIN_ALPHA`), height-correlated Smith G2:
+//! F0 = lerp(0.04, albedo, metalness), Schlick Fresnel F(c) = F0 + (1 - F0)(1 - c)^5, a microfacet
+//! D (GGX with alpha = roughness^2 by default; Beckmann and anisotropic alphas where a scene asks),
+//! height-correlated Smith G2:
 //!   f = D G2 F(wo . h) / (4 cos_o cos_i) + (1 - metalness) (1 - F(cos_o)) (1 - F(cos_i)) albedo / pi.
 //! The assignment writes the diffuse lobe as (1 - metalness)(1 - F) albedo / pi; with F = F(wo . h)
 //! that lobe reflects more than it receives (directional albedo 1.025 for a white dielectric at
@@ -11,9 +12,7 @@
 //! luminance of F(cos_o), else the cosine-weighted diffuse lobe; `pdf` is the combined density.
 //! Local-frame contracts: see `materials`.
 
-use super::microfacet::{
-    ggx_d, ggx_g1, ggx_g2, reflect, sample_visible_normal, schlick, MIN_ALPHA,
-};
+use super::microfacet::{reflect, schlick, Microfacet};
 use super::BsdfSample;
 use crate::math::luminance;
 use crate::sampling::warps::{cosine_hemisphere_pdf, sample_cosine_hemisphere};
@@ -23,14 +22,18 @@ use std::f32::consts::FRAC_1_PI;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MetallicRoughness {
     pub albedo: Vec3A,
-    pub roughness: f32,
     pub metalness: f32,
+    pub microfacet: Microfacet,
 }
 
 impl MetallicRoughness {
-    #[inline(always)]
-    pub fn alpha(&self) -> f32 {
-        (self.roughness * self.roughness).max(MIN_ALPHA)
+    /// The assignment's parameters: GGX with alpha = roughness^2.
+    pub fn new(albedo: Vec3A, roughness: f32, metalness: f32) -> Self {
+        MetallicRoughness {
+            albedo,
+            metalness,
+            microfacet: Microfacet::ggx(roughness * roughness),
+        }
     }
 
     #[inline(always)]
@@ -60,9 +63,9 @@ impl MetallicRoughness {
         if h == Vec3A::ZERO {
             return Vec3A::ZERO;
         }
-        let alpha = self.alpha();
+        let m = &self.microfacet;
         let f = schlick(self.f0(), wo.dot(h));
-        let spec = f * (ggx_d(h, alpha) * ggx_g2(wo, wi, alpha) / (4.0 * wo.z * wi.z));
+        let spec = f * (m.d(h) * m.g2(wo, wi) / (4.0 * wo.z * wi.z));
         let f0 = self.f0();
         let diffuse_fresnel = (Vec3A::ONE - schlick(f0, wo.z)) * (Vec3A::ONE - schlick(f0, wi.z));
         let diff = diffuse_fresnel * self.albedo * ((1.0 - self.metalness) * FRAC_1_PI);
@@ -78,9 +81,9 @@ impl MetallicRoughness {
         if h == Vec3A::ZERO {
             return 0.0;
         }
-        let alpha = self.alpha();
+        let m = &self.microfacet;
         let p_spec = self.specular_probability(wo);
-        let spec = ggx_g1(wo, alpha) * ggx_d(h, alpha) / (4.0 * wo.z);
+        let spec = m.g1(wo) * m.d(h) / (4.0 * wo.z);
         p_spec * spec + (1.0 - p_spec) * cosine_hemisphere_pdf(wi)
     }
 
@@ -91,7 +94,7 @@ impl MetallicRoughness {
             return None;
         }
         let wi = if u_lobe < self.specular_probability(wo) {
-            let h = sample_visible_normal(wo, self.alpha(), u);
+            let h = self.microfacet.sample_visible_normal(wo, u);
             if h == Vec3A::ZERO {
                 return None;
             }

@@ -19,6 +19,7 @@ pub mod texture;
 pub use conductor::{Reflectance, RoughConductor, SmoothConductor};
 use glam::Vec3A;
 pub use metallic_roughness::MetallicRoughness;
+pub use microfacet::{Distribution, Microfacet};
 pub use rough_dielectric::RoughDielectricBsdf;
 
 /// One BSDF sample, in the local frame.
@@ -54,17 +55,17 @@ pub enum Material {
     ThinDielectric {
         ior: f32,
     },
-    /// Rough glass: GGX reflection and refraction; alpha = roughness^2.
+    /// Rough glass: microfacet reflection and refraction.
     RoughDielectric {
         ior: f32,
-        roughness: f32,
+        microfacet: Microfacet,
     },
-    /// A metal: exact Fresnel of a complex index (or perfect), times `tint`; smooth when
-    /// `alpha` is 0, else GGX with that alpha.
+    /// A metal: exact Fresnel of a complex index (or perfect), times `tint`; smooth without a
+    /// microfacet distribution.
     Conductor {
         reflectance: Reflectance,
         tint: Vec3A,
-        alpha: f32,
+        microfacet: Option<Microfacet>,
     },
 }
 
@@ -147,7 +148,9 @@ impl Material {
             Material::Dielectric { .. } => MaterialKind::Dielectric,
             Material::ThinDielectric { .. } => MaterialKind::ThinDielectric,
             Material::RoughDielectric { .. } => MaterialKind::RoughDielectric,
-            Material::Conductor { alpha, .. } if *alpha == 0.0 => MaterialKind::SmoothConductor,
+            Material::Conductor {
+                microfacet: None, ..
+            } => MaterialKind::SmoothConductor,
             Material::Conductor { .. } => MaterialKind::RoughConductor,
         }
     }

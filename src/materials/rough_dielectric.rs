@@ -1,11 +1,9 @@
-//! Rough glass: GGX microfacet reflection and refraction (Walter et al., EGSR 2007), sampled by
+//! Rough glass: microfacet reflection and refraction (Walter et al., EGSR 2007), sampled by
 //! visible normals, the lobe chosen by the exact Fresnel reflectance of the sampled micro-normal.
 //! Local frame with wo.z > 0; `eta` = index on the far side / index on the side of wo. Refracted
 //! radiance is scaled by 1 / eta^2 (the same convention as the smooth dielectric).
 
-use super::microfacet::{
-    ggx_d, ggx_g2, reflect, sample_visible_normal, visible_normal_pdf, MIN_ALPHA,
-};
+use super::microfacet::{reflect, Microfacet};
 use super::specular::fresnel_dielectric;
 use super::BsdfSample;
 use glam::{Vec2, Vec3A};
@@ -13,7 +11,7 @@ use glam::{Vec2, Vec3A};
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RoughDielectricBsdf {
     pub eta: f32,
-    pub alpha: f32,
+    pub microfacet: Microfacet,
 }
 
 /// The micro-normal that takes wo to wi (reflection when they share a side, refraction otherwise),
@@ -35,13 +33,6 @@ fn half_vector(wo: Vec3A, wi: Vec3A, eta: f32) -> Option<(Vec3A, bool)> {
 }
 
 impl RoughDielectricBsdf {
-    pub fn new(eta: f32, roughness: f32) -> Self {
-        RoughDielectricBsdf {
-            eta,
-            alpha: (roughness * roughness).max(MIN_ALPHA),
-        }
-    }
-
     #[inline(always)]
     pub fn eval(&self, wo: Vec3A, wi: Vec3A) -> Vec3A {
         if wo.z <= 0.0 || wi.z == 0.0 {
@@ -51,7 +42,7 @@ impl RoughDielectricBsdf {
             return Vec3A::ZERO;
         };
         let f = fresnel_dielectric(wo.dot(h), self.eta);
-        let dg = ggx_d(h, self.alpha) * ggx_g2(wo, wi, self.alpha);
+        let dg = self.microfacet.d(h) * self.microfacet.g2(wo, wi);
         let v = if reflect {
             f * dg / (4.0 * wo.z * wi.z)
         } else {
@@ -71,7 +62,7 @@ impl RoughDielectricBsdf {
             return 0.0;
         };
         let f = fresnel_dielectric(wo.dot(h), self.eta);
-        let p_h = visible_normal_pdf(wo, h, self.alpha);
+        let p_h = self.microfacet.visible_normal_pdf(wo, h);
         if reflect {
             f * p_h / (4.0 * wo.dot(h))
         } else {
@@ -86,7 +77,7 @@ impl RoughDielectricBsdf {
         if wo.z <= 0.0 {
             return None;
         }
-        let h = sample_visible_normal(wo, self.alpha, u);
+        let h = self.microfacet.sample_visible_normal(wo, u);
         if h == Vec3A::ZERO {
             return None;
         }

@@ -7,7 +7,9 @@ use super::mesh::{load_obj, load_placed_ply, ObjOptions, Placement};
 use super::{radiance, reflectance};
 use super::{CameraDesc, Emission, LineIndex, RenderSettings, Scene, SceneBuilder, SceneError};
 use crate::lights::DeltaLightDesc;
-use crate::materials::{conductor, texture::Texture, Material, MetallicRoughness};
+use crate::materials::{
+    conductor, texture::Texture, Distribution, Material, MetallicRoughness, Microfacet,
+};
 use crate::sampling::filter::FilterDesc;
 use crate::settings::Overrides;
 use glam::{DMat4, DQuat, DVec3, Vec3A};
@@ -153,10 +155,16 @@ enum MaterialSection {
         /// Image file (sRGB), replaces albedo; UVs from the mesh.
         texture: Option<String>,
     },
+    /// `roughness` (alpha = roughness^2), or `alpha_u` and `alpha_v`; `distribution` "ggx"
+    /// (default) or "beckmann".
     MetallicRoughness {
         albedo: [f64; 3],
-        roughness: f64,
+        roughness: Option<f64>,
         metalness: f64,
+        #[serde(default)]
+        distribution: Distribution,
+        alpha_u: Option<f64>,
+        alpha_v: Option<f64>,
     },
     Mirror {
         #[serde(default = "white")]
@@ -168,20 +176,29 @@ enum MaterialSection {
     ThinDielectric {
         ior: f64,
     },
+    /// Roughness keys as metallic_roughness.
     RoughDielectric {
         ior: f64,
-        roughness: f64,
+        roughness: Option<f64>,
+        #[serde(default)]
+        distribution: Distribution,
+        alpha_u: Option<f64>,
+        alpha_v: Option<f64>,
     },
     /// A metal by its complex index: a `preset` ("Au", "Ag", "Cu", "Al", ...; "none" = perfect)
-    /// or `eta` and `k` (RGB); `alpha` = GGX roughness (0 = smooth).
+    /// or `eta` and `k` (RGB); `alpha` (or `alpha_u` and `alpha_v`) = microfacet roughness of
+    /// `distribution` ("ggx" or "beckmann"); smooth without one.
     Conductor {
         preset: Option<String>,
         eta: Option<[f64; 3]>,
         k: Option<[f64; 3]>,
         #[serde(default = "white")]
         tint: [f64; 3],
+        alpha: Option<f64>,
         #[serde(default)]
-        alpha: f64,
+        distribution: Distribution,
+        alpha_u: Option<f64>,
+        alpha_v: Option<f64>,
     },
 }
 
@@ -572,6 +589,39 @@ pub fn parse_scene(
                 )))
             }
         };
+        // The microfacet alphas from `key` (an isotropic value, mapped to alpha by `to_alpha`)
+        // or `alpha_u` and `alpha_v`; None where none is given.
+        let alphas = |iso: Option<f64>,
+                      key: &str,
+                      to_alpha: fn(f32) -> f32,
+                      u: Option<f64>,
+                      v: Option<f64>|
+         -> Result<Option<(f32, f32)>, SceneError> {
+            match (iso, u, v) {
+                (Some(_), Some(_), _) | (Some(_), _, Some(_)) => Err(SceneError(format!(
+                    "{ctx}: give {key} or alpha_u and alpha_v, not both"
+                ))),
+                (None, Some(u), Some(v)) => Ok(Some((unit(u, "alpha_u")?, unit(v, "alpha_v")?))),
+                (None, Some(_), None) | (None, None, Some(_)) => Err(SceneError(format!(
+                    "{ctx}: alpha_u and alpha_v come together"
+                ))),
+                (Some(a), None, None) => {
+                    let a = to_alpha(unit(a, key)?);
+                    Ok(Some((a, a)))
+                }
+                (None, None, None) => Ok(None),
+            }
+        };
+        let rough = |iso: Option<f64>,
+                     dist: Distribution,
+                     u: Option<f64>,
+                     v: Option<f64>|
+         -> Result<Microfacet, SceneError> {
+            let (ax, ay) = alphas(iso, "roughness", |r| r * r, u, v)?.ok_or_else(|| {
+                SceneError(format!("{ctx}: needs roughness (or alpha_u and alpha_v)"))
+            })?;
+            Ok(Microfacet::new(dist, ax, ay))
+        };
         let mat = match m.get_ref() {
             MaterialSection::Diffuse { albedo, texture } => {
                 let texture = match texture {
@@ -593,10 +643,13 @@ pub fn parse_scene(
                 albedo,
                 roughness,
                 metalness,
+                distribution,
+                alpha_u,
+                alpha_v,
             } => Material::MetallicRoughness(MetallicRoughness {
                 albedo: reflectance(*albedo, "albedo")?,
-                roughness: unit(*roughness, "roughness")?,
                 metalness: unit(*metalness, "metalness")?,
+                microfacet: rough(*roughness, *distribution, *alpha_u, *alpha_v)?,
             }),
             MaterialSection::Mirror { tint } => Material::Mirror {
                 tint: reflectance(*tint, "tint")?,
@@ -617,7 +670,13 @@ pub fn parse_scene(
                 }
                 Material::ThinDielectric { ior: *ior as f32 }
             }
-            MaterialSection::RoughDielectric { ior, roughness } => {
+            MaterialSection::RoughDielectric {
+                ior,
+                roughness,
+                distribution,
+                alpha_u,
+                alpha_v,
+            } => {
                 if !(ior.is_finite() && *ior > 0.0 && *ior < 100.0) {
                     return Err(SceneError(format!(
                         "{ctx}: ior must be in (0, 100), got {ior}"
@@ -625,7 +684,7 @@ pub fn parse_scene(
                 }
                 Material::RoughDielectric {
                     ior: *ior as f32,
-                    roughness: unit(*roughness, "roughness")?,
+                    microfacet: rough(*roughness, *distribution, *alpha_u, *alpha_v)?,
                 }
             }
             MaterialSection::Conductor {
@@ -634,11 +693,16 @@ pub fn parse_scene(
                 k,
                 tint,
                 alpha,
+                distribution,
+                alpha_u,
+                alpha_v,
             } => Material::Conductor {
                 reflectance: conductor::reflectance_of(preset.as_deref(), *eta, *k)
                     .map_err(|e| SceneError(format!("{ctx}: {e}")))?,
                 tint: reflectance(*tint, "tint")?,
-                alpha: unit(*alpha, "alpha")?,
+                microfacet: alphas(*alpha, "alpha", |a| a, *alpha_u, *alpha_v)?
+                    .filter(|&(ax, ay)| ax > 0.0 || ay > 0.0)
+                    .map(|(ax, ay)| Microfacet::new(*distribution, ax, ay)),
             },
         };
         material_ids.insert(mname.clone(), b.add_material(mat));

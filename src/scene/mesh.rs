@@ -429,11 +429,11 @@ fn mtl_material(
     }
     let (pr, pm) = (scalar("Pr")?, scalar("Pm")?);
     if pr.is_some() || pm.is_some() {
-        return Ok(Material::MetallicRoughness(MetallicRoughness {
-            albedo: kd,
-            roughness: pr.unwrap_or(1.0),
-            metalness: pm.unwrap_or(0.0),
-        }));
+        return Ok(Material::MetallicRoughness(MetallicRoughness::new(
+            kd,
+            pr.unwrap_or(1.0),
+            pm.unwrap_or(0.0),
+        )));
     }
     if ks.max_element() > 0.0 {
         let ns = m.shininess.unwrap_or(10.0).max(0.0);
@@ -444,11 +444,11 @@ fn mtl_material(
             )));
         }
         let alpha = (2.0 / (ns + 2.0)).sqrt();
-        return Ok(Material::MetallicRoughness(MetallicRoughness {
-            albedo: kd,
-            roughness: alpha.sqrt(),
-            metalness: 0.0,
-        }));
+        return Ok(Material::MetallicRoughness(MetallicRoughness::new(
+            kd,
+            alpha.sqrt(),
+            0.0,
+        )));
     }
     let texture = match &m.diffuse_texture {
         Some(file) => {

@@ -65,9 +65,10 @@ impl FromHit for RoughDielectricBsdf {
     #[inline(always)]
     fn from_hit(_: &Scene, m: &Material, _: &Hit, front: bool) -> Self {
         match *m {
-            Material::RoughDielectric { ior, roughness } => {
-                RoughDielectricBsdf::new(if front { ior } else { 1.0 / ior }, roughness)
-            }
+            Material::RoughDielectric { ior, microfacet } => RoughDielectricBsdf {
+                eta: if front { ior } else { 1.0 / ior },
+                microfacet,
+            },
             _ => unreachable!("rough dielectric kernel given {m:?}"),
         }
     }
@@ -102,11 +103,11 @@ impl FromHit for RoughConductor {
             Material::Conductor {
                 reflectance,
                 tint,
-                alpha,
+                microfacet: Some(microfacet),
             } => RoughConductor {
                 reflectance,
                 tint,
-                alpha,
+                microfacet,
             },
             _ => unreachable!("rough conductor kernel given {m:?}"),
         }

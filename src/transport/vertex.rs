@@ -172,7 +172,12 @@ pub fn shade_surface<B: FromHit>(
         };
         if let Some(ls) = sampled {
             let wi_local = frame.to_local(ls.wi);
-            if ls.radiance != Vec3A::ZERO && ls.wi.dot(n_geom) > 0.0 && ls.pdf > 0.0 {
+            // The light must lie on the side of the geometric surface that its local direction
+            // says (shading normals can disagree); behind the surface only a transmitting BSDF
+            // can receive it, through refraction.
+            let above = ls.wi.dot(n_geom) > 0.0;
+            let receivable = (above || B::TRANSMISSION) && above == (wi_local.z > 0.0);
+            if ls.radiance != Vec3A::ZERO && receivable && ls.pdf > 0.0 {
                 let f = bsdf.eval(wo_local, wi_local) * wi_local.z.abs();
                 if f != Vec3A::ZERO {
                     let weight = match plan.light_strategy {

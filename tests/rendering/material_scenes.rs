@@ -135,6 +135,35 @@ fn glass_and_mirror_spheres_are_invisible_in_energy() {
 }
 
 #[test]
+fn rough_glass_receives_sampled_light_through_refraction() {
+    // A rough glass sphere under a uniform background: light sampling must reach directions
+    // behind the surface (through refraction), else MIS, which still down-weights the BSDF-sampled
+    // paths there, loses their share. MIS and BSDF-only sampling are both unbiased, so their means
+    // agree within 4 combined standard errors (false failure about 6e-5 per case). With light
+    // sampled above the surface only (the fault this guards against), MIS was 9% darker: z = -14.
+    for m in [
+        "type = \"rough_dielectric\"\nior = 1.5\nroughness = 1.0",
+        "type = \"rough_dielectric\"\nior = 1.5\nalpha_u = 0.9\nalpha_v = 0.5\ndistribution = \"beckmann\"",
+    ] {
+        let src = crate::common::furnace_scene(m, 16, 256, 32);
+        let mean_of = |strategy| {
+            mean_se(&rendered(
+                &src,
+                Overrides {
+                    light_strategy: Some(strategy),
+                    ..Default::default()
+                },
+            ))
+        };
+        let (mis, se_mis) = mean_of(LightStrategy::Mis);
+        let (bsdf, se_bsdf) = mean_of(LightStrategy::BsdfOnly);
+        let z = (mis - bsdf) / se_mis.hypot(se_bsdf);
+        println!("{m}: MIS {mis} +- {se_mis}, BSDF only {bsdf} +- {se_bsdf}, z {z:.2}");
+        assert!(z.abs() < 4.0, "{m}: MIS {mis} vs BSDF only {bsdf} (z {z:.1})");
+    }
+}
+
+#[test]
 fn textures_and_mtl_keys_map_as_documented() {
     let dir = common::scratch_dir("mtl");
     // A 2x1 texture: left texel red, right texel blue (sRGB 255 -> linear 1).
@@ -192,9 +221,9 @@ file = "m.obj"
         tint: glam::Vec3A::splat(0.9)
     }));
     assert!(s.materials.contains(&Material::Dielectric { ior: 1.33 }));
-    assert!(s.materials.iter().any(|m| matches!(m, Material::MetallicRoughness(mr) if mr.roughness == 0.25 && mr.metalness == 1.0)));
+    assert!(s.materials.iter().any(|m| matches!(m, Material::MetallicRoughness(mr) if mr.microfacet.alpha_x == 0.0625 && mr.microfacet.alpha_y == 0.0625 && mr.metalness == 1.0)));
     let alpha = (2.0f32 / 102.0).sqrt();
-    assert!(s.materials.iter().any(|m| matches!(m, Material::MetallicRoughness(mr) if (mr.roughness - alpha.sqrt()).abs() < 1e-6 && mr.metalness == 0.0)));
+    assert!(s.materials.iter().any(|m| matches!(m, Material::MetallicRoughness(mr) if (mr.microfacet.alpha_x - alpha).abs() < 1e-6 && mr.metalness == 0.0)));
     // The textured quad under a white background shows the texture (diffuse plane: radiance = albedo).
     // Image +x is world -x here (camera looks down +z), so world-left red appears on the image's right.
     let f = render(&s, &RenderOptions::default()).film;

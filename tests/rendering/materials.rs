@@ -21,11 +21,7 @@ fn wo_at(deg: f32) -> Vec3A {
 }
 
 fn material(roughness: f32, metalness: f32) -> MetallicRoughness {
-    MetallicRoughness {
-        albedo: Vec3A::new(0.9, 0.6, 0.3),
-        roughness,
-        metalness,
-    }
+    MetallicRoughness::new(Vec3A::new(0.9, 0.6, 0.3), roughness, metalness)
 }
 
 trait RngExt {
@@ -136,11 +132,7 @@ fn directional_albedo_never_exceeds_one() {
     let mut rng = Rng(5);
     for &r in &ROUGHNESS {
         for &m in &[0.0, 0.5, 1.0] {
-            let mat = MetallicRoughness {
-                albedo: Vec3A::ONE,
-                roughness: r,
-                metalness: m,
-            };
+            let mat = MetallicRoughness::new(Vec3A::ONE, r, m);
             for &deg in &ANGLES_DEG {
                 let wo = wo_at(deg);
                 let n = 200_000;
@@ -286,6 +278,13 @@ mod rough_glass {
     use wavepath::materials::RoughDielectricBsdf;
 
     const ETAS: [f32; 2] = [1.5, 1.0 / 1.5];
+
+    fn rough_glass(eta: f32, roughness: f32) -> RoughDielectricBsdf {
+        RoughDielectricBsdf {
+            eta,
+            microfacet: wavepath::materials::Microfacet::ggx(roughness * roughness),
+        }
+    }
     const ROUGH: [f32; 3] = [0.1, 0.3, 0.7];
 
     #[test]
@@ -301,7 +300,7 @@ mod rough_glass {
             }
         }
         chi2_family(&configs, |&(deg, r, eta)| {
-            let b = RoughDielectricBsdf::new(eta, r);
+            let b = rough_glass(eta, r);
             let wo = wo_at(deg);
             chi2_test_sphere(
                 |u| b.sample(wo, lobe_of(u), u).map(|s| s.wi),
@@ -318,7 +317,7 @@ mod rough_glass {
         let mut rng = Rng(11);
         for &r in &ROUGH {
             for &eta in &ETAS {
-                let b = RoughDielectricBsdf::new(eta, r);
+                let b = rough_glass(eta, r);
                 for &deg in &ANGLES_DEG {
                     let wo = wo_at(deg);
                     // Energy in importance units: refracted weights times eta^2 undo the radiance
@@ -371,7 +370,7 @@ mod rough_glass {
     fn nearly_smooth_rough_glass_matches_the_fresnel_split() {
         // At roughness 0.01 the reflected fraction approaches F(cos theta) of the smooth interface.
         let mut rng = Rng(12);
-        let b = RoughDielectricBsdf::new(1.5, 0.01);
+        let b = rough_glass(1.5, 0.01);
         for &deg in &[0.0f32, 60.0] {
             let wo = wo_at(deg);
             let n = 100_000;
@@ -406,7 +405,7 @@ mod conductors {
         RoughConductor {
             reflectance,
             tint: Vec3A::new(1.0, 0.9, 0.8),
-            alpha,
+            microfacet: wavepath::materials::Microfacet::ggx(alpha),
         }
     }
 
@@ -534,5 +533,226 @@ mod conductors {
         // Gold at normal incidence: red reflects far more than blue.
         let s = mat.sample(Vec3A::Z).unwrap();
         assert!(s.weight.x > 0.9 && s.weight.z < 0.45, "{:?}", s.weight);
+    }
+}
+
+mod microfacets {
+    //! Beckmann and anisotropic roughness in every microfacet BSDF: chi-square of the sampled
+    //! directions (wo at several azimuths, since anisotropic lobes are not symmetric about the
+    //! plane of incidence), weight = f cos / pdf, reciprocity and energy, and that alpha_x and
+    //! alpha_y stretch the lobe along the frame's s and t axes.
+    use super::*;
+    use wavepath::materials::{
+        Bsdf, Distribution, Microfacet, Reflectance, RoughConductor, RoughDielectricBsdf,
+    };
+
+    fn microfacets() -> Vec<Microfacet> {
+        vec![
+            Microfacet::new(Distribution::Beckmann, 0.01, 0.01),
+            Microfacet::new(Distribution::Beckmann, 0.2, 0.2),
+            Microfacet::new(Distribution::Beckmann, 0.7, 0.7),
+            Microfacet::new(Distribution::Ggx, 0.05, 0.4),
+            Microfacet::new(Distribution::Beckmann, 0.4, 0.05),
+        ]
+    }
+
+    /// wo at `deg` from the normal and 40 degrees of azimuth from the s axis.
+    fn wo_tilted(deg: f32) -> Vec3A {
+        let (t, p) = (deg.to_radians(), 40f32.to_radians());
+        Vec3A::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos()).normalize()
+    }
+
+    fn conductor(m: Microfacet) -> RoughConductor {
+        RoughConductor {
+            reflectance: Reflectance::Complex {
+                eta: Vec3A::new(0.2, 0.92, 1.1),
+                k: Vec3A::new(3.9, 2.45, 2.14),
+            },
+            tint: Vec3A::ONE,
+            microfacet: m,
+        }
+    }
+
+    fn plastic(m: Microfacet) -> MetallicRoughness {
+        MetallicRoughness {
+            albedo: Vec3A::new(0.9, 0.6, 0.3),
+            metalness: 0.0,
+            microfacet: m,
+        }
+    }
+
+    fn glass(eta: f32, m: Microfacet) -> RoughDielectricBsdf {
+        RoughDielectricBsdf { eta, microfacet: m }
+    }
+
+    fn chi2_of<B: Bsdf>(b: &B, deg: f32, seed: u64) -> wavepath::sampling::chi2::Chi2Result {
+        let wo = wo_tilted(deg);
+        chi2_test_sphere(
+            |u| b.sample(wo, lobe_of(u), u).map(|s| s.wi),
+            |wi| b.pdf(wo, wi),
+            1_000_000,
+            101,
+            seed,
+        )
+    }
+
+    #[test]
+    fn every_microfacet_bsdf_passes_chi2_with_beckmann_and_anisotropic_roughness() {
+        // 5 distributions x 3 angles x 4 BSDFs (conductor, plastic, glass entering and
+        // leaving); GGX's isotropic cases are tested above.
+        let mut configs = Vec::new();
+        for (i, m) in microfacets().into_iter().enumerate() {
+            for deg in [0.0, 50.0, 85.0] {
+                for bsdf in 0..4 {
+                    configs.push((i, m, deg, bsdf));
+                }
+            }
+        }
+        chi2_family(&configs, |&(i, m, deg, bsdf)| {
+            let seed = 9000 + i as u64 * 1000 + deg as u64 * 10 + bsdf;
+            match bsdf {
+                0 => chi2_of(&conductor(m), deg, seed),
+                1 => chi2_of(&plastic(m), deg, seed),
+                2 => chi2_of(&glass(1.5, m), deg, seed),
+                _ => chi2_of(&glass(1.0 / 1.5, m), deg, seed),
+            }
+        });
+    }
+
+    /// weight = f |cos| / pdf on 2,000 samples, reciprocity on 5,000 pairs (reflection only for
+    /// glass, whose transmission is reciprocal in importance, not radiance), and energy <= 1 (in
+    /// importance units: refracted weights times eta^2) on 2e5 samples, 5 standard errors.
+    fn check<B: Bsdf>(b: &B, label: &str, rng: &mut Rng) {
+        for &deg in &ANGLES_DEG {
+            let wo = wo_tilted(deg);
+            let n = 200_000;
+            let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+            for i in 0..n {
+                let Some(s) = b.sample(wo, rng.f(), rng.u2()) else {
+                    continue;
+                };
+                assert!(s.weight.is_finite() && s.pdf > 0.0 && s.pdf.is_finite() && !s.delta);
+                if i < 2000 {
+                    let expect = b.eval(wo, s.wi) * s.wi.z.abs() / b.pdf(wo, s.wi);
+                    assert!(
+                        (s.weight - expect).abs().max_element()
+                            <= 1e-3 * expect.max_element().max(1.0),
+                        "{label}, {deg} deg: weight {} vs {expect}",
+                        s.weight
+                    );
+                }
+                let w = s.weight.max_element() as f64
+                    * if s.wi.z < 0.0 {
+                        (s.eta * s.eta) as f64
+                    } else {
+                        1.0
+                    };
+                sum += w;
+                sum2 += w * w;
+            }
+            let mean = sum / n as f64;
+            let se = ((sum2 / n as f64 - mean * mean).max(0.0) / n as f64).sqrt();
+            assert!(
+                mean <= 1.0 + 5.0 * se + 1e-6,
+                "{label}, {deg} deg: energy {mean}"
+            );
+            assert!(mean > 0.2, "{label}, {deg} deg: implausibly dark, {mean}");
+        }
+        for _ in 0..5000 {
+            let (x, y) = (rng.dir(), rng.dir());
+            let (f_xy, f_yx) = (b.eval(x, y), b.eval(y, x));
+            assert!(
+                (f_xy - f_yx).abs().max_element() <= 1e-4 * f_xy.max_element().max(1e-3),
+                "{label}: {f_xy} vs {f_yx}"
+            );
+        }
+    }
+
+    #[test]
+    fn weights_reciprocity_and_energy() {
+        let mut rng = Rng(41);
+        for m in microfacets() {
+            check(&conductor(m), &format!("conductor {m:?}"), &mut rng);
+            check(&plastic(m), &format!("plastic {m:?}"), &mut rng);
+            check(&glass(1.5, m), &format!("glass {m:?}"), &mut rng);
+        }
+    }
+
+    #[test]
+    fn alpha_x_and_alpha_y_stretch_the_lobe_along_s_and_t() {
+        // At normal incidence visible normals follow D cos, whose slopes scale exactly with
+        // (alpha_x, alpha_y): the median |slope| along t is 8 times that along s for alphas
+        // (0.05, 0.4), and the other way round when swapped. 20,000 samples put each median
+        // within about 2% (GGX's slopes are heavy-tailed, so medians, not means).
+        for dist in [Distribution::Ggx, Distribution::Beckmann] {
+            let mut rng = Rng(42);
+            let mut medians = |m: Microfacet| {
+                let (mut xs, mut ys): (Vec<f32>, Vec<f32>) = (0..20_000)
+                    .map(|_| {
+                        let h = m.sample_visible_normal(Vec3A::Z, rng.u2());
+                        ((h.x / h.z).abs(), (h.y / h.z).abs())
+                    })
+                    .unzip();
+                xs.sort_by(f32::total_cmp);
+                ys.sort_by(f32::total_cmp);
+                (xs[xs.len() / 2], ys[ys.len() / 2])
+            };
+            let (x, y) = medians(Microfacet::new(dist, 0.05, 0.4));
+            assert!(
+                (y / x - 8.0).abs() < 0.6,
+                "{dist:?}: median slopes x {x}, y {y}"
+            );
+            let (x, y) = medians(Microfacet::new(dist, 0.4, 0.05));
+            assert!(
+                (x / y - 8.0).abs() < 0.6,
+                "{dist:?}: median slopes x {x}, y {y}"
+            );
+        }
+    }
+
+    #[test]
+    fn microfacets_match_mitsuba() {
+        // tests/xml/microfacets.xml: an anisotropic Beckmann silver floor (preset Ag), a Beckmann
+        // copper sphere and Beckmann rough glass, lit by a point light. Against Mitsuba 3.9.1's
+        // 65,536-spp image, 1024 spp of wavepath (seeds 5, 6, 7) measure relMSE 4.1e-3..4.5e-3,
+        // mean ratios within 0.45%, 8x8-block differences at most 0.037..0.039. It found two
+        // faults: light was sampled only above the surface, so the point light was missing
+        // through the rough glass (block difference 0.091..0.095, which fails the bound), and the
+        // silver preset held (eta, k) at 650/550/450 nm, not Mitsuba's RGB values (mean ratios
+        // 0.990..0.9965 red, 1.0035..1.007 blue). Fixed seed; the bounds leave about 1.5x margins.
+        let (e, b) = crate::common::against_mitsuba(
+            "tests/xml/microfacets.xml",
+            "tests/xml/microfacets-mitsuba.exr",
+            1024,
+            5,
+        );
+        assert!(e.rel_mse < 6.5e-3, "relMSE {}", e.rel_mse);
+        for r in b.mean_ratio {
+            assert!((r - 1.0).abs() < 0.0045 * 1.5, "mean ratio {r}");
+        }
+        assert!(b.max_relative < 0.06, "block difference {}", b.max_relative);
+    }
+
+    #[test]
+    fn beckmann_has_shorter_tails_than_ggx_at_the_same_alpha() {
+        // Fraction of visible normals more than 4 alpha (in slope) from the normal, at normal
+        // incidence, alpha 0.1: Beckmann's Gaussian slopes leave exp(-16) = 1e-7 there, GGX's
+        // Cauchy-like slopes 1 / (1 + 16) = 6%.
+        let mut rng = Rng(43);
+        for (dist, lo, hi) in [
+            (Distribution::Beckmann, 0.0, 1e-4),
+            (Distribution::Ggx, 0.04, 0.08),
+        ] {
+            let m = Microfacet::new(dist, 0.1, 0.1);
+            let n = 100_000;
+            let far = (0..n)
+                .filter(|_| {
+                    let h = m.sample_visible_normal(Vec3A::Z, rng.u2());
+                    (h.x * h.x + h.y * h.y).sqrt() / h.z > 0.4
+                })
+                .count();
+            let frac = far as f64 / n as f64;
+            assert!(frac >= lo && frac <= hi, "{dist:?}: {frac}");
+        }
     }
 }

@@ -47,13 +47,9 @@ fn every_supported_element_loads() {
     .unwrap();
     let w = s.warnings.join("\n");
     // Outside the subset but image-preserving: one warning each, with line and element.
-    for expect in [
-        "(line 20): <sampler type=\"stratified\">",
-        "<bsdf type=\"roughconductor\" id=\"copper\">: the Beckmann distribution",
-    ] {
-        assert!(w.contains(expect), "missing warning {expect:?} in\n{w}");
-    }
-    assert_eq!(s.warnings.len(), 2, "{w}");
+    let expect = "(line 20): <sampler type=\"stratified\">";
+    assert!(w.contains(expect), "missing warning {expect:?} in\n{w}");
+    assert_eq!(s.warnings.len(), 1, "{w}");
     // The gaussian reconstruction filter is sampled, not approximated.
     assert!(matches!(
         s.camera.filter,
@@ -84,15 +80,20 @@ fn every_supported_element_loads() {
     assert!(s.lights.environment_index().is_some());
     // Conductor preset Au: its complex index, (eta, k) = (0.143, 3.983) in red; the copper
     // given by eta and k is rough.
+    // The copper's distribution is Mitsuba's default, Beckmann.
+    assert!(s.materials.iter().any(|m| matches!(m,
+        Material::Conductor { microfacet: Some(mf), .. }
+            if mf.distribution == wavepath::materials::Distribution::Beckmann
+                && mf.alpha_x == 0.2 && mf.alpha_y == 0.2)));
     let conductors: Vec<_> = s
         .materials
         .iter()
         .filter_map(|m| match m {
             Material::Conductor {
                 reflectance: Reflectance::Complex { eta, k },
-                alpha,
+                microfacet,
                 ..
-            } => Some((*eta, *k, *alpha)),
+            } => Some((*eta, *k, microfacet.map_or(0.0, |m| m.alpha_x))),
             _ => None,
         })
         .collect();
@@ -273,6 +274,21 @@ fn malformed_files_and_unsupported_elements_are_errors_with_file_and_line() {
             "negative-radiance.xml",
             r#"<shape type="sphere"><emitter type="area"><rgb name="radiance" value="-1"/></emitter></shape>"#,
             ">= 0",
+        ),
+        (
+            "distribution.xml",
+            r#"<shape type="sphere"><bsdf type="roughconductor"><string name="distribution" value="phong"/></bsdf></shape>"#,
+            "unknown microfacet distribution 'phong' (known: beckmann, ggx)",
+        ),
+        (
+            "half-anisotropic.xml",
+            r#"<shape type="sphere"><bsdf type="roughdielectric"><float name="alpha_u" value="0.1"/></bsdf></shape>"#,
+            "alpha_u and alpha_v come together",
+        ),
+        (
+            "negative-alpha.xml",
+            r#"<shape type="sphere"><bsdf type="roughplastic"><float name="alpha_u" value="0.1"/><float name="alpha_v" value="-0.1"/></bsdf></shape>"#,
+            "alpha must be >= 0",
         ),
         (
             "bsdf.xml",

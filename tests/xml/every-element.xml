@@ -40,7 +40,7 @@
         <string name="material" value="Au"/>
     </bsdf>
     <bsdf type="roughconductor" id="copper">
-        <float name="alpha" value="0.2"/>        <!-- Beckmann, the default: a warning -->
+        <float name="alpha" value="0.2"/>        <!-- Beckmann, the default -->
         <rgb name="eta" value="0.200438, 0.924033, 1.10221"/>
         <rgb name="k" value="3.91295, 2.45285, 2.14219"/>
     </bsdf>

@@ -72,49 +72,42 @@ impl Importer {
         }
     }
 
-    /// Microfacet roughness: alpha (or the mean of alpha_u, alpha_v), and the distribution.
-    pub(super) fn alpha(&mut self, p: &mut Params, e: &Elem) -> Result<f64> {
+    /// The microfacet distribution: `distribution` (Beckmann by default, as Mitsuba) and `alpha`
+    /// or `alpha_u` and `alpha_v` (along the shading frame's s and t axes).
+    pub(super) fn microfacet(&mut self, p: &mut Params, e: &Elem) -> Result<Microfacet> {
         let dist = p
             .string("distribution")?
             .unwrap_or_else(|| "beckmann".into());
-        match dist.as_str() {
-            "ggx" => {}
-            "beckmann" => self.warn(format!(
-                "{}: the Beckmann distribution is rendered as GGX with the \
-                    same alpha (wavepath has GGX only); highlights get longer \
-                    tails",
-                e.at()
-            )),
-            d => return e.err(format!("unknown microfacet distribution '{d}'")),
-        }
+        let Some(distribution) = Distribution::from_name(&dist) else {
+            return e.err(format!(
+                "unknown microfacet distribution '{dist}' (known: beckmann, ggx)"
+            ));
+        };
         p.boolean("sample_visible", true)?;
-        let alpha = match (p.opt_number("alpha_u")?, p.opt_number("alpha_v")?) {
-            (Some(u), Some(v)) => {
-                if (u - v).abs() > 1e-6 * u.max(v) {
-                    self.warn(format!(
-                        "{}: anisotropic roughness (alpha_u {u}, alpha_v {v}) is \
-                        rendered isotropic with alpha = sqrt(alpha_u alpha_v)",
-                        e.at()
-                    ));
-                }
-                (u * v).sqrt()
+        let (au, av) = match (p.opt_number("alpha_u")?, p.opt_number("alpha_v")?) {
+            (Some(u), Some(v)) => (u, v),
+            (None, None) => {
+                let a = p.number("alpha", 0.1)?;
+                (a, a)
             }
-            (None, None) => p.number("alpha", 0.1)?,
             _ => return e.err("alpha_u and alpha_v come together"),
         };
-        if !(alpha.is_finite() && alpha >= 0.0) {
-            return e.err(format!("alpha must be >= 0, got {alpha}"));
-        }
-        if alpha > 1.0 {
-            self.warn(format!(
-                "{}: alpha {alpha} > 1 is clamped to 1 (wavepath's roughness range)",
-                e.at()
-            ));
-        }
-        Ok(alpha.min(1.0))
+        let mut checked = |a: f64| -> Result<f32> {
+            if !(a.is_finite() && a >= 0.0) {
+                return e.err(format!("alpha must be >= 0, got {a}"));
+            }
+            if a > 1.0 {
+                self.warn(format!(
+                    "{}: alpha {a} > 1 is clamped to 1 (wavepath's roughness range)",
+                    e.at()
+                ));
+            }
+            Ok(a.min(1.0) as f32)
+        };
+        let (ax, ay) = (checked(au)?, checked(av)?);
+        Ok(Microfacet::new(distribution, ax, ay))
     }
 
-    /// Conductor F0 from `material`, or `eta` / `k`, times `specular_reflectance`.
     /// A conductor's Fresnel reflectance (a preset, "none" by default, or eta and k) and its
     /// `specular_reflectance` tint.
     pub(super) fn conductor(
@@ -195,24 +188,23 @@ impl Importer {
                 Material::Conductor {
                     reflectance,
                     tint,
-                    alpha: 0.0,
+                    microfacet: None,
                 }
             }
             "roughconductor" => {
-                let alpha = self.alpha(&mut p, e)?;
+                let microfacet = self.microfacet(&mut p, e)?;
                 let (reflectance, tint) = self.conductor(&mut p, e)?;
                 Material::Conductor {
                     reflectance,
                     tint,
-                    // GGX's alpha below MIN_ALPHA is clamped there; 0 would mean smooth.
-                    alpha: (alpha as f32).max(crate::materials::microfacet::MIN_ALPHA),
+                    microfacet: Some(microfacet),
                 }
             }
             "plastic" | "roughplastic" => {
-                let alpha = if ty == "plastic" {
-                    0.0
+                let microfacet = if ty == "plastic" {
+                    Microfacet::ggx(0.0)
                 } else {
-                    self.alpha(&mut p, e)?
+                    self.microfacet(&mut p, e)?
                 };
                 let eta =
                     self.ior(&mut p, "int_ior", 1.49)? / self.ior(&mut p, "ext_ior", 1.000277)?;
@@ -248,8 +240,8 @@ impl Importer {
                 }
                 Material::MetallicRoughness(MetallicRoughness {
                     albedo: albedo.min(Vec3A::ONE),
-                    roughness: alpha.sqrt() as f32,
                     metalness: 0.0,
+                    microfacet,
                 })
             }
             "dielectric" | "thindielectric" | "roughdielectric" => {
@@ -266,10 +258,9 @@ impl Importer {
                     return e.err(format!("relative index {eta} must be < 100"));
                 }
                 if ty == "roughdielectric" {
-                    let alpha = self.alpha(&mut p, e)?;
                     Material::RoughDielectric {
                         ior: eta as f32,
-                        roughness: alpha.sqrt() as f32,
+                        microfacet: self.microfacet(&mut p, e)?,
                     }
                 } else if ty == "thindielectric" {
                     if !(eta >= 1.0) {

@@ -19,7 +19,7 @@ use super::{
     CameraDesc, Emission, Environment, LineIndex, RenderSettings, Scene, SceneBuilder, SceneError,
 };
 use crate::lights::DeltaLightDesc;
-use crate::materials::{texture::Texture, Material, MetallicRoughness};
+use crate::materials::{texture::Texture, Distribution, Material, MetallicRoughness, Microfacet};
 use crate::settings::depth_from;
 use glam::{DMat3, DMat4, DVec3, Mat3A, Vec3A};
 use std::collections::{BTreeMap, HashMap, HashSet};
