@@ -10,8 +10,10 @@ Setup:  python3 -m venv venv && venv/bin/pip install mitsuba numpy; cargo build 
 Usage:  venv/bin/python profiling/compare_xml.py SCENE.xml [...] [--spp 64] [--runs 8]
             [--ref-spp 256] [--ref-runs 4] [--block 32] [--variant scalar_rgb]
             [--define resx=320 --define resy=180 ...] [--save DIR]
-`--define NAME=VALUE` sets the file's `<default name="NAME">` in Mitsuba (only in files that
-declare it); wavepath renders at the resolution Mitsuba's film then has (`--resolution`).
+`--define NAME=VALUE` sets the file's `<default name="NAME">` in Mitsuba (ignored for files that
+do not declare it); wavepath renders at the resolution Mitsuba's film then has (`--resolution`).
+The llvm variants need LLVM 19 (Debian: `apt install libllvm19`, then
+`DRJIT_LIBLLVM_PATH=/usr/lib/x86_64-linux-gnu/libLLVM-19.so`).
 Agreement as the issue's bounds: the image means within 3 standard errors and no block beyond 5;
 the script prints both and says which blocks fail.
 """
@@ -52,9 +54,18 @@ def main():
     defines = dict(d.split("=", 1) for d in a.define)
     with tempfile.TemporaryDirectory() as tmp:
         for scene in a.scenes:
-            text = pathlib.Path(scene).read_text()
-            params = {k: v for k, v in defines.items() if f'name="{k}"' in text and "<default" in text}
-            mscene = mi.load_file(scene, **params)
+            # Mitsuba refuses defaults a file (with its includes) does not declare: drop those.
+            params = dict(defines)
+            while True:
+                try:
+                    mscene = mi.load_file(scene, **params)
+                    break
+                except RuntimeError as e:
+                    unused = [k for k in params if f"${k}=" in str(e)]
+                    if not unused:
+                        raise
+                    for k in unused:
+                        del params[k]
             w, h = mscene.sensors()[0].film().size()
             t0 = time.time()
             refs = np.stack([np.array(mi.render(mscene, spp=a.ref_spp, seed=1000 + k), dtype=np.float64)[..., :3]
@@ -96,8 +107,8 @@ def main():
                   + f"   [Mitsuba {t_ref:.1f} s, wavepath {t_wp:.1f} s]", flush=True)
             if a.save:
                 stem = os.path.join(a.save, pathlib.Path(scene).parent.name + "-" + pathlib.Path(scene).stem)
-                mi.util.write_bitmap(stem + "-wavepath.exr", mean.astype(np.float32))
-                mi.util.write_bitmap(stem + "-mitsuba.exr", ref.astype(np.float32))
+                mi.util.write_bitmap(stem + "-wavepath.exr", mean.astype(np.float32), write_async=False)
+                mi.util.write_bitmap(stem + "-mitsuba.exr", ref.astype(np.float32), write_async=False)
 
 
 if __name__ == "__main__":
