@@ -12,6 +12,7 @@ pub mod conductor;
 pub mod diffuse;
 pub mod metallic_roughness;
 pub mod microfacet;
+pub mod plastic;
 pub mod rough_dielectric;
 pub mod specular;
 pub mod texture;
@@ -20,6 +21,7 @@ pub use conductor::{Reflectance, RoughConductor, SmoothConductor};
 use glam::Vec3A;
 pub use metallic_roughness::MetallicRoughness;
 pub use microfacet::{Distribution, Microfacet};
+pub use plastic::PlasticBsdf;
 pub use rough_dielectric::RoughDielectricBsdf;
 
 /// One BSDF sample, in the local frame.
@@ -67,6 +69,8 @@ pub enum Material {
         tint: Vec3A,
         microfacet: Option<Microfacet>,
     },
+    /// A dielectric coating over a diffuse base (Mitsuba's plastic and roughplastic).
+    Plastic(PlasticBsdf),
 }
 
 /// Declares the material kinds once: each kind's enum variant, BSDF type and name. From this one
@@ -137,6 +141,7 @@ material_kinds! {$
     RoughDielectric => RoughDielectricBsdf, "rough_dielectric";
     SmoothConductor => SmoothConductor, "smooth_conductor";
     RoughConductor => RoughConductor, "rough_conductor";
+    Plastic => PlasticBsdf, "plastic";
 }
 
 impl Material {
@@ -152,6 +157,7 @@ impl Material {
                 microfacet: None, ..
             } => MaterialKind::SmoothConductor,
             Material::Conductor { .. } => MaterialKind::RoughConductor,
+            Material::Plastic(_) => MaterialKind::Plastic,
         }
     }
 }
@@ -308,5 +314,23 @@ impl Bsdf for RoughConductor {
     #[inline(always)]
     fn sample(&self, wo: Vec3A, _u_lobe: f32, u: glam::Vec2) -> Option<BsdfSample> {
         RoughConductor::sample(self, wo, u)
+    }
+}
+
+impl Bsdf for PlasticBsdf {
+    const DELTA: bool = false;
+    const GLOSSY: bool = true;
+    const TRANSMISSION: bool = false;
+    #[inline(always)]
+    fn eval(&self, wo: Vec3A, wi: Vec3A) -> Vec3A {
+        PlasticBsdf::eval(self, wo, wi)
+    }
+    #[inline(always)]
+    fn pdf(&self, wo: Vec3A, wi: Vec3A) -> f32 {
+        PlasticBsdf::pdf(self, wo, wi)
+    }
+    #[inline(always)]
+    fn sample(&self, wo: Vec3A, u_lobe: f32, u: glam::Vec2) -> Option<BsdfSample> {
+        PlasticBsdf::sample(self, wo, u_lobe, u)
     }
 }

@@ -8,7 +8,7 @@ use super::{radiance, reflectance};
 use super::{CameraDesc, Emission, LineIndex, RenderSettings, Scene, SceneBuilder, SceneError};
 use crate::lights::DeltaLightDesc;
 use crate::materials::{
-    conductor, texture::Texture, Distribution, Material, MetallicRoughness, Microfacet,
+    conductor, texture::Texture, Distribution, Material, MetallicRoughness, Microfacet, PlasticBsdf,
 };
 use crate::sampling::filter::FilterDesc;
 use crate::settings::Overrides;
@@ -200,6 +200,30 @@ enum MaterialSection {
         alpha_u: Option<f64>,
         alpha_v: Option<f64>,
     },
+    /// A dielectric coating (relative index `ior`, default 1.49) over a diffuse base of albedo
+    /// `diffuse`; `alpha` and `distribution` as for conductor (smooth without; isotropic only),
+    /// `tint` on the coating's reflection, `nonlinear` as Mitsuba's.
+    Plastic {
+        #[serde(default = "mid_grey")]
+        diffuse: [f64; 3],
+        #[serde(default = "plastic_ior")]
+        ior: f64,
+        alpha: Option<f64>,
+        #[serde(default)]
+        distribution: Distribution,
+        #[serde(default = "white")]
+        tint: [f64; 3],
+        #[serde(default)]
+        nonlinear: bool,
+    },
+}
+
+fn mid_grey() -> [f64; 3] {
+    [0.5; 3]
+}
+
+fn plastic_ior() -> f64 {
+    1.49
 }
 
 fn grey() -> [f64; 3] {
@@ -704,6 +728,32 @@ pub fn parse_scene(
                     .filter(|&(ax, ay)| ax > 0.0 || ay > 0.0)
                     .map(|(ax, ay)| Microfacet::new(*distribution, ax, ay)),
             },
+            MaterialSection::Plastic {
+                diffuse,
+                ior,
+                alpha,
+                distribution,
+                tint,
+                nonlinear,
+            } => {
+                if !(ior.is_finite() && *ior > 0.0 && *ior < 100.0 && (ior - 1.0).abs() > 1e-6) {
+                    return Err(SceneError(format!(
+                        "{ctx}: ior must be in (0, 100) and not 1, got {ior}"
+                    )));
+                }
+                let a = match alpha {
+                    Some(a) => unit(*a, "alpha")?,
+                    None => 0.0,
+                };
+                Material::Plastic(PlasticBsdf::new(
+                    *ior as f32,
+                    Microfacet::new(*distribution, a, a),
+                    reflectance(*diffuse, "diffuse")?,
+                    reflectance(*tint, "tint")?,
+                    *nonlinear,
+                    crate::materials::plastic::InternalReflectance::Integral,
+                ))
+            }
         };
         material_ids.insert(mname.clone(), b.add_material(mat));
     }

@@ -4,8 +4,8 @@
 
 use crate::bvh::Hit;
 use crate::materials::{
-    Bsdf, DielectricBsdf, DiffuseBsdf, Material, MetallicRoughness, MirrorBsdf, RoughConductor,
-    RoughDielectricBsdf, SmoothConductor, ThinDielectricBsdf,
+    Bsdf, DielectricBsdf, DiffuseBsdf, Material, MetallicRoughness, MirrorBsdf, PlasticBsdf,
+    RoughConductor, RoughDielectricBsdf, SmoothConductor, ThinDielectricBsdf,
 };
 use crate::scene::Scene;
 
@@ -110,6 +110,16 @@ impl FromHit for RoughConductor {
                 microfacet,
             },
             _ => unreachable!("rough conductor kernel given {m:?}"),
+        }
+    }
+}
+
+impl FromHit for PlasticBsdf {
+    #[inline(always)]
+    fn from_hit(_: &Scene, m: &Material, _: &Hit, _: bool) -> Self {
+        match *m {
+            Material::Plastic(p) => p,
+            _ => unreachable!("plastic kernel given {m:?}"),
         }
     }
 }

@@ -562,6 +562,8 @@ fn bad_scene_files_name_the_file_the_element_and_the_line() {
         p("no roughness at all", "[materials.m]\ntype = \"rough_dielectric\"\nior = 1.5\n", &["materials.m", "roughness"]),
         p("alpha_v above 1", "[materials.m]\ntype = \"rough_dielectric\"\nior = 1.5\nalpha_u = 0.1\nalpha_v = 1.5\n", &["materials.m", "alpha_v", "[0, 1]"]),
         p("unknown distribution", "[materials.m]\ntype = \"conductor\"\nalpha = 0.1\ndistribution = \"phong\"\n", &["phong", "ggx", "beckmann"]),
+        p("plastic of index 1", "[materials.m]\ntype = \"plastic\"\nior = 1\n", &["materials.m", "ior", "not 1"]),
+        p("plastic diffuse above 1", "[materials.m]\ntype = \"plastic\"\ndiffuse = [1.5, 0.5, 0.5]\n", &["materials.m", "diffuse"]),
         p("metalness NaN", "[materials.m]\ntype = \"metallic_roughness\"\nalbedo = [1, 1, 1]\nroughness = 0.5\nmetalness = nan\n", &["materials.m", "metalness"]),
         p("ior 0", "[materials.g]\ntype = \"dielectric\"\nior = 0\n", &["materials.g", "ior"]),
         p("thin ior below 1", "[materials.g]\ntype = \"thin_dielectric\"\nior = 0.5\n", &["materials.g", "ior"]),

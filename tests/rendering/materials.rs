@@ -543,7 +543,8 @@ mod microfacets {
     //! alpha_y stretch the lobe along the frame's s and t axes.
     use super::*;
     use wavepath::materials::{
-        Bsdf, Distribution, Microfacet, Reflectance, RoughConductor, RoughDielectricBsdf,
+        Bsdf, Distribution, Microfacet, PlasticBsdf, Reflectance, RoughConductor,
+        RoughDielectricBsdf,
     };
 
     fn microfacets() -> Vec<Microfacet> {
@@ -573,12 +574,23 @@ mod microfacets {
         }
     }
 
-    fn plastic(m: Microfacet) -> MetallicRoughness {
+    fn metallic_roughness(m: Microfacet) -> MetallicRoughness {
         MetallicRoughness {
             albedo: Vec3A::new(0.9, 0.6, 0.3),
             metalness: 0.0,
             microfacet: m,
         }
+    }
+
+    fn plastic(m: Microfacet) -> PlasticBsdf {
+        PlasticBsdf::new(
+            1.49,
+            m,
+            Vec3A::new(0.7, 0.3, 0.2),
+            Vec3A::ONE,
+            false,
+            wavepath::materials::plastic::InternalReflectance::Integral,
+        )
     }
 
     fn glass(eta: f32, m: Microfacet) -> RoughDielectricBsdf {
@@ -598,23 +610,31 @@ mod microfacets {
 
     #[test]
     fn every_microfacet_bsdf_passes_chi2_with_beckmann_and_anisotropic_roughness() {
-        // 5 distributions x 3 angles x 4 BSDFs (conductor, plastic, glass entering and
-        // leaving); GGX's isotropic cases are tested above.
+        // 5 distributions x 3 angles x 4 BSDFs (conductor, metallic-roughness, glass entering
+        // and leaving), and the coated plastic with the isotropic ones and GGX; GGX's isotropic
+        // cases of the others are tested above.
         let mut configs = Vec::new();
         for (i, m) in microfacets().into_iter().enumerate() {
             for deg in [0.0, 50.0, 85.0] {
                 for bsdf in 0..4 {
                     configs.push((i, m, deg, bsdf));
                 }
+                if m.alpha_x == m.alpha_y {
+                    configs.push((i, m, deg, 4));
+                }
             }
+        }
+        for deg in [0.0, 50.0, 85.0] {
+            configs.push((9, Microfacet::ggx(0.2), deg, 4));
         }
         chi2_family(&configs, |&(i, m, deg, bsdf)| {
             let seed = 9000 + i as u64 * 1000 + deg as u64 * 10 + bsdf;
             match bsdf {
                 0 => chi2_of(&conductor(m), deg, seed),
-                1 => chi2_of(&plastic(m), deg, seed),
+                1 => chi2_of(&metallic_roughness(m), deg, seed),
                 2 => chi2_of(&glass(1.5, m), deg, seed),
-                _ => chi2_of(&glass(1.0 / 1.5, m), deg, seed),
+                3 => chi2_of(&glass(1.0 / 1.5, m), deg, seed),
+                _ => chi2_of(&plastic(m), deg, seed),
             }
         });
     }
@@ -673,8 +693,19 @@ mod microfacets {
         let mut rng = Rng(41);
         for m in microfacets() {
             check(&conductor(m), &format!("conductor {m:?}"), &mut rng);
-            check(&plastic(m), &format!("plastic {m:?}"), &mut rng);
+            check(
+                &metallic_roughness(m),
+                &format!("metallic-roughness {m:?}"),
+                &mut rng,
+            );
             check(&glass(1.5, m), &format!("glass {m:?}"), &mut rng);
+        }
+        for m in [
+            Microfacet::ggx(wavepath::materials::microfacet::MIN_ALPHA),
+            Microfacet::ggx(0.2),
+            Microfacet::new(Distribution::Beckmann, 0.5, 0.5),
+        ] {
+            check(&plastic(m), &format!("plastic {m:?}"), &mut rng);
         }
     }
 
@@ -731,6 +762,31 @@ mod microfacets {
             assert!((r - 1.0).abs() < 0.0045 * 1.5, "mean ratio {r}");
         }
         assert!(b.max_relative < 0.06, "block difference {}", b.max_relative);
+    }
+
+    #[test]
+    fn plastics_match_mitsuba() {
+        // tests/xml/plastics.xml: a smooth plastic, a rough GGX one (alpha 0.2) and a rough
+        // Beckmann one (alpha 0.1). Against Mitsuba 3.9.1's 65,536-spp image, 1024 spp of
+        // wavepath (seeds 5, 6, 7) measure relMSE 1.2e-3..1.3e-3, mean ratios within 0.26%,
+        // 8x8-block differences at most 0.018..0.028 (the rough GGX sphere's 2%: Mitsuba's
+        // separable masking). The metallic-roughness stand-in this replaced (Schlick F0 0.04,
+        // smooth-coating albedo) was 5-13% bright on the rough sphere. Fixed seed; 1.5x margins.
+        let (e, b) = crate::common::against_mitsuba(
+            "tests/xml/plastics.xml",
+            "tests/xml/plastics-mitsuba.exr",
+            1024,
+            5,
+        );
+        assert!(e.rel_mse < 2e-3, "relMSE {}", e.rel_mse);
+        for r in b.mean_ratio {
+            assert!((r - 1.0).abs() < 0.004, "mean ratio {r}");
+        }
+        assert!(
+            b.max_relative < 0.042,
+            "block difference {}",
+            b.max_relative
+        );
     }
 
     #[test]

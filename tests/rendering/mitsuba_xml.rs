@@ -65,10 +65,11 @@ fn every_supported_element_loads() {
     assert_eq!(s.primitive_count(), 300);
     assert_eq!(s.spheres.len(), 2);
     let kinds = s.material_kinds();
-    // Every kind but the mirror, which only TOML names (XML mirrors are conductors).
+    // Every kind but the mirror and metallic-roughness, which only TOML and MTL name (XML
+    // mirrors are conductors, XML plastics coated diffuse).
     for &k in MaterialKind::ALL {
         assert!(
-            kinds.contains(&k) || k == MaterialKind::Mirror,
+            kinds.contains(&k) || k == MaterialKind::Mirror || k == MaterialKind::MetallicRoughness,
             "{k:?} missing from {kinds:?}"
         );
     }
@@ -347,8 +348,13 @@ fn malformed_files_and_unsupported_elements_are_errors_with_file_and_line() {
         ),
         (
             "plastic.xml",
-            r#"<shape type="sphere"><bsdf type="plastic"><float name="int_ior" value="2.4"/></bsdf></shape>"#,
-            "only indices in [1.4, 1.6]",
+            r#"<shape type="sphere"><bsdf type="plastic"><float name="int_ior" value="1.3"/><float name="ext_ior" value="1.3"/></bsdf></shape>"#,
+            "the coating's indices must differ",
+        ),
+        (
+            "anisotropic-plastic.xml",
+            r#"<shape type="sphere"><bsdf type="roughplastic"><float name="alpha_u" value="0.1"/><float name="alpha_v" value="0.3"/></bsdf></shape>"#,
+            "anisotropic roughness on a plastic is not supported",
         ),
         (
             "texture.xml",

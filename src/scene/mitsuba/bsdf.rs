@@ -1,6 +1,5 @@
-//! BSDFs and textures: Mitsuba's diffuse, conductors, dielectrics, plastics and principled
-//! mapped onto wavepath's materials (conductors by their complex index), named IORs, bitmap
-//! textures.
+//! BSDFs and textures: Mitsuba's diffuse, conductors, dielectrics and plastics mapped onto
+//! wavepath's materials (conductors by their complex index), named IORs, bitmap textures.
 //! Reads `<bsdf>` and `<texture>` elements; writes materials and textures into the builder.
 
 use super::*;
@@ -31,20 +30,6 @@ pub(super) const IORS: &[(&str, f64)] = &[
     ("pet", 1.5750),
     ("diamond", 2.419),
 ];
-
-/// Hemispherical average of the dielectric Fresnel reflectance seen from inside a medium of
-/// relative index `eta` (> 1), total internal reflection included (Mitsuba's fdr_int).
-pub(super) fn internal_diffuse_fresnel(eta: f64) -> f64 {
-    let steps = 4096;
-    let mut sum = 0.0;
-    for i in 0..steps {
-        let mu = (i as f64 + 0.5) / steps as f64;
-        sum += crate::materials::specular::fresnel_dielectric(mu as f32, 1.0 / eta as f32) as f64
-            * 2.0
-            * mu;
-    }
-    sum / steps as f64
-}
 
 impl Importer {
     pub(super) fn ior(&self, p: &mut Params, k: &str, default: f64) -> Result<f64> {
@@ -206,43 +191,38 @@ impl Importer {
                 } else {
                     self.microfacet(&mut p, e)?
                 };
+                if microfacet.alpha_x != microfacet.alpha_y {
+                    return e.err(
+                        "anisotropic roughness on a plastic is not supported (Mitsuba refuses \
+                         it too)",
+                    );
+                }
                 let eta =
                     self.ior(&mut p, "int_ior", 1.49)? / self.ior(&mut p, "ext_ior", 1.000277)?;
-                if !(1.4..=1.6).contains(&eta) {
+                if !(eta < 100.0 && (eta - 1.0).abs() > 1e-6) {
                     return e.err(format!(
-                        "relative index {eta:.3}: wavepath's coating has F0 = 0.04 \
-                        (index 1.5); only indices in [1.4, 1.6] map faithfully"
+                        "relative index {eta}: the coating's indices must differ (and their \
+                         ratio be below 100)"
                     ));
                 }
-                if p.boolean("nonlinear", false)? {
-                    return e.err("nonlinear = true is not supported");
-                }
-                if let Some((s, se)) = p.rgb("specular_reflectance")? {
-                    if (s - DVec3::ONE).abs().max_element() > 1e-6 {
-                        return se.err("specular_reflectance other than 1 is not supported");
-                    }
-                }
+                let nonlinear = p.boolean("nonlinear", false)?;
+                let tint = match p.rgb("specular_reflectance")? {
+                    Some((c, ce)) => self.reflectance(c, ce, "specular_reflectance")?,
+                    None => Vec3A::ONE,
+                };
                 let rho = match p.rgb("diffuse_reflectance")? {
                     Some((c, ce)) => self.reflectance(c, ce, "diffuse_reflectance")?,
                     None => Vec3A::splat(0.5),
                 };
-                // Mitsuba's coated diffuse: rho / (1 - fdr_int) / eta^2 behind the two Fresnel
-                // transmissions; wavepath's diffuse lobe has the transmissions, so the albedo
-                // carries the rest.
-                let gain = 1.0 / ((1.0 - internal_diffuse_fresnel(eta)) * eta * eta);
-                let albedo = rho * gain as f32;
-                if albedo.max_element() > 1.0 {
-                    self.warn(format!(
-                        "{}: diffuse_reflectance {rho} needs an albedo of {albedo} \
-                        behind the coating; clamped to 1",
-                        e.at()
-                    ));
-                }
-                Material::MetallicRoughness(MetallicRoughness {
-                    albedo: albedo.min(Vec3A::ONE),
-                    metalness: 0.0,
-                    microfacet,
-                })
+                // Mitsuba integrates the light under the coating differently for the two.
+                let rule = if ty == "plastic" {
+                    InternalReflectance::Integral
+                } else {
+                    InternalReflectance::TableMean
+                };
+                Material::Plastic(PlasticBsdf::new(
+                    eta as f32, microfacet, rho, tint, nonlinear, rule,
+                ))
             }
             "dielectric" | "thindielectric" | "roughdielectric" => {
                 let eta =

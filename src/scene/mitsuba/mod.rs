@@ -19,7 +19,8 @@ use super::{
     CameraDesc, Emission, Environment, LineIndex, RenderSettings, Scene, SceneBuilder, SceneError,
 };
 use crate::lights::DeltaLightDesc;
-use crate::materials::{texture::Texture, Distribution, Material, MetallicRoughness, Microfacet};
+use crate::materials::plastic::InternalReflectance;
+use crate::materials::{texture::Texture, Distribution, Material, Microfacet, PlasticBsdf};
 use crate::settings::depth_from;
 use glam::{DMat3, DMat4, DVec3, Mat3A, Vec3A};
 use std::collections::{BTreeMap, HashMap, HashSet};
@@ -258,12 +259,5 @@ mod tests {
             let e = transform(&elem(bad)).unwrap_err().0;
             assert!(e.contains("t.xml (line 1)"), "{e}");
         }
-    }
-
-    #[test]
-    fn coating_constants() {
-        // Mitsuba's fdr_int for eta 1.5 is about 0.596 (d'Eon's fit).
-        let fdr = internal_diffuse_fresnel(1.5);
-        assert!((fdr - 0.596).abs() < 0.005, "{fdr}");
     }
 }
