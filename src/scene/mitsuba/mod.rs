@@ -28,8 +28,6 @@ use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
 type Result<T> = std::result::Result<T, SceneError>;
-#[cfg(test)]
-use bsdf::*;
 pub use params::look_at;
 use params::*;
 use sensor::*;
