@@ -1,5 +1,6 @@
 //! Criterion: alias-table construction for a 4096x2048 environment map and direction sampling
-//! from it (throughput in texels and samples per second). Run: cargo bench --bench sampling
+//! from it (throughput in texels and samples per second), and visible-normal sampling plus its
+//! density for GGX and Beckmann. Run: cargo bench --bench sampling
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use glam::{Vec2, Vec3A};
 use std::hint::black_box;
@@ -75,5 +76,29 @@ fn env(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, env);
+fn microfacets(c: &mut Criterion) {
+    use wavepath::materials::{Distribution, Microfacet};
+    let mut g = c.benchmark_group("visible normals");
+    let wo = Vec3A::new(0.5, 0.1, 0.8).normalize();
+    for dist in [Distribution::Ggx, Distribution::Beckmann] {
+        let m = Microfacet::new(dist, 0.2, 0.2);
+        g.throughput(Throughput::Elements(1024));
+        g.bench_function(format!("sample + pdf, {}", dist.name()), |b| {
+            b.iter(|| {
+                let mut acc = 0.0f32;
+                for i in 0..1024u32 {
+                    let u = Vec2::new(
+                        (i as f32 * 0.618_034).fract(),
+                        (i as f32 * 0.754_877_7).fract(),
+                    );
+                    let h = m.sample_visible_normal(black_box(wo), u);
+                    acc += m.visible_normal_pdf(wo, h);
+                }
+                acc
+            })
+        });
+    }
+}
+
+criterion_group!(benches, env, microfacets);
 criterion_main!(benches);
