@@ -37,6 +37,26 @@ pub struct BsdfSample {
     pub eta: f32,
 }
 
+/// Completes a sampled reflection direction `wi` of a non-delta reflecting BSDF: its density and
+/// weight from the BSDF's own `pdf` and `eval`; None below the surface or where the density fails.
+#[inline(always)]
+pub(crate) fn reflection_sample<B: Bsdf>(b: &B, wo: Vec3A, wi: Vec3A) -> Option<BsdfSample> {
+    if wi.z <= 0.0 {
+        return None;
+    }
+    let pdf = b.pdf(wo, wi);
+    if !(pdf > 0.0 && pdf.is_finite()) {
+        return None;
+    }
+    Some(BsdfSample {
+        wi,
+        weight: b.eval(wo, wi) * (wi.z / pdf),
+        pdf,
+        delta: false,
+        eta: 1.0,
+    })
+}
+
 /// A material as the scene stores it.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Material {

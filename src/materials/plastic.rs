@@ -185,20 +185,7 @@ impl PlasticBsdf {
         } else {
             sample_cosine_hemisphere(u)
         };
-        if wi.z <= 0.0 {
-            return None;
-        }
-        let pdf = self.pdf(wo, wi);
-        if !(pdf > 0.0 && pdf.is_finite()) {
-            return None;
-        }
-        Some(BsdfSample {
-            wi,
-            weight: self.eval(wo, wi) * (wi.z / pdf),
-            pdf,
-            delta: false,
-            eta: 1.0,
-        })
+        super::reflection_sample(self, wo, wi)
     }
 }
 

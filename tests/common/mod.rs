@@ -210,3 +210,23 @@ pub fn against_mitsuba(
     println!("{xml}: relMSE {:.3e}, blocks {b:?}", e.rel_mse);
     (e, b)
 }
+
+/// `against_mitsuba` at (spp, seed), asserting relMSE, every channel's mean ratio and the largest
+/// 8x8-block difference below `bounds` (relMSE, |ratio - 1|, block).
+pub fn assert_matches_mitsuba(
+    xml: &str,
+    reference: &str,
+    (spp, seed): (u32, u64),
+    (rel_mse, mean, block): (f64, f64, f64),
+) {
+    let (e, b) = against_mitsuba(xml, reference, spp, seed);
+    assert!(e.rel_mse < rel_mse, "relMSE {}", e.rel_mse);
+    for r in b.mean_ratio {
+        assert!((r - 1.0).abs() < mean, "mean ratio {r}");
+    }
+    assert!(
+        b.max_relative < block,
+        "block difference {}",
+        b.max_relative
+    );
+}

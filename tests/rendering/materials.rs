@@ -496,20 +496,11 @@ mod conductors {
         // of wavepath (seeds 5, 6, 7) measure relMSE 1.28e-3..1.36e-3, mean ratios within 0.15%,
         // 8x8-block differences at most 0.022. (The F0-and-Schlick approximation these replaced:
         // block difference 0.030.) Fixed seed; the bounds leave 1.5x margins.
-        let (e, b) = crate::common::against_mitsuba(
+        crate::common::assert_matches_mitsuba(
             "tests/xml/conductors.xml",
             "tests/xml/conductors-mitsuba.exr",
-            1024,
-            5,
-        );
-        assert!(e.rel_mse < 2e-3, "relMSE {}", e.rel_mse);
-        for r in b.mean_ratio {
-            assert!((r - 1.0).abs() < 0.01, "mean ratio {r}");
-        }
-        assert!(
-            b.max_relative < 0.035,
-            "block difference {}",
-            b.max_relative
+            (1024, 5),
+            (2e-3, 0.01, 0.035),
         );
     }
 
@@ -751,17 +742,12 @@ mod microfacets {
         // through the rough glass (block difference 0.091..0.095, which fails the bound), and the
         // silver preset held (eta, k) at 650/550/450 nm, not Mitsuba's RGB values (mean ratios
         // 0.990..0.9965 red, 1.0035..1.007 blue). Fixed seed; the bounds leave about 1.5x margins.
-        let (e, b) = crate::common::against_mitsuba(
+        crate::common::assert_matches_mitsuba(
             "tests/xml/microfacets.xml",
             "tests/xml/microfacets-mitsuba.exr",
-            1024,
-            5,
+            (1024, 5),
+            (6.5e-3, 0.0045 * 1.5, 0.06),
         );
-        assert!(e.rel_mse < 6.5e-3, "relMSE {}", e.rel_mse);
-        for r in b.mean_ratio {
-            assert!((r - 1.0).abs() < 0.0045 * 1.5, "mean ratio {r}");
-        }
-        assert!(b.max_relative < 0.06, "block difference {}", b.max_relative);
     }
 
     #[test]
@@ -772,20 +758,11 @@ mod microfacets {
         // 8x8-block differences at most 0.018..0.028 (the rough GGX sphere's 2%: Mitsuba's
         // separable masking). The metallic-roughness stand-in this replaced (Schlick F0 0.04,
         // smooth-coating albedo) was 5-13% bright on the rough sphere. Fixed seed; 1.5x margins.
-        let (e, b) = crate::common::against_mitsuba(
+        crate::common::assert_matches_mitsuba(
             "tests/xml/plastics.xml",
             "tests/xml/plastics-mitsuba.exr",
-            1024,
-            5,
-        );
-        assert!(e.rel_mse < 2e-3, "relMSE {}", e.rel_mse);
-        for r in b.mean_ratio {
-            assert!((r - 1.0).abs() < 0.004, "mean ratio {r}");
-        }
-        assert!(
-            b.max_relative < 0.042,
-            "block difference {}",
-            b.max_relative
+            (1024, 5),
+            (2e-3, 0.004, 0.042),
         );
     }
 
