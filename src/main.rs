@@ -108,6 +108,11 @@ struct BenchArgs {
     /// Shade in queue order instead of grouped by material kind.
     #[arg(long)]
     no_material_split: bool,
+    /// Samplers to compare, e.g. independent,padded-sobol,sobol: the wavefront renders each
+    /// (interleaved), and the report gives each one's time per sample over the first's. Default:
+    /// the scene's sampler.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    sampler: Vec<wavepath::sampling::SamplerKind>,
     /// Write the report as JSON (schema wavepath-bench/1).
     #[arg(long)]
     json: Option<PathBuf>,
@@ -419,6 +424,7 @@ fn run_converge(a: ConvergeArgs) -> ExitCode {
             let o = Overrides {
                 spp: Some(a.ref_spp),
                 seed: Some(0x5eed_0f_5eed),
+                sampler: Some(wavepath::sampling::SamplerKind::Independent),
                 ..o.clone()
             };
             let scene = match load_scene(&a.scene, &o) {
@@ -641,6 +647,7 @@ fn run_bench(a: BenchArgs) -> ExitCode {
             ..Default::default()
         },
         megakernel: !a.no_megakernel,
+        samplers: a.sampler.clone(),
     };
     // Every scene is loaded (and refused) before the first timed render.
     for scene in &cfg.scenes {

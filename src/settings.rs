@@ -59,7 +59,7 @@ impl Default for RenderSettings {
             seed: 0,
             light_strategy: LightStrategy::Mis,
             env_sampling: EnvSampling::Alias,
-            sampler: crate::sampling::SamplerKind::Independent,
+            sampler: crate::sampling::SamplerKind::PaddedSobol,
             split_by_material: true,
         }
     }
@@ -152,7 +152,7 @@ pub struct Overrides {
     /// How next-event estimation samples the environment.
     #[cfg_attr(feature = "tools", arg(long, value_enum))]
     pub env_sampling: Option<EnvSampling>,
-    /// Random numbers: independent, or Owen-scrambled Sobol.
+    /// Random numbers: padded (0,2)-sequences (the default), independent, or Owen-scrambled Sobol.
     #[cfg_attr(feature = "tools", arg(long, value_enum))]
     pub sampler: Option<SamplerKind>,
     /// Group hits by material kind in the shade stage (`--no-material-split` turns it off, to

@@ -3,7 +3,7 @@
 //! each cell, pool cells expecting fewer than 5 samples, and report the p-value. A sample landing in a
 //! cell of zero expected mass fails the test outright. Used by unit tests; reads only its arguments.
 
-use super::rng::mix64;
+use super::rng::{bounce_stream, mix64, path_key_for, samples, Dim, SamplerKind};
 use glam::{Vec2, Vec3A};
 use std::f64::consts::PI;
 
@@ -23,11 +23,32 @@ pub fn sidak_alpha(alpha: f64, tests: u32) -> f64 {
     1.0 - (1.0 - alpha).powf(1.0 / tests as f64)
 }
 
-fn uniform_pair(seed: u64, i: u64) -> Vec2 {
-    let h = mix64(seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ i);
-    let a = (h >> 40) as f32 / (1u64 << 24) as f32;
-    let b = ((h >> 8) & 0xff_ffff) as f32 / (1u64 << 24) as f32;
-    Vec2::new(a, b)
+/// The uniform pairs a test feeds to the sampler under test.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Points {
+    /// Independent hashes of (seed, i).
+    Independent(u64),
+    /// The renderer's padded (0,2)-sequence: pair i is the BSDF-direction pair of sample i of
+    /// pixel `seed` (bounce 0), as the renderer draws it; every 2^16 samples a new epoch.
+    Padded(u64),
+}
+
+impl Points {
+    fn pair(self, i: u64) -> Vec2 {
+        match self {
+            Points::Independent(seed) => {
+                let h = mix64(seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ i);
+                let a = (h >> 40) as f32 / (1u64 << 24) as f32;
+                let b = ((h >> 8) & 0xff_ffff) as f32 / (1u64 << 24) as f32;
+                Vec2::new(a, b)
+            }
+            Points::Padded(pixel) => {
+                let key = path_key_for(SamplerKind::PaddedSobol, 0x5eed, pixel as u32, i as u32);
+                let [a, b] = samples::<2>(key, bounce_stream(0), Dim::BSDF_U);
+                Vec2::new(a, b)
+            }
+        }
+    }
 }
 
 /// The general test on the unit square: `sample` maps uniform numbers to a point of [0,1]^2 (or
@@ -39,10 +60,23 @@ pub fn chi2_test(
     res: usize,
     seed: u64,
 ) -> Chi2Result {
+    chi2_test_with(Points::Independent(seed), sample, cell_mass, n, res)
+}
+
+/// `chi2_test` fed by `points`. Low-discrepancy points make the statistic smaller than the
+/// multinomial law assumes when the density is right (p-values near 1), and no less large when it
+/// is wrong.
+pub fn chi2_test_with(
+    points: Points,
+    sample: impl Fn(Vec2) -> Option<Vec2>,
+    cell_mass: impl Fn(f64, f64, f64, f64) -> f64,
+    n: u64,
+    res: usize,
+) -> Chi2Result {
     let mut observed = vec![0u64; res * res];
     let mut failed = 0;
     for i in 0..n {
-        match sample(uniform_pair(seed, i)) {
+        match sample(points.pair(i)) {
             Some(p) if p.is_finite() => {
                 let x = ((p.x.clamp(0.0, 1.0) * res as f32) as usize).min(res - 1);
                 let y = ((p.y.clamp(0.0, 1.0) * res as f32) as usize).min(res - 1);
@@ -115,6 +149,17 @@ pub fn chi2_test_sphere(
     res: usize,
     seed: u64,
 ) -> Chi2Result {
+    chi2_test_sphere_with(Points::Independent(seed), sample, pdf, n, res)
+}
+
+/// `chi2_test_sphere` fed by `points`.
+pub fn chi2_test_sphere_with(
+    points: Points,
+    sample: impl Fn(Vec2) -> Option<Vec3A>,
+    pdf: impl Fn(Vec3A) -> f32,
+    n: u64,
+    res: usize,
+) -> Chi2Result {
     let to_square = |w: Vec3A| {
         let mut phi = (w.y as f64).atan2(w.x as f64);
         if phi < 0.0 {
@@ -137,7 +182,7 @@ pub fn chi2_test_sphere(
     let mut observed = vec![0u64; res * res];
     let mut failed = 0;
     for i in 0..n {
-        match sample(uniform_pair(seed, i)).map(to_square) {
+        match sample(points.pair(i)).map(to_square) {
             Some(p) if p.is_finite() => {
                 let x = ((p.x.clamp(0.0, 1.0) * res as f32) as usize).min(res - 1);
                 let y = ((p.y.clamp(0.0, 1.0) * res as f32) as usize).min(res - 1);
@@ -234,8 +279,20 @@ pub fn chi2_test_square(
     res: usize,
     seed: u64,
 ) -> Chi2Result {
+    chi2_test_square_with(Points::Independent(seed), sample, density, n, res)
+}
+
+/// `chi2_test_square` fed by `points`.
+pub fn chi2_test_square_with(
+    points: Points,
+    sample: impl Fn(Vec2) -> Option<Vec2>,
+    density: impl Fn(Vec2) -> f32,
+    n: u64,
+    res: usize,
+) -> Chi2Result {
     let sub = 8;
-    chi2_test(
+    chi2_test_with(
+        points,
         sample,
         |x0, x1, y0, y1| {
             // Exact for piecewise-constant densities with the cut x + y = 1: split at the diagonal.
@@ -263,7 +320,6 @@ pub fn chi2_test_square(
         },
         n,
         res,
-        seed,
     )
 }
 
@@ -385,6 +441,28 @@ mod tests {
             3,
         );
         assert!(ok.p_value > 1e-3, "{ok:?}");
+    }
+
+    #[test]
+    fn harness_rejects_a_wrong_density_with_padded_points_too() {
+        // The same two claims fed by the renderer's padded (0,2)-sequence: the wrong density must
+        // still fail, the right one pass (stratified points give it a p-value near 1).
+        let wrong = chi2_test_with(
+            Points::Padded(3),
+            |u| Some(u),
+            |x0, x1, y0, y1| (x1 * x1 - x0 * x0) * (y1 - y0),
+            200_000,
+            21,
+        );
+        assert!(wrong.p_value < 1e-6, "{wrong:?}");
+        let ok = chi2_test_with(
+            Points::Padded(3),
+            |u| Some(u),
+            |x0, x1, y0, y1| (x1 - x0) * (y1 - y0),
+            200_000,
+            21,
+        );
+        assert!(ok.p_value > 0.5, "{ok:?}");
     }
 
     #[test]

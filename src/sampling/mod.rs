@@ -4,6 +4,7 @@
 pub mod alias;
 pub mod chi2;
 pub mod filter;
+pub mod padded;
 pub mod rng;
 pub mod warps;
 

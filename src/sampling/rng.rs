@@ -1,7 +1,28 @@
 //! Deterministic random numbers: a pure function of (seed, pixel, sample index, bounce, dimension).
 //! Nothing here depends on queue slots, threads or wave size, so images are bit-identical on any
-//! thread count and for any wave size. Reads and writes nothing but its arguments.
+//! thread count and for any wave size. Three samplers share one interface (`sample_1d`,
+//! `samples`): independent numbers (a hash per dimension), padded (0,2)-sequences (`padded`: a
+//! randomised 2D Sobol net per pair of dimensions) and Owen-scrambled Sobol (sobol_burley); the
+//! path's key says which. Reads and writes nothing but its arguments.
+//!
+//! The dimension layout, per stream (stream 0: the camera; bounce `b`: stream `b + 1`):
+//!
+//! | dim | camera | bounce | padded pair.coordinate | Sobol 4D set |
+//! |---|---|---|---|---|
+//! | 0, 1 | film x, y | light pick, alias coin | 0.0, 0.1 | 0 |
+//! | 2, 3 | lens u, v | light point u, v | 1.0, 1.1 | 0 |
+//! | 4 | | BSDF lobe | 3.0 | 1 |
+//! | 5, 6 | | BSDF direction u, v | 2.0, 2.1 | 1 |
+//! | 7 | | Russian roulette | 3.1 | 1 |
+//! | 8, 9 | | environment bin, keep (second draw) | 4.0, 4.1 | 2 |
+//! | 10..16 | unused | unused | 5..8 | 2, 3 |
+//!
+//! Independent numbers hash (key, stream x 16 + dim): no limit on streams or samples. Padded pairs
+//! have none either (sample indices from 2^16 on start a new epoch). Owen-scrambled Sobol covers
+//! sobol_burley's 256 dimensions (bounces 0..15) and 2^16 samples; beyond, its numbers are
+//! independent ones.
 
+use super::padded;
 use sobol_burley::parts as sobol_parts;
 
 /// Dimensions used within one stream. Stream 0 belongs to the camera; bounce `b` uses stream `b + 1`.
@@ -51,18 +72,28 @@ pub fn mix64(mut x: u64) -> u64 {
 #[serde(rename_all = "snake_case")]
 pub enum SamplerKind {
     /// Independent uniform numbers (a hash of the key and the dimension).
-    #[default]
     Independent,
+    /// The default. Padded (0,2)-sequences: each pair of dimensions (film, lens, light, BSDF direction, ...) is
+    /// a 2D Sobol net over a pixel's samples, shuffled and digitally shifted per (pixel, bounce,
+    /// pair); as cheap as independent numbers.
+    #[default]
+    PaddedSobol,
     /// Owen-scrambled Sobol (Burley 2020, the sobol_burley crate), one sequence per pixel: sample
     /// index = the pixel's sample index, dimension = stream x 16 + dim. Dimensions beyond the
     /// crate's 256 (bounce 15 and deeper) and sample indices from 2^16 on are independent numbers.
     Sobol,
 }
 
-/// Marks a Sobol key: bit 63 set, bits 32..63 the pixel's scramble seed, bits 16..32 the
+/// Bit 63 marks a key of a low-discrepancy sampler, bit 62 which one (set: padded pairs, clear:
+/// Sobol). Independent keys have bit 63 clear.
+const LD_FLAG: u64 = 1 << 63;
+const PADDED_FLAG: u64 = 1 << 62;
+const PADDED_KEY: u64 = LD_FLAG | PADDED_FLAG;
+
+/// Marks a Sobol key: bits 62..63 `10`, bits 32..62 the pixel's scramble seed, bits 16..32 the
 /// sample's shuffled (Owen-scrambled, bit-reversed) index — computed once per path instead of once
 /// per call — and bits 0..16 the sample index. Samples from 2^16 on get independent keys.
-const SOBOL_FLAG: u64 = 1 << 63;
+const SOBOL_FLAG: u64 = LD_FLAG;
 /// The shuffled-index bits of a Sobol key.
 const SOBOL_SHUFFLED: u64 = 0xffff_0000;
 
@@ -78,8 +109,15 @@ pub fn path_key(seed: u64, pixel: u32, sample: u32) -> u64 {
 #[inline(always)]
 pub fn path_key_for(kind: SamplerKind, seed: u64, pixel: u32, sample: u32) -> u64 {
     match kind {
+        // A padded key: bits 32..62 the pixel's seed, bits 16..32 the bit-reversed in-epoch
+        // sample index, bits 0..16 the epoch.
+        SamplerKind::PaddedSobol => {
+            let pixel_seed = mix64(mix64(seed ^ 0xa54f_f53a_5f1d_36f1) ^ pixel as u64) >> 34;
+            let index_rev = (sample.reverse_bits() & 0xffff_0000) as u64;
+            PADDED_KEY | (pixel_seed << 32) | index_rev | (sample >> padded::EPOCH_BITS) as u64
+        }
         SamplerKind::Sobol if sample < (1 << 16) => {
-            let scramble = mix64(mix64(seed ^ 0x3c6e_f372_fe94_f82b) ^ pixel as u64) >> 33;
+            let scramble = mix64(mix64(seed ^ 0x3c6e_f372_fe94_f82b) ^ pixel as u64) >> 34;
             // sobol_burley's index shuffle (the first step of its `sample_4d`), once per path.
             let shuffled = sobol_parts::owen_scramble_rev(
                 sample.reverse_bits(),
@@ -96,7 +134,7 @@ pub fn path_key_for(kind: SamplerKind, seed: u64, pixel: u32, sample: u32) -> u6
 #[inline(always)]
 fn sobol_parts_of(key: u64) -> (u32, u32) {
     (
-        (key >> 32) as u32 & 0x7fff_ffff,
+        (key >> 32) as u32 & 0x3fff_ffff,
         (key & SOBOL_SHUFFLED) as u32,
     )
 }
@@ -112,6 +150,9 @@ fn dimension_scramble(seed: u32, dimension_set: u32, lane: u32) -> u32 {
 #[inline(always)]
 pub fn sample_1d(key: u64, stream: u32, dim: u32) -> f32 {
     let index = stream as u64 * Dim::PER_STREAM + dim as u64;
+    if key & PADDED_KEY == PADDED_KEY {
+        return padded_number(key, stream, dim);
+    }
     if key & SOBOL_FLAG != 0 {
         if index < sobol_burley::NUM_DIMENSIONS as u64 {
             // sobol_burley::sample with the index shuffle taken from the key: the same number.
@@ -136,6 +177,14 @@ pub fn sample_1d(key: u64, stream: u32, dim: u32) -> f32 {
 pub fn samples<const N: usize>(key: u64, stream: u32, first: u32) -> [f32; N] {
     debug_assert!(N <= 4 && first % 4 + N as u32 <= 4);
     let index = stream as u64 * Dim::PER_STREAM + first as u64;
+    if key & PADDED_KEY == PADDED_KEY {
+        // Dimensions of one pair compute their point once (the calls are pure and inlined).
+        let mut out = [0.0; N];
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = padded_number(key, stream, first + i as u32);
+        }
+        return out;
+    }
     if key & SOBOL_FLAG != 0 {
         let group = index / 4;
         if group < sobol_burley::NUM_DIMENSION_SETS_4D as u64 {
@@ -171,6 +220,14 @@ pub fn samples<const N: usize>(key: u64, stream: u32, first: u32) -> [f32; N] {
     out
 }
 
+/// The padded-pair number of one (padded key, stream, dimension).
+#[inline(always)]
+fn padded_number(key: u64, stream: u32, dim: u32) -> f32 {
+    let (pair, coordinate) = padded::slot(dim);
+    let (x, y) = padded::pair_bits(key & !0xffff_0000, key as u32 & 0xffff_0000, stream, pair);
+    padded::to_unit(if coordinate == 0 { x } else { y })
+}
+
 /// The independent number of one (path key, dimension index).
 #[inline(always)]
 fn independent(key: u64, index: u64) -> f32 {
@@ -188,7 +245,7 @@ mod tests {
         let cap = |x: f32| x.min(1.0 - 1.0 / (1u64 << 24) as f32).to_bits();
         for (pixel, sample) in [(0, 0), (77, 3), (4095, 65535), (12, 1000)] {
             let key = path_key_for(SamplerKind::Sobol, 11, pixel, sample);
-            let seed = (key >> 32) as u32 & 0x7fff_ffff;
+            let seed = (key >> 32) as u32 & 0x3fff_ffff;
             for d in 0..sobol_burley::NUM_DIMENSIONS {
                 let want = cap(sobol_burley::sample(sample, d, seed));
                 assert_eq!(sample_1d(key, d / 16, d % 16).to_bits(), want, "{d}");
@@ -205,7 +262,11 @@ mod tests {
 
     #[test]
     fn grouped_samples_equal_one_at_a_time_ones() {
-        for kind in [SamplerKind::Independent, SamplerKind::Sobol] {
+        for kind in [
+            SamplerKind::Independent,
+            SamplerKind::PaddedSobol,
+            SamplerKind::Sobol,
+        ] {
             for (pixel, sample) in [(0, 0), (77, 3), (4095, 65535), (9, 70_000)] {
                 let key = path_key_for(kind, 11, pixel, sample);
                 for stream in [0, 1, 5, 15, 16, 40] {

@@ -99,8 +99,12 @@ pub fn invert_uniform_triangle(b0: f32, b1: f32) -> Vec2 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sampling::chi2::{chi2_test_sphere, chi2_test_square, sidak_alpha};
+    use crate::sampling::chi2::{
+        chi2_test_sphere_with, chi2_test_square_with, sidak_alpha, Points,
+    };
 
+    // Three tests with independent points: the family's false-failure rate is 0.01. The padded
+    // points are stratified: their statistic lies far below the multinomial law's (p near 1).
     const TESTS: u32 = 3;
 
     #[test]
@@ -125,44 +129,53 @@ mod tests {
         }
     }
 
+    /// Both sources the renderer draws from: independent numbers and its padded (0,2)-sequence.
+    const POINTS: [Points; 2] = [Points::Independent(7), Points::Padded(7)];
+
     #[test]
     fn cosine_hemisphere_passes_chi2() {
-        let r = chi2_test_sphere(
-            |u| Some(sample_cosine_hemisphere(u)),
-            cosine_hemisphere_pdf,
-            1_000_000,
-            101,
-            7,
-        );
-        assert!(r.p_value > sidak_alpha(0.01, TESTS), "{r:?}");
+        for points in POINTS {
+            let r = chi2_test_sphere_with(
+                points,
+                |u| Some(sample_cosine_hemisphere(u)),
+                cosine_hemisphere_pdf,
+                1_000_000,
+                101,
+            );
+            assert!(r.p_value > sidak_alpha(0.01, TESTS), "{points:?}: {r:?}");
+        }
     }
 
     #[test]
     fn uniform_sphere_passes_chi2() {
-        let r = chi2_test_sphere(
-            |u| Some(sample_uniform_sphere(u)),
-            |_| UNIFORM_SPHERE_PDF,
-            1_000_000,
-            101,
-            8,
-        );
-        assert!(r.p_value > sidak_alpha(0.01, TESTS), "{r:?}");
+        for points in POINTS {
+            let r = chi2_test_sphere_with(
+                points,
+                |u| Some(sample_uniform_sphere(u)),
+                |_| UNIFORM_SPHERE_PDF,
+                1_000_000,
+                101,
+            );
+            assert!(r.p_value > sidak_alpha(0.01, TESTS), "{points:?}: {r:?}");
+        }
     }
 
     #[test]
     fn uniform_triangle_passes_chi2() {
         // Barycentrics (b0, b1) are uniform over the lower-left half of the unit square: density 2.
-        let r = chi2_test_square(
-            |u| {
-                let b = sample_uniform_triangle(u);
-                Some(Vec2::new(b[0], b[1]))
-            },
-            |p| if p.x + p.y <= 1.0 { 2.0 } else { 0.0 },
-            1_000_000,
-            101,
-            9,
-        );
-        assert!(r.p_value > sidak_alpha(0.01, TESTS), "{r:?}");
+        for points in POINTS {
+            let r = chi2_test_square_with(
+                points,
+                |u| {
+                    let b = sample_uniform_triangle(u);
+                    Some(Vec2::new(b[0], b[1]))
+                },
+                |p| if p.x + p.y <= 1.0 { 2.0 } else { 0.0 },
+                1_000_000,
+                101,
+            );
+            assert!(r.p_value > sidak_alpha(0.01, TESTS), "{points:?}: {r:?}");
+        }
     }
 
     #[test]

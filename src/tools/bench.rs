@@ -1,11 +1,13 @@
 //! `wavepath bench`: throughput and stage-cost measurement. Per scene, integrator, thread count and
 //! wave size: warm-up renders, then repeated renders, reported as median and spread of samples/s
 //! and rays/s (camera, extension, shadow), time per stage and its share, paths alive per bounce,
-//! peak memory, and the wavefront / megakernel ratio. Results go to a table on stdout and to JSON
+//! peak memory, the wavefront / megakernel ratio, and, with several samplers, each sampler's time
+//! per sample over the first one's (interleaved runs, paired ratios). Results go to a table on stdout and to JSON
 //! (schema `wavepath-bench/1`, documented in profiling/README.md) and CSV, with the machine, the
 //! commit and the settings recorded. Reads scene files; writes reports.
 
 use crate::render::{render, Integrator, RenderOptions, RenderOutput};
+use crate::sampling::SamplerKind;
 use crate::scene::load_scene;
 use crate::settings::Overrides;
 use crate::stats::Stage;
@@ -22,6 +24,9 @@ pub struct BenchConfig {
     pub overrides: Overrides,
     /// Also run the megakernel at every (threads, wave size) point, for the ratio.
     pub megakernel: bool,
+    /// The wavefront runs once per sampler at every point (interleaved); the megakernel with the
+    /// first. Empty: the scene's own sampler.
+    pub samplers: Vec<SamplerKind>,
 }
 
 #[derive(Clone, Debug, Serialize, PartialEq)]
@@ -64,6 +69,7 @@ pub struct StageCost {
 pub struct BenchResult {
     pub scene: String,
     pub integrator: Integrator,
+    pub sampler: SamplerKind,
     pub threads: usize,
     pub wave_size: usize,
     pub width: u32,
@@ -88,6 +94,7 @@ pub struct BenchResult {
 pub struct ScalingPoint {
     pub scene: String,
     pub integrator: Integrator,
+    pub sampler: SamplerKind,
     pub wave_size: usize,
     pub threads: usize,
     pub samples_per_second: f64,
@@ -121,6 +128,21 @@ pub struct Machine {
     pub arch: &'static str,
 }
 
+/// One sampler's cost against the first sampler of the bench, same scene and point (wavefront).
+#[derive(Clone, Debug, Serialize)]
+pub struct SamplerCost {
+    pub scene: String,
+    pub threads: usize,
+    pub wave_size: usize,
+    pub sampler: SamplerKind,
+    pub baseline: SamplerKind,
+    /// Wall time per sample over the baseline's, within each interleaved round of repetitions:
+    /// median, min, max.
+    pub time_ratio: Spread,
+    /// The fastest repetition's time over the baseline's fastest.
+    pub best: f64,
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct Settings {
     pub reps: usize,
@@ -145,6 +167,7 @@ pub struct BenchReport {
     pub results: Vec<BenchResult>,
     pub scaling: Vec<ScalingPoint>,
     pub ratios: Vec<Ratio>,
+    pub sampler_costs: Vec<SamplerCost>,
 }
 
 pub const SCHEMA: &str = "wavepath-bench/1";
@@ -218,31 +241,48 @@ fn measure(
     threads: usize,
     wave: usize,
 ) -> Result<Vec<BenchResult>, String> {
-    let scene = load_scene(scene_path, &cfg.overrides).map_err(|e| e.0)?;
-    let opts: Vec<RenderOptions> = integrators
+    let mut scene = load_scene(scene_path, &cfg.overrides).map_err(|e| e.0)?;
+    let samplers = if cfg.samplers.is_empty() {
+        vec![scene.settings.sampler]
+    } else {
+        cfg.samplers.clone()
+    };
+    // (integrator, sampler) points, rendered interleaved: every wavefront sampler, and the
+    // megakernel with the first sampler.
+    let points: Vec<(Integrator, SamplerKind)> = integrators
         .iter()
-        .map(|&integrator| RenderOptions {
-            integrator,
-            threads,
-            wave_size: wave,
-            ..Default::default()
+        .flat_map(|&i| {
+            let n = if i == Integrator::Wavefront {
+                samplers.len()
+            } else {
+                1
+            };
+            samplers[..n].iter().map(move |&s| (i, s))
         })
         .collect();
-    for _ in 0..cfg.warmup {
-        for opt in &opts {
-            render(&scene, opt);
+    let opts = |integrator| RenderOptions {
+        integrator,
+        threads,
+        wave_size: wave,
+        ..Default::default()
+    };
+    let mut runs: Vec<Vec<RenderOutput>> = points.iter().map(|_| Vec::new()).collect();
+    for round in 0..cfg.warmup + cfg.reps.max(1) {
+        for (k, &(integrator, sampler)) in points.iter().enumerate() {
+            scene.settings.sampler = sampler;
+            let out = render(&scene, &opts(integrator));
+            if round >= cfg.warmup {
+                runs[k].push(out);
+            }
         }
     }
-    let mut runs: Vec<Vec<RenderOutput>> = integrators.iter().map(|_| Vec::new()).collect();
-    for _ in 0..cfg.reps.max(1) {
-        for (k, opt) in opts.iter().enumerate() {
-            runs[k].push(render(&scene, opt));
-        }
-    }
-    Ok(integrators
+    Ok(points
         .iter()
         .zip(&runs)
-        .map(|(&i, r)| summarise(scene_path, &scene, i, wave, r))
+        .map(|(&(i, s), r)| {
+            scene.settings.sampler = s;
+            summarise(scene_path, &scene, i, wave, r)
+        })
         .collect())
 }
 
@@ -285,6 +325,7 @@ fn summarise(
     BenchResult {
         scene: scene_path.display().to_string(),
         integrator,
+        sampler: scene.settings.sampler,
         threads: first.threads,
         wave_size: wave,
         width: scene.settings.width,
@@ -338,7 +379,10 @@ pub fn run_bench(
         let base = results
             .iter()
             .filter(|b| {
-                b.scene == r.scene && b.integrator == r.integrator && b.wave_size == r.wave_size
+                b.scene == r.scene
+                    && b.integrator == r.integrator
+                    && b.sampler == r.sampler
+                    && b.wave_size == r.wave_size
             })
             .min_by_key(|b| b.threads)
             .unwrap();
@@ -347,6 +391,7 @@ pub fn run_bench(
         scaling.push(ScalingPoint {
             scene: r.scene.clone(),
             integrator: r.integrator,
+            sampler: r.sampler,
             wave_size: r.wave_size,
             threads: r.threads,
             samples_per_second: r.samples_per_second.median,
@@ -356,6 +401,7 @@ pub fn run_bench(
         if r.integrator == Integrator::Wavefront {
             if let Some(m) = results.iter().find(|m| {
                 m.integrator == Integrator::Megakernel
+                    && m.sampler == r.sampler
                     && m.scene == r.scene
                     && m.threads == r.threads
                     && m.wave_size == r.wave_size
@@ -378,6 +424,40 @@ pub fn run_bench(
             }
         }
     }
+    let mut sampler_costs = Vec::new();
+    for r in results
+        .iter()
+        .filter(|r| r.integrator == Integrator::Wavefront)
+    {
+        // The first wavefront result of the point is the baseline (the first sampler).
+        let base = results
+            .iter()
+            .find(|b| {
+                b.integrator == Integrator::Wavefront
+                    && b.scene == r.scene
+                    && b.threads == r.threads
+                    && b.wave_size == r.wave_size
+            })
+            .unwrap();
+        if base.sampler == r.sampler {
+            continue;
+        }
+        let pairs: Vec<f64> = r
+            .samples_per_rep
+            .iter()
+            .zip(&base.samples_per_rep)
+            .map(|(a, b)| b / a)
+            .collect();
+        sampler_costs.push(SamplerCost {
+            scene: r.scene.clone(),
+            threads: r.threads,
+            wave_size: r.wave_size,
+            sampler: r.sampler,
+            baseline: base.sampler,
+            time_ratio: Spread::of(&pairs),
+            best: base.samples_per_second.max / r.samples_per_second.max,
+        });
+    }
     let o = &cfg.overrides;
     Ok(BenchReport {
         schema: SCHEMA,
@@ -398,12 +478,13 @@ pub fn run_bench(
         results,
         scaling,
         ratios,
+        sampler_costs,
     })
 }
 
 /// The results as CSV: one row per result, stage seconds as columns.
 pub fn to_csv(report: &BenchReport) -> String {
-    let mut out = String::from("scene,integrator,threads,wave_size,width,height,spp,reps,samples_per_s_median,samples_per_s_min,samples_per_s_max,camera_rays_per_s,extension_rays_per_s,shadow_rays_per_s");
+    let mut out = String::from("scene,integrator,sampler,threads,wave_size,width,height,spp,reps,samples_per_s_median,samples_per_s_min,samples_per_s_max,camera_rays_per_s,extension_rays_per_s,shadow_rays_per_s");
     for s in Stage::ALL {
         out += &format!(",{}_s", s.name());
     }
@@ -414,9 +495,10 @@ pub fn to_csv(report: &BenchReport) -> String {
             Integrator::Megakernel => "megakernel",
         };
         out += &format!(
-            "{},{},{},{},{},{},{},{},{:.1},{:.1},{:.1},{:.1},{:.1},{:.1}",
+            "{},{},{},{},{},{},{},{},{},{:.1},{:.1},{:.1},{:.1},{:.1},{:.1}",
             r.scene,
             integrator,
+            sampler_name(r.sampler),
             r.threads,
             r.wave_size,
             r.width,
@@ -446,6 +528,14 @@ pub fn to_csv(report: &BenchReport) -> String {
     out
 }
 
+fn sampler_name(s: SamplerKind) -> &'static str {
+    match s {
+        SamplerKind::Independent => "independent",
+        SamplerKind::PaddedSobol => "padded-sobol",
+        SamplerKind::Sobol => "sobol",
+    }
+}
+
 /// A human-readable table.
 pub fn to_table(report: &BenchReport) -> String {
     let mut out = format!(
@@ -457,9 +547,10 @@ pub fn to_table(report: &BenchReport) -> String {
         report.peak_rss_bytes as f64 / (1 << 20) as f64
     );
     out += &format!(
-        "{:<34} {:<10} {:>3} {:>6} {:>22} {:>9} {:>9} {:>9}  stages (share of thread time)\n",
+        "{:<34} {:<10} {:<12} {:>3} {:>6} {:>22} {:>9} {:>9} {:>9}  stages (share of thread time)\n",
         "scene",
         "integrator",
+        "sampler",
         "thr",
         "wave",
         "Msamples/s med [min,max]",
@@ -474,9 +565,10 @@ pub fn to_table(report: &BenchReport) -> String {
             .map(|s| format!("{} {:.0}%", s.stage, 100.0 * s.share))
             .collect();
         out += &format!(
-            "{:<34} {:<10} {:>3} {:>6} {:>8.3} [{:.3},{:.3}] {:>9.2} {:>9.2} {:>9.2}  {}\n",
+            "{:<34} {:<10} {:<12} {:>3} {:>6} {:>8.3} [{:.3},{:.3}] {:>9.2} {:>9.2} {:>9.2}  {}\n",
             r.scene,
             format!("{:?}", r.integrator).to_lowercase(),
+            sampler_name(r.sampler),
             r.threads,
             r.wave_size,
             r.samples_per_second.median * 1e-6,
@@ -504,15 +596,33 @@ pub fn to_table(report: &BenchReport) -> String {
             );
         }
     }
+    if !report.sampler_costs.is_empty() {
+        out += "time per sample over the first sampler's (wavefront; paired = median [min, max] within interleaved rounds; best = fastest rep over fastest rep):\n";
+        for c in &report.sampler_costs {
+            out += &format!(
+                "  {:<34} {} threads, wave {}: {} / {}: paired {:.3} [{:.3}, {:.3}]   best {:.3}\n",
+                c.scene,
+                c.threads,
+                c.wave_size,
+                sampler_name(c.sampler),
+                sampler_name(c.baseline),
+                c.time_ratio.median,
+                c.time_ratio.min,
+                c.time_ratio.max,
+                c.best
+            );
+        }
+    }
     let threads: std::collections::BTreeSet<usize> =
         report.scaling.iter().map(|s| s.threads).collect();
     if threads.len() > 1 {
         out += "scaling (speedup over the fewest threads, parallel efficiency):\n";
         for s in &report.scaling {
             out += &format!(
-                "  {:<34} {:<10} wave {:>6} {:>3} threads: {:.3} Msamples/s, speedup {:.2}, efficiency {:.0}%\n",
+                "  {:<34} {:<10} {:<12} wave {:>6} {:>3} threads: {:.3} Msamples/s, speedup {:.2}, efficiency {:.0}%\n",
                 s.scene,
                 format!("{:?}", s.integrator).to_lowercase(),
+                sampler_name(s.sampler),
                 s.wave_size,
                 s.threads,
                 s.samples_per_second * 1e-6,

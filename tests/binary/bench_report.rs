@@ -51,6 +51,7 @@ fn tiny_bench_writes_the_documented_json_and_csv() {
         "results",
         "scaling",
         "ratios",
+        "sampler_costs",
     ] {
         assert!(v.get(key).is_some(), "missing top-level key {key}");
     }
@@ -71,6 +72,7 @@ fn tiny_bench_writes_the_documented_json_and_csv() {
         for key in [
             "scene",
             "integrator",
+            "sampler",
             "threads",
             "wave_size",
             "width",
@@ -122,10 +124,69 @@ fn tiny_bench_writes_the_documented_json_and_csv() {
         .lines()
         .next()
         .unwrap()
-        .starts_with("scene,integrator,threads,wave_size"));
+        .starts_with("scene,integrator,sampler,threads,wave_size"));
     for chart in ["stage-breakdown.svg", "thread-scaling.svg"] {
         let svg = std::fs::read_to_string(charts.join(chart)).unwrap();
         assert!(svg.starts_with("<svg") && svg.len() > 1000, "{chart}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_bench_of_several_samplers_reports_each_ones_cost() {
+    let dir = common::scratch_dir("bench-samplers");
+    let json = dir.join("s.json");
+    let out = Command::new(env!("CARGO_BIN_EXE_wavepath"))
+        .args([
+            "bench",
+            "scenes/cornell-box.toml",
+            "--spp",
+            "1",
+            "--resolution",
+            "16x16",
+            "--reps",
+            "2",
+            "--warmup",
+            "0",
+            "--threads",
+            "1",
+            "--no-megakernel",
+            "--sampler",
+            "independent,padded-sobol,sobol",
+        ])
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("padded-sobol / independent"), "{stdout}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let samplers: Vec<&str> = v["results"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["sampler"].as_str().unwrap())
+        .collect();
+    assert_eq!(samplers, ["independent", "padded_sobol", "sobol"]);
+    let costs = v["sampler_costs"].as_array().unwrap();
+    assert_eq!(costs.len(), 2);
+    for (c, name) in costs.iter().zip(["padded_sobol", "sobol"]) {
+        assert_eq!(c["sampler"], name);
+        assert_eq!(c["baseline"], "independent");
+        let t = &c["time_ratio"];
+        let (med, min, max) = (
+            t["median"].as_f64().unwrap(),
+            t["min"].as_f64().unwrap(),
+            t["max"].as_f64().unwrap(),
+        );
+        assert!(min <= med && med <= max && min > 0.0, "{t}");
+        assert!(c["best"].as_f64().unwrap() > 0.0);
     }
     std::fs::remove_dir_all(&dir).ok();
 }

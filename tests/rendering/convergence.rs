@@ -16,6 +16,7 @@ fn mse_falls_as_one_over_spp() {
     let o = Overrides {
         width: Some(64),
         height: Some(64),
+        sampler: Some(wavepath::sampling::SamplerKind::Independent),
         ..Default::default()
     };
     let (reference, _) = render_image(scene, &o, &RenderOptions::default(), 2048, 0xfeed).unwrap();
@@ -74,6 +75,7 @@ fn sobol_has_lower_error_than_independent_numbers_at_equal_spp() {
     let o = Overrides {
         width: Some(48),
         height: Some(48),
+        sampler: Some(SamplerKind::Independent),
         ..Default::default()
     };
     let (reference, _) = render_image(scene, &o, &RenderOptions::default(), 2048, 0xbeef).unwrap();
@@ -152,4 +154,141 @@ fn fixed_roulette_survival_is_unbiased_and_clamping_is_bounded() {
     .unwrap_err()
     .0;
     assert!(bad.contains("rr_survival"), "{bad}");
+}
+
+/// A checker-textured floor (an OBJ with UVs, the checker repeated 6 times) under a square area
+/// light, with a sphere casting a soft shadow: texture edges are what correlated numbers would
+/// show first.
+fn textured_floor_scene(dir: &Path) -> std::path::PathBuf {
+    let checker = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/textures/checker.png");
+    std::fs::write(
+        dir.join("floor.obj"),
+        "v -2 0 -2\nv 2 0 -2\nv 2 0 2\nv -2 0 2\nvt 0 0\nvt 6 0\nvt 6 6\nvt 0 6\nvn 0 1 0\n\
+         f 1/1/1 4/4/1 3/3/1\nf 1/1/1 3/3/1 2/2/1\n",
+    )
+    .unwrap();
+    let scene = dir.join("textured.toml");
+    std::fs::write(
+        &scene,
+        format!(
+            r#"
+[camera]
+position = [0, 1.5, -3]
+look_at = [0, 0, 0]
+fov = 45
+resolution = [32, 32]
+
+[render]
+max_depth = 5
+
+[materials.checker]
+type = "diffuse"
+texture = "{}"
+
+[materials.grey]
+type = "diffuse"
+albedo = [0.6, 0.6, 0.6]
+
+[[shapes]]
+type = "obj"
+file = "floor.obj"
+material = "checker"
+
+[[shapes]]
+type = "sphere"
+center = [0, 0.5, 0]
+radius = 0.5
+material = "grey"
+
+[[shapes]]
+type = "quad"
+corner = [-0.5, 2, -0.5]
+edge1 = [1, 0, 0]
+edge2 = [0, 0, 1]
+material = "grey"
+emission = [8, 8, 8]
+"#,
+            checker.display()
+        ),
+    )
+    .unwrap();
+    scene
+}
+
+#[test]
+fn padded_pairs_converge_faster_than_independent_numbers() {
+    use wavepath::sampling::SamplerKind;
+    // Per scene, 32x32: a 4096-spp reference with independent numbers, then MSE at 4 and 64 spp
+    // with each sampler (fixed seeds). The padded (0,2)-sequences must have at most 0.6x the
+    // error of independent numbers at 64 spp and a log-log slope steeper by at least 0.1. Scenes:
+    // the Cornell box (diffuse interreflection, depth 7), spheres of glass and mirror (specular
+    // chains), the material showcase, and a textured floor. Measured (seeds 5 and 6): 2.2-11.9x
+    // lower MSE, slopes steeper by 0.17-0.68. Correlated pairs fail it: with one index shuffle
+    // shared by all pairs (so that two pairs of a path differ by a constant XOR) the showcase and
+    // the textured floor gain only 1.5x and their slopes steepen by 0.08 and -0.04.
+    let textured = textured_floor_scene(&common::scratch_dir("textured-convergence"));
+    let scenes = [
+        Path::new("scenes/cornell-box.toml").to_path_buf(),
+        Path::new("scenes/cornell-spheres.toml").to_path_buf(),
+        Path::new("scenes/material-showcase.toml").to_path_buf(),
+        textured,
+    ];
+    let o = Overrides {
+        width: Some(32),
+        height: Some(32),
+        ..Default::default()
+    };
+    for scene in &scenes {
+        let independent = Overrides {
+            sampler: Some(SamplerKind::Independent),
+            ..o.clone()
+        };
+        let (reference, _) =
+            render_image(scene, &independent, &RenderOptions::default(), 4096, 0xc0de).unwrap();
+        let mse = |sampler, spp| {
+            let o = Overrides {
+                sampler: Some(sampler),
+                ..o.clone()
+            };
+            let (img, _) = render_image(scene, &o, &RenderOptions::default(), spp, 5).unwrap();
+            wavepath::tools::metrics::errors(&img, &reference).mse
+        };
+        let slope = |s| log_log_slope(&[(4.0, mse(s, 4)), (64.0, mse(s, 64))]);
+        let (ind, pad) = (
+            mse(SamplerKind::Independent, 64),
+            mse(SamplerKind::PaddedSobol, 64),
+        );
+        let (ind_slope, pad_slope) = (
+            slope(SamplerKind::Independent),
+            slope(SamplerKind::PaddedSobol),
+        );
+        println!(
+            "{}: 64 spp MSE independent {ind:.3e} padded {pad:.3e} ({:.2}x); slopes {ind_slope:.3} / {pad_slope:.3}",
+            scene.display(),
+            ind / pad
+        );
+        assert!(pad < 0.6 * ind, "{}: {pad} vs {ind}", scene.display());
+        assert!(
+            pad_slope < ind_slope - 0.1,
+            "{}: slope {pad_slope} vs {ind_slope}",
+            scene.display()
+        );
+    }
+}
+
+#[test]
+fn padded_pairs_stay_unbiased_over_many_bounces() {
+    // The closed emitting sphere (albedo 0.5, Le = 1, no depth limit, roulette from bounce 3):
+    // every pixel's expectation is Le / (1 - a) = 2 however deep the paths go (streams to bounce
+    // 30 and beyond). Within 5 standard errors (false-failure rate < 1e-6).
+    let src = common::closed_sphere_scene(-1, 256, 3, 11);
+    let o = Overrides {
+        sampler: Some(wavepath::sampling::SamplerKind::PaddedSobol),
+        ..Default::default()
+    };
+    let s = parse_scene(&src, "furnace.toml", Path::new("."), &o).unwrap();
+    let f = render(&s, &RenderOptions::default()).film;
+    let (m, se) = common::green_mean_se(&f);
+    println!("padded furnace: {m:.5} +- {se:.5}");
+    assert!((m - 2.0).abs() < 5.0 * se, "{m} +- {se}");
 }

@@ -61,10 +61,26 @@ fn finite_and_stable_across_seeds() {
     };
     let scene = load_scene(Path::new("scenes/cornell-box.toml"), &o).unwrap();
     let out = render(&scene, &RenderOptions::default());
-    let left = out.film.pixels[16 * 32 + 1].mean();
-    let right = out.film.pixels[16 * 32 + 30].mean();
+    // The mean of a strip of 16 rows x 2 columns at each edge. Converged (2048 spp) the strips'
+    // ratios are red / green 13.6 on the left and green / red 2.04 on the right (the green wall
+    // reflects much of the red wall's light), so the right one is tested at 1.5 (one pixel at
+    // 8 spp against a factor of 2, as before, failed or passed with the seed); a mirrored image
+    // gives green / red 0.07.
+    let strip = |x0: usize| {
+        let mut m = [0.0f64; 3];
+        for y in 8..24 {
+            for x in x0..x0 + 2 {
+                let p = out.film.pixels[y * 32 + x].mean();
+                for c in 0..3 {
+                    m[c] += p[c] / 32.0;
+                }
+            }
+        }
+        m
+    };
+    let (left, right) = (strip(0), strip(30));
     assert!(
-        left[0] > 2.0 * left[1] && right[1] > 2.0 * right[0],
+        left[0] > 2.0 * left[1] && right[1] > 1.5 * right[0],
         "left {left:?} right {right:?}"
     );
 }

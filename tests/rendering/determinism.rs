@@ -3,10 +3,12 @@
 use crate::common;
 
 use std::path::Path;
+use wavepath::sampling::SamplerKind;
 use wavepath::{load_scene, render, Overrides, RenderOptions};
 
-fn film_bits(threads: usize, wave_size: usize, seed: u64) -> Vec<u64> {
+fn film_bits(sampler: SamplerKind, threads: usize, wave_size: usize, seed: u64) -> Vec<u64> {
     let o = Overrides {
+        sampler: Some(sampler),
         spp: Some(4),
         width: Some(48),
         height: Some(48),
@@ -24,13 +26,23 @@ fn film_bits(threads: usize, wave_size: usize, seed: u64) -> Vec<u64> {
 
 #[test]
 fn identical_for_threads_and_wave_sizes() {
-    let reference = film_bits(1, 4096, 5);
-    assert_eq!(reference, film_bits(2, 4096, 5), "1 vs 2 threads");
-    assert_eq!(reference, film_bits(2, 333, 5), "wave 4096 vs 333");
-    assert_eq!(reference, film_bits(1, 64, 5), "wave 4096 vs 64");
-    assert_ne!(
-        reference,
-        film_bits(1, 4096, 6),
-        "a different seed must change the image"
-    );
+    for s in [
+        SamplerKind::Independent,
+        SamplerKind::PaddedSobol,
+        SamplerKind::Sobol,
+    ] {
+        let reference = film_bits(s, 1, 4096, 5);
+        assert_eq!(reference, film_bits(s, 2, 4096, 5), "{s:?}: 1 vs 2 threads");
+        assert_eq!(
+            reference,
+            film_bits(s, 2, 333, 5),
+            "{s:?}: wave 4096 vs 333"
+        );
+        assert_eq!(reference, film_bits(s, 1, 64, 5), "{s:?}: wave 4096 vs 64");
+        assert_ne!(
+            reference,
+            film_bits(s, 1, 4096, 6),
+            "{s:?}: a different seed must change the image"
+        );
+    }
 }

@@ -8,7 +8,7 @@ use wavepath::materials::specular::{
     thin_dielectric_reflectance,
 };
 use wavepath::materials::MetallicRoughness;
-use wavepath::sampling::chi2::{chi2_test_sphere, sidak_alpha};
+use wavepath::sampling::chi2::{chi2_test_sphere, chi2_test_sphere_with, sidak_alpha, Points};
 use wavepath::sampling::rng::mix64;
 
 const ANGLES_DEG: [f32; 4] = [0.0, 30.0, 60.0, 85.0];
@@ -80,6 +80,31 @@ fn metallic_roughness_sampling_passes_chi2() {
             1_000_000,
             101,
             (deg as u64) * 100 + (r * 10.0) as u64 + m as u64,
+        )
+    });
+}
+
+#[test]
+fn metallic_roughness_sampling_passes_chi2_with_padded_points() {
+    // The renderer's default numbers: one pixel's padded (0,2)-sequence (epochs of 2^16 samples)
+    // feeds the direction, at 2 angles x 2 roughnesses x 2 metalnesses.
+    let mut configs = Vec::new();
+    for deg in [10.0, 70.0] {
+        for r in [0.05, 0.6] {
+            for m in [0.0, 1.0] {
+                configs.push((deg, r, m));
+            }
+        }
+    }
+    chi2_family(&configs, |&(deg, r, m)| {
+        let mat = material(r, m);
+        let wo = wo_at(deg);
+        chi2_test_sphere_with(
+            Points::Padded((deg as u64) * 100 + (r * 10.0) as u64 + m as u64),
+            |u| mat.sample(wo, lobe_of(u), u).map(|s| s.wi),
+            |wi| mat.pdf(wo, wi),
+            1_000_000,
+            101,
         )
     });
 }

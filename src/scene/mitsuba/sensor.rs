@@ -92,8 +92,8 @@ pub(super) fn sensor(
                 }
                 if c.attr("type") != Some("independent") {
                     warnings.push(format!(
-                        "{}: sampler '{}' is replaced by wavepath's own (independent \
-                            by default, --sampler sobol); the expected image is the same",
+                        "{}: sampler '{}' is replaced by wavepath's own (padded \
+                            (0,2)-sequences by default, --sampler); the expected image is the same",
                         c.at(),
                         c.attr("type").unwrap_or("?")
                     ));
