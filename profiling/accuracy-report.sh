@@ -28,7 +28,7 @@ header=$(mktemp)
   echo "Times of these small renders include a fixed per-render start-up, which favours settings that"
   echo "do more work per sample; the plots show the whole curves."
 } > "$header"
-sweeps="sampler=independent,sobol light_strategy=mis,light-only,bsdf-only env_sampling=alias,uniform
+sweeps="sampler=independent,padded_sobol,sobol light_strategy=mis,light-only,bsdf-only env_sampling=alias,uniform
   max_depth=1,3,7 rr_start_depth=1,3,5,10 rr_survival=throughput,0.8,0.5 clamp=none,10,1
   wave_size=1024,4096,16384 threads=1,2"
 for scene in cornell-box cornell-spheres material-showcase sun-sky assignment; do

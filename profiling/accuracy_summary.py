@@ -30,7 +30,7 @@ DEFAULTS = {
     "threads": "threads=2",
 }
 WHAT = {
-    "sampler": "random numbers (independent vs Owen-scrambled Sobol)",
+    "sampler": "random numbers (independent vs padded (0,2)-sequences vs Owen-scrambled Sobol)",
     "light_strategy": "next-event estimation and MIS (mis; light-only = MIS off; bsdf-only = NEE off)",
     "env_sampling": "environment importance sampling (alias table vs uniform directions)",
     "max_depth": "path length limit (bias: the missing bounces)",
