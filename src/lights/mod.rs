@@ -3,7 +3,8 @@
 //! that, and its power): area emitters (emissive primitives), point, spot and directional lights,
 //! and the environment. `LightSet` holds them in pick order — area emitters (index = the
 //! primitive's emitter id), then point, spot and directional lights, then the environment — and
-//! picks one in proportion to its power with an alias table. Built at scene load; reads the scene's
+//! picks one with an alias table: the environment with probability 1/2 when there are other
+//! lights, the others in proportion to their power. Built at scene load; reads the scene's
 //! light data; writes light samples.
 //!
 //! Units: `power` is radiant flux divided by pi, so an area emitter's is luminance x area x sides;
@@ -143,7 +144,8 @@ impl Light for LightRef<'_> {
     }
 }
 
-/// The scene's lights in pick order and the power-proportional table that picks one.
+/// The scene's lights in pick order and the table that picks one: bounded lights in proportion
+/// to their power, the environment (when there are others) with probability 1/2.
 #[derive(Clone, Debug, Default)]
 pub struct LightSet {
     /// Area emitters; index = the emitter id of the primitives that carry them.
@@ -166,7 +168,12 @@ impl LightSet {
         let mut weights: Vec<f64> = emitters.iter().map(|e| e.power(scene_radius)).collect();
         weights.extend(delta.iter().map(|d| d.power(scene_radius)));
         if let Some(p) = environment_power {
-            weights.push(p);
+            // The environment is picked with probability 1/2 beside other lights (pbrt-v4's
+            // split between infinite and bounded lights), not by its power: that power is the
+            // flux through the scene's whole bounding disk, so a large floor would hand it
+            // nearly every light sample and starve a small bright lamp.
+            let bounded: f64 = weights.iter().sum();
+            weights.push(if bounded > 0.0 && p > 0.0 { bounded } else { p });
         }
         let table = AliasTable::new(&weights).ok();
         LightSet {
@@ -216,5 +223,37 @@ impl LightSet {
     #[inline(always)]
     pub fn pick(&self, u_bin: f32, u_keep: f32) -> Option<(usize, f32)> {
         self.table.as_ref().map(|t| t.sample(u_bin, u_keep))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn point(intensity: f32) -> DeltaLight {
+        DeltaLight::Point(delta::PointLight {
+            position: Vec3A::ZERO,
+            intensity: Vec3A::splat(intensity),
+        })
+    }
+
+    #[test]
+    fn the_environment_gets_half_the_picks_beside_other_lights() {
+        // Powers 4 and 12 (point lights of intensity 1 and 3); the environment's power is
+        // irrelevant beside them, however large the scene.
+        for env_power in [1e-3, 1.0, 1e9] {
+            let s = LightSet::new(vec![], vec![point(1.0), point(3.0)], 10.0, Some(env_power));
+            let pmf: Vec<f32> = (0..3).map(|i| s.pick_pmf(i)).collect();
+            assert!((pmf[2] - 0.5).abs() < 1e-6, "{pmf:?}");
+            assert!(
+                (pmf[0] - 0.125).abs() < 1e-6 && (pmf[1] - 0.375).abs() < 1e-6,
+                "{pmf:?}"
+            );
+        }
+        // Alone it is always picked; without it the others keep their power shares.
+        let alone = LightSet::new(vec![], vec![], 10.0, Some(5.0));
+        assert_eq!(alone.pick_pmf(0), 1.0);
+        let none = LightSet::new(vec![], vec![point(1.0), point(3.0)], 10.0, None);
+        assert!((none.pick_pmf(0) - 0.25).abs() < 1e-6);
     }
 }

@@ -147,7 +147,7 @@ pub fn shade_surface<B: FromHit>(
     let key = path.key;
     let stream = bounce_stream(depth);
 
-    // Next-event estimation: one light by power, then one direction toward it. With
+    // Next-event estimation: one light (`LightSet::pick`), then one direction toward it. With
     // `BsdfOnly`, only delta lights (which BSDF sampling cannot find) are sampled.
     let mut light = None;
     let sample_lights = plan.light_strategy != LightStrategy::BsdfOnly || plan.delta_lights;
