@@ -819,7 +819,7 @@ fn run_render(a: RenderArgs, trace: Option<Trace>) -> ExitCode {
     }
     let s = &scene.settings;
     tell!(
-        "{}: {} primitives, {} emitters{}, BVH {:.1} ms, loaded in {:.1} ms; {}x{} at {} spp, max_depth {}, wave {}, {threads} threads",
+        "{}: {} primitives, {} emitters{}, BVH {:.1} ms, loaded in {:.1} ms; {}x{} at {} spp, max_depth {}, {} sampler, wave {}, {threads} threads",
         a.scene.display(),
         scene.primitive_count(),
         scene.lights.emitters.len(),
@@ -833,6 +833,7 @@ fn run_render(a: RenderArgs, trace: Option<Trace>) -> ExitCode {
         s.height,
         s.spp,
         s.max_depth.map_or("unlimited".to_string(), |d| d.to_string()),
+        wavepath::tools::bench::sampler_name(s.sampler),
         opts.wave_size
     );
     // A stop that arrived while loading was handled by the handler (exit); from here on it

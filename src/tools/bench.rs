@@ -528,7 +528,8 @@ pub fn to_csv(report: &BenchReport) -> String {
     out
 }
 
-fn sampler_name(s: SamplerKind) -> &'static str {
+/// The sampler's command-line name.
+pub fn sampler_name(s: SamplerKind) -> &'static str {
     match s {
         SamplerKind::Independent => "independent",
         SamplerKind::PaddedSobol => "padded-sobol",
