@@ -52,7 +52,7 @@ def flip(image, reference):
 
 def mitsuba_scene(path, a, res, tmp, sampler, spp):
     import mitsuba as mi
-    d, why = translate(path, res, tmp)
+    d, _ = translate(path, res, tmp)
     if d is None:
         return None
     d["sensor"]["sampler"] = {"type": sampler, "sample_count": spp}

@@ -183,29 +183,21 @@ pub struct RoughConductor {
 impl RoughConductor {
     #[inline(always)]
     pub fn eval(&self, wo: Vec3A, wi: Vec3A) -> Vec3A {
-        if wo.z <= 0.0 || wi.z <= 0.0 {
+        let Some(h) = Microfacet::reflection_half_vector(wo, wi) else {
             return Vec3A::ZERO;
-        }
-        let h = (wo + wi).normalize_or_zero();
-        if h == Vec3A::ZERO {
-            return Vec3A::ZERO;
-        }
+        };
         let m = &self.microfacet;
         let f = self.tint * self.reflectance.at(wo.dot(h));
-        f * (m.d(h) * m.g2(wo, wi) / (4.0 * wo.z * wi.z))
+        f * m.reflection(wo, wi, h)
     }
 
     #[inline(always)]
     pub fn pdf(&self, wo: Vec3A, wi: Vec3A) -> f32 {
-        if wo.z <= 0.0 || wi.z <= 0.0 {
+        let Some(h) = Microfacet::reflection_half_vector(wo, wi) else {
             return 0.0;
-        }
-        let h = (wo + wi).normalize_or_zero();
-        if h == Vec3A::ZERO {
-            return 0.0;
-        }
+        };
         let m = &self.microfacet;
-        m.g1(wo) * m.d(h) / (4.0 * wo.z)
+        m.reflection_pdf(wo, h)
     }
 
     #[inline(always)]

@@ -56,16 +56,12 @@ impl MetallicRoughness {
 
     #[inline(always)]
     pub fn eval(&self, wo: Vec3A, wi: Vec3A) -> Vec3A {
-        if wo.z <= 0.0 || wi.z <= 0.0 {
+        let Some(h) = Microfacet::reflection_half_vector(wo, wi) else {
             return Vec3A::ZERO;
-        }
-        let h = (wo + wi).normalize_or_zero();
-        if h == Vec3A::ZERO {
-            return Vec3A::ZERO;
-        }
+        };
         let m = &self.microfacet;
         let f = schlick(self.f0(), wo.dot(h));
-        let spec = f * (m.d(h) * m.g2(wo, wi) / (4.0 * wo.z * wi.z));
+        let spec = f * m.reflection(wo, wi, h);
         let f0 = self.f0();
         let diffuse_fresnel = (Vec3A::ONE - schlick(f0, wo.z)) * (Vec3A::ONE - schlick(f0, wi.z));
         let diff = diffuse_fresnel * self.albedo * ((1.0 - self.metalness) * FRAC_1_PI);
@@ -74,16 +70,12 @@ impl MetallicRoughness {
 
     #[inline(always)]
     pub fn pdf(&self, wo: Vec3A, wi: Vec3A) -> f32 {
-        if wo.z <= 0.0 || wi.z <= 0.0 {
+        let Some(h) = Microfacet::reflection_half_vector(wo, wi) else {
             return 0.0;
-        }
-        let h = (wo + wi).normalize_or_zero();
-        if h == Vec3A::ZERO {
-            return 0.0;
-        }
+        };
         let m = &self.microfacet;
         let p_spec = self.specular_probability(wo);
-        let spec = m.g1(wo) * m.d(h) / (4.0 * wo.z);
+        let spec = m.reflection_pdf(wo, h);
         p_spec * spec + (1.0 - p_spec) * cosine_hemisphere_pdf(wi)
     }
 

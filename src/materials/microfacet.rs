@@ -124,6 +124,30 @@ impl Microfacet {
         1.0 / (1.0 + self.lambda(wo) + self.lambda(wi))
     }
 
+    /// The half vector of a reflection pair, when both directions lie above the surface (and are
+    /// not opposite).
+    #[inline(always)]
+    pub fn reflection_half_vector(wo: Vec3A, wi: Vec3A) -> Option<Vec3A> {
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            return None;
+        }
+        let h = (wo + wi).normalize_or_zero();
+        (h != Vec3A::ZERO).then_some(h)
+    }
+
+    /// The reflection lobe without its Fresnel factor: D(h) G2(wo, wi) / (4 cos_o cos_i).
+    #[inline(always)]
+    pub fn reflection(&self, wo: Vec3A, wi: Vec3A, h: Vec3A) -> f32 {
+        self.d(h) * self.g2(wo, wi) / (4.0 * wo.z * wi.z)
+    }
+
+    /// The density of `wi` reflected about a visible normal sampled from `wo`:
+    /// G1(wo) D(h) / (4 cos_o).
+    #[inline(always)]
+    pub fn reflection_pdf(&self, wo: Vec3A, h: Vec3A) -> f32 {
+        self.g1(wo) * self.d(h) / (4.0 * wo.z)
+    }
+
     /// Samples a micro-normal visible from `wo` (wo.z > 0), with density `visible_normal_pdf`.
     /// Zero when no normal can be formed.
     #[inline(always)]
@@ -361,34 +385,39 @@ mod tests {
         }
     }
 
+    /// Integral of `f(h)` over the upper hemisphere (solid angle), midpoint rule in
+    /// (cos theta, phi) on `nt` x `np` cells, with theta = (pi/2) s^power so that the cells crowd
+    /// toward the pole where the lobes peak.
+    fn hemisphere_integral(power: i32, nt: usize, np: usize, f: impl Fn(Vec3A) -> f64) -> f64 {
+        let mut sum = 0.0f64;
+        for i in 0..nt {
+            let (s0, s1) = (i as f64 / nt as f64, (i + 1) as f64 / nt as f64);
+            let (t0, t1) = (
+                std::f64::consts::FRAC_PI_2 * s0.powi(power),
+                std::f64::consts::FRAC_PI_2 * s1.powi(power),
+            );
+            let t = 0.5 * (t0 + t1);
+            let dmu = t0.cos() - t1.cos();
+            for j in 0..np {
+                let phi = (j as f64 + 0.5) / np as f64 * std::f64::consts::TAU;
+                let h = Vec3A::new(
+                    (t.sin() * phi.cos()) as f32,
+                    (t.sin() * phi.sin()) as f32,
+                    t.cos() as f32,
+                );
+                sum += f(h) * dmu * std::f64::consts::TAU / np as f64;
+            }
+        }
+        sum
+    }
+
     #[test]
     fn distributions_are_normalised_and_isotropic_matches_anisotropic() {
-        // Integral of D(h) cos(theta_h) over the hemisphere, midpoint rule in (cos theta, phi)
-        // with cells refined toward the peak.
+        // Integral of D(h) cos(theta_h) over the hemisphere, cells refined toward the peak.
         for dist in [Distribution::Ggx, Distribution::Beckmann] {
             for (ax, ay) in [(0.05f32, 0.05), (0.3, 0.3), (0.1, 0.6), (1.0, 0.2)] {
                 let m = Microfacet::new(dist, ax, ay);
-                let (nt, np) = (4000, 256);
-                let mut sum = 0.0f64;
-                for i in 0..nt {
-                    // theta = (pi/2) s^3 puts most cells near the peak.
-                    let (s0, s1) = (i as f64 / nt as f64, (i + 1) as f64 / nt as f64);
-                    let (t0, t1) = (
-                        std::f64::consts::FRAC_PI_2 * s0.powi(3),
-                        std::f64::consts::FRAC_PI_2 * s1.powi(3),
-                    );
-                    let t = 0.5 * (t0 + t1);
-                    let dmu = t0.cos() - t1.cos();
-                    for j in 0..np {
-                        let phi = (j as f64 + 0.5) / np as f64 * std::f64::consts::TAU;
-                        let h = Vec3A::new(
-                            (t.sin() * phi.cos()) as f32,
-                            (t.sin() * phi.sin()) as f32,
-                            t.cos() as f32,
-                        );
-                        sum += m.d(h) as f64 * t.cos() * dmu * std::f64::consts::TAU / np as f64;
-                    }
-                }
+                let sum = hemisphere_integral(3, 4000, 256, |h| m.d(h) as f64 * h.z as f64);
                 assert!((sum - 1.0).abs() < 2e-3, "{dist:?} {ax} {ay}: {sum}");
             }
             let iso = Microfacet::new(dist, 0.2, 0.2);
@@ -410,27 +439,8 @@ mod tests {
                     Vec3A::new(0.5, 0.0, 0.866),
                     Vec3A::new(0.6, 0.7, 0.2).normalize(),
                 ] {
-                    let (nt, np) = (3000, 256);
-                    let mut sum = 0.0f64;
-                    for i in 0..nt {
-                        let (s0, s1) = (i as f64 / nt as f64, (i + 1) as f64 / nt as f64);
-                        let (t0, t1) = (
-                            std::f64::consts::FRAC_PI_2 * s0.powi(2),
-                            std::f64::consts::FRAC_PI_2 * s1.powi(2),
-                        );
-                        let t = 0.5 * (t0 + t1);
-                        let dmu = t0.cos() - t1.cos();
-                        for j in 0..np {
-                            let phi = (j as f64 + 0.5) / np as f64 * std::f64::consts::TAU;
-                            let h = Vec3A::new(
-                                (t.sin() * phi.cos()) as f32,
-                                (t.sin() * phi.sin()) as f32,
-                                t.cos() as f32,
-                            );
-                            sum += m.visible_normal_pdf(w, h) as f64 * dmu * std::f64::consts::TAU
-                                / np as f64;
-                        }
-                    }
+                    let sum =
+                        hemisphere_integral(2, 3000, 256, |h| m.visible_normal_pdf(w, h) as f64);
                     assert!((sum - 1.0).abs() < 3e-3, "{dist:?} {ax} {ay} {w}: {sum}");
                 }
             }

@@ -142,32 +142,24 @@ impl PlasticBsdf {
 
     #[inline(always)]
     pub fn eval(&self, wo: Vec3A, wi: Vec3A) -> Vec3A {
-        if wo.z <= 0.0 || wi.z <= 0.0 {
+        let Some(h) = Microfacet::reflection_half_vector(wo, wi) else {
             return Vec3A::ZERO;
-        }
-        let h = (wo + wi).normalize_or_zero();
-        if h == Vec3A::ZERO {
-            return Vec3A::ZERO;
-        }
+        };
         let m = &self.microfacet;
         let f = fresnel_dielectric(wo.dot(h), self.eta);
-        let spec = self.tint * (f * m.d(h) * m.g2(wo, wi) / (4.0 * wo.z * wi.z));
+        let spec = self.tint * (f * m.reflection(wo, wi, h));
         let t = self.transmittance_at(wo.z) * self.transmittance_at(wi.z);
         spec + self.diffuse * (t * FRAC_1_PI)
     }
 
     #[inline(always)]
     pub fn pdf(&self, wo: Vec3A, wi: Vec3A) -> f32 {
-        if wo.z <= 0.0 || wi.z <= 0.0 {
+        let Some(h) = Microfacet::reflection_half_vector(wo, wi) else {
             return 0.0;
-        }
-        let h = (wo + wi).normalize_or_zero();
-        if h == Vec3A::ZERO {
-            return 0.0;
-        }
+        };
         let m = &self.microfacet;
         let p_spec = self.specular_probability(wo);
-        p_spec * (m.g1(wo) * m.d(h) / (4.0 * wo.z)) + (1.0 - p_spec) * cosine_hemisphere_pdf(wi)
+        p_spec * m.reflection_pdf(wo, h) + (1.0 - p_spec) * cosine_hemisphere_pdf(wi)
     }
 
     /// `u_lobe` picks the lobe, `u` samples it.
