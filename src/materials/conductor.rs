@@ -4,7 +4,7 @@
 //! reflectance (Mitsuba's `specular_reflectance`). Named metals: `PRESETS`. Local-frame
 //! contracts: see `materials`.
 
-use super::microfacet::{reflect, Microfacet};
+use super::microfacet::Microfacet;
 use super::BsdfSample;
 use glam::{Vec2, Vec3A};
 
@@ -205,11 +205,7 @@ impl RoughConductor {
         if wo.z <= 0.0 {
             return None;
         }
-        let h = self.microfacet.sample_visible_normal(wo, u);
-        if h == Vec3A::ZERO {
-            return None;
-        }
-        let wi = reflect(wo, h);
+        let wi = self.microfacet.sample_reflection(wo, u)?;
         super::reflection_sample(self, wo, wi)
     }
 }

@@ -12,7 +12,7 @@
 //! luminance of F(cos_o), else the cosine-weighted diffuse lobe; `pdf` is the combined density.
 //! Local-frame contracts: see `materials`.
 
-use super::microfacet::{reflect, schlick, Microfacet};
+use super::microfacet::{schlick, Microfacet};
 use super::BsdfSample;
 use crate::math::luminance;
 use crate::sampling::warps::{cosine_hemisphere_pdf, sample_cosine_hemisphere};
@@ -86,11 +86,7 @@ impl MetallicRoughness {
             return None;
         }
         let wi = if u_lobe < self.specular_probability(wo) {
-            let h = self.microfacet.sample_visible_normal(wo, u);
-            if h == Vec3A::ZERO {
-                return None;
-            }
-            reflect(wo, h)
+            self.microfacet.sample_reflection(wo, u)?
         } else {
             sample_cosine_hemisphere(u)
         };

@@ -148,6 +148,14 @@ impl Microfacet {
         self.g1(wo) * self.d(h) / (4.0 * wo.z)
     }
 
+    /// A direction reflected about a visible normal sampled from `wo` (density `reflection_pdf`
+    /// where it lies above the surface); None when no normal can be formed.
+    #[inline(always)]
+    pub fn sample_reflection(&self, wo: Vec3A, u: Vec2) -> Option<Vec3A> {
+        let h = self.sample_visible_normal(wo, u);
+        (h != Vec3A::ZERO).then(|| reflect(wo, h))
+    }
+
     /// Samples a micro-normal visible from `wo` (wo.z > 0), with density `visible_normal_pdf`.
     /// Zero when no normal can be formed.
     #[inline(always)]

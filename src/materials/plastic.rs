@@ -169,11 +169,7 @@ impl PlasticBsdf {
             return None;
         }
         let wi = if u_lobe < self.specular_probability(wo) {
-            let h = self.microfacet.sample_visible_normal(wo, u);
-            if h == Vec3A::ZERO {
-                return None;
-            }
-            reflect(wo, h)
+            self.microfacet.sample_reflection(wo, u)?
         } else {
             sample_cosine_hemisphere(u)
         };
