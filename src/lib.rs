@@ -16,6 +16,7 @@ pub mod render;
 pub mod sampling;
 pub mod scene;
 pub mod settings;
+pub mod simd;
 pub mod stats;
 #[cfg(feature = "tools")]
 pub mod tools;

@@ -17,6 +17,10 @@ use wavepath::{load_scene, render, Integrator, Overrides, RenderOptions};
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Vector level of the hot stages: auto (the widest this CPU has), sse2 (4 lanes), avx2 (8),
+    /// avx512 (16). Overrides WAVEPATH_ISA. Every level gives the same image.
+    #[arg(long, global = true, value_name = "LEVEL")]
+    isa: Option<String>,
 }
 
 #[derive(Subcommand)]
@@ -292,6 +296,15 @@ impl Drop for Trace {
 fn main() -> ExitCode {
     use tracing_subscriber::prelude::*;
     let cli = Cli::parse();
+    let isa = match &cli.isa {
+        Some(name) => wavepath::simd::Isa::parse(name).map_err(|e| format!("--isa: {e}")),
+        None => {
+            wavepath::simd::Isa::from_env().map(|l| l.unwrap_or_else(wavepath::simd::Isa::detect))
+        }
+    };
+    if let Err(e) = isa.and_then(wavepath::simd::Isa::select) {
+        return fail(e);
+    }
     let filter =
         || tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into());
     let fmt = tracing_subscriber::fmt::layer()
@@ -789,6 +802,7 @@ fn run_render(a: RenderArgs, trace: Option<Trace>) -> ExitCode {
         threads: a.threads,
         wave_size: a.wave_size,
         interrupt: Some(interrupt),
+        isa: None,
     };
     if let Err(e) = opts.validate() {
         return fail(format!("--wave-size: {e}"));

@@ -6,6 +6,7 @@
 use crate::film::Film;
 use crate::megakernel;
 use crate::scene::Scene;
+use crate::simd::Isa;
 use crate::stats::RenderStats;
 use crate::transport::RenderPlan;
 use crate::wavefront::{render_wave, Workspace};
@@ -39,6 +40,9 @@ pub struct RenderOptions {
     pub wave_size: usize,
     /// Set (by a Ctrl-C handler, say) to stop after the waves in flight.
     pub interrupt: Option<Arc<AtomicBool>>,
+    /// The vector level of the hot stages; None = `Isa::active()` (the widest the CPU has, or
+    /// `WAVEPATH_ISA`). Every level gives the same image.
+    pub isa: Option<Isa>,
 }
 
 /// Most paths a wave may hold.
@@ -52,12 +56,20 @@ impl Default for RenderOptions {
             threads: 0,
             wave_size: 4096,
             interrupt: None,
+            isa: None,
         }
     }
 }
 
 impl RenderOptions {
     pub fn validate(&self) -> Result<(), String> {
+        if let Some(isa) = self.isa.filter(|l| !l.supported()) {
+            return Err(format!(
+                "vector level '{}' is not supported by this CPU (it supports up to {})",
+                isa.name(),
+                Isa::detect().name()
+            ));
+        }
         if self.wave_size == 0 || self.wave_size > MAX_WAVE_SIZE {
             return Err(format!(
                 "wave_size {} must be in 1..={MAX_WAVE_SIZE}",
@@ -78,6 +90,8 @@ pub struct RenderOutput {
     pub error: Option<String>,
     /// Queue bytes of one worker's workspace.
     pub queue_bytes_per_worker: usize,
+    /// The vector level the wavefront's hot stages ran at; None for the megakernel (scalar).
+    pub isa: Option<Isa>,
 }
 
 impl RenderOutput {
@@ -92,9 +106,10 @@ impl RenderOutput {
         let samples = self.film.samples();
         let (lo, hi) = self.film.sample_range();
         format!(
-            "{:.3}s wall, {} threads | {} samples ({} spp{}) {:.3} M samples/s | rays/s: camera+extension {:.2} M, shadow {:.2} M | non-finite samples: {} | stages (thread time): {}",
+            "{:.3}s wall, {} threads, {} vectors | {} samples ({} spp{}) {:.3} M samples/s | rays/s: camera+extension {:.2} M, shadow {:.2} M | non-finite samples: {} | stages (thread time): {}",
             secs,
             self.threads,
+            self.isa.map_or("scalar".to_string(), |l| l.to_string()),
             samples,
             lo,
             if hi != lo { format!("..{hi}") } else { String::new() },
@@ -163,7 +178,10 @@ fn available_memory() -> Option<u64> {
 
 pub fn render(scene: &Scene, opts: &RenderOptions) -> RenderOutput {
     let settings = &scene.settings;
-    let plan = RenderPlan::new(scene);
+    let mut plan = RenderPlan::new(scene);
+    if let Some(isa) = opts.isa.filter(|l| l.supported()) {
+        plan.isa = isa;
+    }
     let mut film = Film::new(settings.width, settings.height);
     let pool = match rayon::ThreadPoolBuilder::new()
         .num_threads(worker_threads(opts.threads).0)
@@ -179,6 +197,7 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> RenderOutput {
                 interrupted: false,
                 error: Some(format!("cannot start the worker threads: {e}")),
                 queue_bytes_per_worker: 0,
+                isa: None,
             }
         }
     };
@@ -269,5 +288,6 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> RenderOutput {
         threads,
         error,
         queue_bytes_per_worker,
+        isa: (opts.integrator == Integrator::Wavefront).then_some(plan.isa),
     }
 }

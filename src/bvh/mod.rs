@@ -19,7 +19,7 @@ use obvhs::{
     BvhBuildParams,
 };
 use std::time::Duration;
-pub use stream::{build_rays, StreamRay};
+pub use stream::{build_rays, build_rays_at, StreamRay};
 
 /// Relative padding of primitive bounds (about 32 ulps).
 const BOX_PADDING: f32 = 4.0e-6;

@@ -1,7 +1,8 @@
 //! Stream traversal: a whole queue of rays walks the BVH together, depth first over nodes, each
 //! node visited once with the list of rays that reached it. The node's quantised child planes are
 //! decoded to f32 once per visit and tested against every ray of its list; each leaf's primitives
-//! are tested four rays at a time (`lanes`); the rays themselves are built four at a time from the
+//! are tested W rays at a time (`lanes`; W = 4, 8 or 16, the width of the vector level
+//! `simd::Isa` the traversal runs at); the rays themselves are built W at a time from the
 //! queue's columns (`build_rays`). What a stream can share and a single path cannot.
 //!
 //! The box test is obvhs's `intersect_ray_simd` operation for operation (same products, sums,
@@ -12,10 +13,10 @@
 //! tie of distances to the lower BVH slot (`tests` checks all of it on hostile rays).
 //! Reads `StreamRay`s and the BVH; writes one answer per ray.
 
-#[cfg(target_arch = "x86_64")]
 use super::lanes::{LaneHits, Lanes};
 use super::{Accel, ClosestSoFar, Hit};
 use crate::geometry::{intersect_triangle, ShearedRay};
+use crate::simd::{F32s, Isa, Kernel, Mask};
 use bumpalo::collections::Vec as BumpVec;
 use bumpalo::Bump;
 use glam::{Mat3A, Vec3A};
@@ -50,11 +51,22 @@ impl StreamRay {
     }
 }
 
-/// Builds the stream of rays (origin_i, dir_i, tmax(i)) from SoA columns, four at a time on
-/// x86_64: the reciprocal direction, octant and shear matrix of four rays are computed in the
-/// lanes of SSE registers with the IEEE operations `StreamRay::new` performs on one ray (selects
-/// where it branches), so the rays are the same bit for bit (`tests::batch_build_matches_new`).
+/// Builds the stream of rays (origin_i, dir_i, tmax(i)) from SoA columns, `Isa::active()`'s
+/// width at a time: the reciprocal direction, octant and shear matrix of W rays are computed in
+/// lanes with the IEEE operations `StreamRay::new` performs on one ray (selects where it
+/// branches), so the rays are the same bit for bit (`tests::batch_build_matches_new`).
 pub fn build_rays<'b>(
+    origin: [&[f32]; 3],
+    dir: [&[f32]; 3],
+    tmax: impl Fn(usize) -> f32,
+    scratch: &'b Bump,
+) -> &'b [StreamRay] {
+    build_rays_at(Isa::active(), origin, dir, tmax, scratch)
+}
+
+/// [`build_rays`] at vector level `isa`.
+pub fn build_rays_at<'b>(
+    isa: Isa,
     origin: [&[f32]; 3],
     dir: [&[f32]; 3],
     tmax: impl Fn(usize) -> f32,
@@ -63,108 +75,136 @@ pub fn build_rays<'b>(
     let n = dir[0].len();
     let (origin, dir) = (origin.map(|c| &c[..n]), dir.map(|c| &c[..n]));
     let out = scratch.alloc_slice_fill_copy(n, StreamRay::new(Vec3A::ZERO, Vec3A::X, 0.0));
-    let mut i = 0;
-    #[cfg(target_arch = "x86_64")]
-    while i + 4 <= n {
-        // SAFETY: SSE2 is part of x86_64's baseline; loads read i..i + 4 <= n.
-        unsafe { build_four(origin, dir, i, &tmax, &mut out[i..i + 4]) };
-        i += 4;
-    }
-    for i in i..n {
-        let v = |c: [&[f32]; 3]| Vec3A::new(c[0][i], c[1][i], c[2][i]);
-        out[i] = StreamRay::new(v(origin), v(dir), tmax(i));
-    }
+    isa.run_kernel(BuildRays {
+        origin,
+        dir,
+        tmax,
+        out: &mut *out,
+    });
     out
 }
 
-#[cfg(target_arch = "x86_64")]
+struct BuildRays<'a, F> {
+    origin: [&'a [f32]; 3],
+    dir: [&'a [f32]; 3],
+    tmax: F,
+    out: &'a mut [StreamRay],
+}
+
+impl<F: Fn(usize) -> f32> Kernel for BuildRays<'_, F> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<const W: usize>(self) {
+        let n = self.out.len();
+        let mut i = 0;
+        while i + W <= n {
+            build_lanes::<W>(
+                self.origin,
+                self.dir,
+                i,
+                &self.tmax,
+                &mut self.out[i..i + W],
+            );
+            i += W;
+        }
+        for i in i..n {
+            let v = |c: [&[f32]; 3]| Vec3A::new(c[0][i], c[1][i], c[2][i]);
+            self.out[i] = StreamRay::new(v(self.origin), v(self.dir), (self.tmax)(i));
+        }
+    }
+}
+
+/// obvhs's `safe_inverse` of d + 0.0 (see `super::box_ray`) and the lanes where it is negative.
 #[inline(always)]
-unsafe fn build_four(
+fn box_inverse<const W: usize>(d: F32s<W>) -> (F32s<W>, u32) {
+    let splat = F32s::<W>::splat;
+    let b = d + splat(0.0);
+    let tiny = b.abs().le(splat(f32::EPSILON));
+    let signum_over_eps = splat(1.0 / f32::EPSILON).with_sign_of(b);
+    (
+        tiny.select(signum_over_eps, splat(1.0) / b),
+        b.lt(splat(0.0)).bitmask(),
+    )
+}
+
+/// The component of `d` a one-hot mask triple picks (0 where none is set).
+#[inline(always)]
+fn pick<const W: usize>(m: [Mask<W>; 3], d: &[F32s<W>; 3]) -> F32s<W> {
+    m[0].select(d[0], m[1].select(d[1], m[2].select(d[2], F32s::splat(0.0))))
+}
+
+/// `a` where `neg`, else `b`.
+#[inline(always)]
+fn either<const W: usize>(neg: Mask<W>, a: Mask<W>, b: Mask<W>) -> Mask<W> {
+    (a & neg) | b.and_not(neg)
+}
+
+/// Lane `l` of three lane registers as a vector.
+#[inline(always)]
+fn lane<const W: usize>(c: &[F32s<W>; 3], l: usize) -> Vec3A {
+    Vec3A::new(c[0].0[l], c[1].0[l], c[2].0[l])
+}
+
+#[inline(always)]
+fn build_lanes<const W: usize>(
     origin: [&[f32]; 3],
     dir: [&[f32]; 3],
     i: usize,
     tmax: &impl Fn(usize) -> f32,
     out: &mut [StreamRay],
 ) {
-    use std::arch::x86_64::*;
-    let load = |c: &[f32]| _mm_loadu_ps(c.as_ptr().add(i));
-    let (ox, oy, oz) = (load(origin[0]), load(origin[1]), load(origin[2]));
-    let (dx, dy, dz) = (load(dir[0]), load(dir[1]), load(dir[2]));
-    let zero = _mm_setzero_ps();
-    let one = _mm_set1_ps(1.0);
-    let sign = _mm_set1_ps(-0.0);
-    let select = |m, a, b| _mm_or_ps(_mm_and_ps(m, a), _mm_andnot_ps(m, b));
-    let abs = |v| _mm_andnot_ps(sign, v);
-
-    // The box-test ray: obvhs's `safe_inverse` of dir + 0.0 (see `super::box_ray`).
-    let box_inv = |d| {
-        let b = _mm_add_ps(d, zero);
-        let tiny = _mm_cmple_ps(abs(b), _mm_set1_ps(f32::EPSILON));
-        let signum_over_eps = _mm_or_ps(_mm_and_ps(b, sign), _mm_set1_ps(1.0 / f32::EPSILON));
-        (
-            select(tiny, signum_over_eps, _mm_div_ps(one, b)),
-            _mm_movemask_ps(_mm_cmplt_ps(b, zero)),
-        )
-    };
-    let ((ix, nx), (iy, ny), (iz, nz)) = (box_inv(dx), box_inv(dy), box_inv(dz));
+    let load = |c: &[f32]| F32s::<W>::from_slice(&c[i..]);
+    let o = [load(origin[0]), load(origin[1]), load(origin[2])];
+    let d = [load(dir[0]), load(dir[1]), load(dir[2])];
+    let splat = F32s::<W>::splat;
+    let (zero, one) = (splat(0.0), splat(1.0));
+    let ((ix, nx), (iy, ny), (iz, nz)) = (box_inverse(d[0]), box_inverse(d[1]), box_inverse(d[2]));
 
     // `geometry::permutation` and `ShearedRay::new`: kz the dominant axis, (kx, ky) the other
     // two, swapped when dir[kz] < 0; as one-hot lane masks per source axis.
-    let (ax, ay, az) = (abs(dx), abs(dy), abs(dz));
-    let gt_xy = _mm_cmpgt_ps(ax, ay);
-    let kz0 = _mm_and_ps(gt_xy, _mm_cmpgt_ps(ax, az));
-    let kz1 = _mm_andnot_ps(gt_xy, _mm_cmpgt_ps(ay, az));
-    let kz2 = _mm_andnot_ps(_mm_or_ps(kz0, kz1), _mm_castsi128_ps(_mm_set1_epi32(-1)));
-    let pick = |m0, m1, m2| {
-        _mm_or_ps(
-            _mm_or_ps(_mm_and_ps(m0, dx), _mm_and_ps(m1, dy)),
-            _mm_and_ps(m2, dz),
-        )
-    };
-    let d_kz = pick(kz0, kz1, kz2);
-    let neg = _mm_cmplt_ps(d_kz, zero);
-    let either = |a, b| _mm_or_ps(_mm_and_ps(a, neg), _mm_andnot_ps(neg, b));
-    let kx = [either(kz1, kz2), either(kz2, kz0), either(kz0, kz1)];
-    let ky = [either(kz2, kz1), either(kz0, kz2), either(kz1, kz0)];
+    let (ax, ay, az) = (d[0].abs(), d[1].abs(), d[2].abs());
+    let gt_xy = ax.gt(ay);
+    let kz0 = gt_xy & ax.gt(az);
+    let kz1 = ay.gt(az).and_not(gt_xy);
+    let kz2 = !(kz0 | kz1);
+    let d_kz = pick([kz0, kz1, kz2], &d);
+    let neg = d_kz.lt(zero);
+    let kx = [
+        either(neg, kz1, kz2),
+        either(neg, kz2, kz0),
+        either(neg, kz0, kz1),
+    ];
+    let ky = [
+        either(neg, kz2, kz1),
+        either(neg, kz0, kz2),
+        either(neg, kz1, kz0),
+    ];
     let kz = [kz0, kz1, kz2];
-    let sz = _mm_div_ps(one, d_kz);
-    let minus_sx = _mm_xor_ps(_mm_mul_ps(pick(kx[0], kx[1], kx[2]), sz), sign);
-    let minus_sy = _mm_xor_ps(_mm_mul_ps(pick(ky[0], ky[1], ky[2]), sz), sign);
-    // Column j of the matrix: (row x, row y, row z) entries for source axis j.
-    let column = |j: usize| {
-        (
-            _mm_or_ps(_mm_and_ps(kx[j], one), _mm_and_ps(kz[j], minus_sx)),
-            _mm_or_ps(_mm_and_ps(ky[j], one), _mm_and_ps(kz[j], minus_sy)),
-            _mm_and_ps(kz[j], sz),
-        )
-    };
-    // Four lane-per-ray (x, y, z) registers to four per-ray Vec3As laid out as glam's (x, y, z, z).
-    let transpose = |(x, y, z): (__m128, __m128, __m128)| -> [Vec3A; 4] {
-        let (t0, t1) = (_mm_unpacklo_ps(x, y), _mm_unpacklo_ps(z, z));
-        let (t2, t3) = (_mm_unpackhi_ps(x, y), _mm_unpackhi_ps(z, z));
-        [
-            _mm_movelh_ps(t0, t1).into(),
-            _mm_movehl_ps(t1, t0).into(),
-            _mm_movelh_ps(t2, t3).into(),
-            _mm_movehl_ps(t3, t2).into(),
-        ]
-    };
-    let (o, d, inv) = (
-        transpose((ox, oy, oz)),
-        transpose((dx, dy, dz)),
-        transpose((ix, iy, iz)),
-    );
-    let (c0, c1, c2) = (
-        transpose(column(0)),
-        transpose(column(1)),
-        transpose(column(2)),
-    );
-    for l in 0..4 {
+    let sz = one / d_kz;
+    let minus_sx = -(pick(kx, &d) * sz);
+    let minus_sy = -(pick(ky, &d) * sz);
+    // Column j of the matrix: (row x, row y, row z) entries for source axis j; every entry is
+    // one of 1, -sx, -sy, sz or 0 (the masks are one-hot per row).
+    let mut col = [[zero; 3]; 3];
+    for j in 0..3 {
+        col[j] = [
+            kx[j].select(one, kz[j].select(minus_sx, zero)),
+            ky[j].select(one, kz[j].select(minus_sy, zero)),
+            kz[j].select(sz, zero),
+        ];
+    }
+    let inv = [ix, iy, iz];
+    for (l, ray) in out.iter_mut().enumerate().take(W) {
         let negative =
             (nx >> l & 1) as u32 | ((ny >> l & 1) as u32) << 1 | ((nz >> l & 1) as u32) << 2;
-        out[l] = StreamRay {
-            sheared: ShearedRay::from_parts(o[l], d[l], Mat3A::from_cols(c0[l], c1[l], c2[l])),
-            inv_dir: inv[l],
+        *ray = StreamRay {
+            sheared: ShearedRay::from_parts(
+                lane(&o, l),
+                lane(&d, l),
+                Mat3A::from_cols(lane(&col[0], l), lane(&col[1], l), lane(&col[2], l)),
+            ),
+            inv_dir: lane(&inv, l),
             tmax: tmax(i + l),
             negative,
         };
@@ -183,7 +223,7 @@ struct DecodedNode {
 impl DecodedNode {
     #[inline(always)]
     fn of(node: &CwBvhNode) -> DecodedNode {
-        let q = |v: &[u8; 8]| v.map(|b| b as f32);
+        let q = |v: &[u8; 8]| F32s::<8>::from_fn(|c| v[c] as f32).0;
         DecodedNode {
             planes: [
                 [q(&node.child_min_x), q(&node.child_max_x)],
@@ -200,48 +240,37 @@ impl DecodedNode {
         }
     }
 
-    /// Bit c set when `ray` enters child c's box within (BOX_TMIN, tmax).
-    #[cfg(target_arch = "x86_64")]
+    /// Bit c set when `ray` enters child c's box within (BOX_TMIN, tmax), tested in lanes of
+    /// the kernel's width `W` (one 8-lane pass at 8 and 16, two 4-lane passes at 4).
     #[inline(always)]
-    fn child_hits(&self, ray: &StreamRay, tmax: f32) -> u32 {
-        use std::arch::x86_64::*;
+    fn child_hits<const W: usize>(&self, ray: &StreamRay, tmax: f32) -> u32 {
+        if W >= 8 {
+            self.child_hits_in::<8>(ray, tmax)
+        } else {
+            self.child_hits_in::<4>(ray, tmax)
+        }
+    }
+
+    #[inline(always)]
+    fn child_hits_in<const H: usize>(&self, ray: &StreamRay, tmax: f32) -> u32 {
         let adj_inv = self.extent * ray.inv_dir;
         let adj_origin = (self.p - ray.sheared.origin) * ray.inv_dir;
-        let mut mask = 0u32;
-        // SAFETY: SSE is part of x86_64's baseline; every load reads 4 of 8 floats.
-        unsafe {
-            let axis = |a: usize| {
-                let (near, far) = if ray.negative >> a & 1 != 0 {
-                    (1, 0)
-                } else {
-                    (0, 1)
-                };
-                (
-                    &self.planes[a][near],
-                    &self.planes[a][far],
-                    _mm_set1_ps(adj_inv[a]),
-                    _mm_set1_ps(adj_origin[a]),
-                )
-            };
-            let (x_near, x_far, x_inv, x_org) = axis(0);
-            let (y_near, y_far, y_inv, y_org) = axis(1);
-            let (z_near, z_far, z_inv, z_org) = axis(2);
-            let box_tmin = _mm_set1_ps(BOX_TMIN);
-            let ray_tmax = _mm_set1_ps(tmax);
-            for half in 0..2 {
-                let at = |v: &[f32; 8]| _mm_loadu_ps(v.as_ptr().add(half * 4));
-                let tmin_x = _mm_add_ps(_mm_mul_ps(at(x_near), x_inv), x_org);
-                let tmax_x = _mm_add_ps(_mm_mul_ps(at(x_far), x_inv), x_org);
-                let tmin_y = _mm_add_ps(_mm_mul_ps(at(y_near), y_inv), y_org);
-                let tmax_y = _mm_add_ps(_mm_mul_ps(at(y_far), y_inv), y_org);
-                let tmin_z = _mm_add_ps(_mm_mul_ps(at(z_near), z_inv), z_org);
-                let tmax_z = _mm_add_ps(_mm_mul_ps(at(z_far), z_inv), z_org);
-                let tmin = _mm_max_ps(tmin_x, _mm_max_ps(tmin_y, tmin_z));
-                let tmax = _mm_min_ps(tmax_x, _mm_min_ps(tmax_y, tmax_z));
-                let tmin = _mm_max_ps(tmin, box_tmin);
-                let tmax = _mm_min_ps(tmax, ray_tmax);
-                mask |= (_mm_movemask_ps(_mm_cmple_ps(tmin, tmax)) as u32) << (4 * half);
+        let splat = F32s::<H>::splat;
+        let mut mask = 0;
+        let mut first = 0;
+        while first < 8 {
+            let mut near = [splat(0.0); 3];
+            let mut far = [splat(0.0); 3];
+            for a in 0..3 {
+                let k = (ray.negative >> a & 1) as usize;
+                let (inv, org) = (splat(adj_inv[a]), splat(adj_origin[a]));
+                near[a] = F32s::from_slice(&self.planes[a][k][first..]) * inv + org;
+                far[a] = F32s::from_slice(&self.planes[a][1 - k][first..]) * inv + org;
             }
+            let tmin = near[0].max(near[1].max(near[2])).max(splat(BOX_TMIN));
+            let tmax = far[0].min(far[1].min(far[2])).min(splat(tmax));
+            mask |= tmin.le(tmax).bitmask() << first;
+            first += H;
         }
         mask & self.occupied
     }
@@ -306,7 +335,6 @@ fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
 }
 
 /// What a stream query does with the rays and leaves `Accel::traverse_stream` brings it.
-#[cfg(target_arch = "x86_64")]
 trait StreamQuery {
     /// Internal children are pushed near first for the first ray of their list.
     const NEAR_FIRST: bool;
@@ -315,18 +343,23 @@ trait StreamQuery {
     /// The tmax of ray `r`'s box tests, or None when the ray needs no more work.
     fn box_tmax(&self, rays: &[StreamRay], r: usize) -> Option<f32>;
     /// Tests leaf child `c` of `node` against the rays `idx`.
-    fn leaf(&mut self, accel: &Accel, node: &CwBvhNode, c: usize, rays: &[StreamRay], idx: &[u32]);
+    fn leaf<const W: usize>(
+        &mut self,
+        accel: &Accel,
+        node: &CwBvhNode,
+        c: usize,
+        rays: &[StreamRay],
+        idx: &[u32],
+    );
     /// Ray `r` is answered and enters no more nodes.
     fn finished(&self, r: usize) -> bool;
 }
 
 /// Any-hit: a ray is finished once blocked; the order of the leaves does not matter.
-#[cfg(target_arch = "x86_64")]
 struct Occlusion<'a> {
     occluded: &'a mut [bool],
 }
 
-#[cfg(target_arch = "x86_64")]
 impl StreamQuery for Occlusion<'_> {
     const NEAR_FIRST: bool = false;
     const CAN_FINISH: bool = true;
@@ -338,8 +371,15 @@ impl StreamQuery for Occlusion<'_> {
     }
 
     #[inline(always)]
-    fn leaf(&mut self, accel: &Accel, node: &CwBvhNode, c: usize, rays: &[StreamRay], idx: &[u32]) {
-        accel.leaf_occlusion(node, c, rays, idx, self.occluded);
+    fn leaf<const W: usize>(
+        &mut self,
+        accel: &Accel,
+        node: &CwBvhNode,
+        c: usize,
+        rays: &[StreamRay],
+        idx: &[u32],
+    ) {
+        accel.leaf_occlusion::<W>(node, c, rays, idx, self.occluded);
     }
 
     #[inline(always)]
@@ -349,12 +389,10 @@ impl StreamQuery for Occlusion<'_> {
 }
 
 /// Closest hit: boxes are culled behind the hit found so far, so near leaves first pay.
-#[cfg(target_arch = "x86_64")]
 struct Closest<'a> {
     best: &'a mut [ClosestSoFar],
 }
 
-#[cfg(target_arch = "x86_64")]
 impl StreamQuery for Closest<'_> {
     const NEAR_FIRST: bool = true;
     const CAN_FINISH: bool = false;
@@ -365,8 +403,15 @@ impl StreamQuery for Closest<'_> {
     }
 
     #[inline(always)]
-    fn leaf(&mut self, accel: &Accel, node: &CwBvhNode, c: usize, rays: &[StreamRay], idx: &[u32]) {
-        accel.leaf_closest(node, c, rays, idx, self.best);
+    fn leaf<const W: usize>(
+        &mut self,
+        accel: &Accel,
+        node: &CwBvhNode,
+        c: usize,
+        rays: &[StreamRay],
+        idx: &[u32],
+    ) {
+        accel.leaf_closest::<W>(node, c, rays, idx, self.best);
     }
 
     #[inline(always)]
@@ -375,65 +420,109 @@ impl StreamQuery for Closest<'_> {
     }
 }
 
+/// One stream traversal as a lane kernel.
+struct Traverse<'a, Q> {
+    accel: &'a Accel,
+    rays: &'a [StreamRay],
+    query: Q,
+    scratch: &'a Bump,
+}
+
+impl<Q: StreamQuery> Kernel for Traverse<'_, Q> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<const W: usize>(mut self) {
+        self.accel
+            .traverse_stream::<W, Q>(self.rays, &mut self.query, self.scratch);
+    }
+}
+
 impl Accel {
-    /// `occluded[i] = self.occluded(ray i)` for every ray of the stream, by stream traversal.
-    /// `scratch` holds the per-node ray lists (4 bytes per ray of the parent's list for every
-    /// internal child entered) until the caller resets it.
+    /// `occluded[i] = self.occluded(ray i)` for every ray of the stream, by stream traversal at
+    /// `Isa::active()`'s width. `scratch` holds the per-node ray lists (4 bytes per ray of the
+    /// parent's list for every internal child entered) until the caller resets it.
     pub fn occluded_stream(&self, rays: &[StreamRay], occluded: &mut [bool], scratch: &Bump) {
+        self.occluded_stream_at(Isa::active(), rays, occluded, scratch)
+    }
+
+    /// [`Accel::occluded_stream`] at vector level `isa` (the answers are the same at every level).
+    pub fn occluded_stream_at(
+        &self,
+        isa: Isa,
+        rays: &[StreamRay],
+        occluded: &mut [bool],
+        scratch: &Bump,
+    ) {
         let occluded = &mut occluded[..rays.len()];
         occluded.fill(false);
         if self.is_empty() || rays.is_empty() {
             return;
         }
-        #[cfg(not(target_arch = "x86_64"))]
-        for (o, r) in occluded.iter_mut().zip(rays) {
-            *o = self.occluded(r.sheared.origin, r.sheared.dir, r.tmax);
-        }
-        #[cfg(target_arch = "x86_64")]
-        self.traverse_stream(rays, &mut Occlusion { occluded }, scratch);
+        isa.run_kernel(Traverse {
+            accel: self,
+            rays,
+            query: Occlusion { occluded },
+            scratch,
+        });
     }
 
-    /// The closest hit of every ray of the stream, by stream traversal: `hits[i]` is what
-    /// `self.closest(ray i)` returns. The hit distance is the same (the same primitive tests, and
-    /// boxes padded so culling never decides between hits); the primitive can differ only where
-    /// two primitives report exactly the same distance, which single-ray traversal breaks by visit
-    /// order and this by BVH slot order (so it does not depend on the stream's composition).
+    /// The closest hit of every ray of the stream, by stream traversal at `Isa::active()`'s
+    /// width: `hits[i]` is what `self.closest(ray i)` returns. The hit distance is the same (the
+    /// same primitive tests, and boxes padded so culling never decides between hits); the
+    /// primitive can differ only where two primitives report exactly the same distance, which
+    /// single-ray traversal breaks by visit order and this by BVH slot order (so it does not
+    /// depend on the stream's composition or the lane width).
     pub fn closest_stream(&self, rays: &[StreamRay], hits: &mut [Option<Hit>], scratch: &Bump) {
+        self.closest_stream_at(Isa::active(), rays, hits, scratch)
+    }
+
+    /// [`Accel::closest_stream`] at vector level `isa` (the answers are the same at every level).
+    pub fn closest_stream_at(
+        &self,
+        isa: Isa,
+        rays: &[StreamRay],
+        hits: &mut [Option<Hit>],
+        scratch: &Bump,
+    ) {
         let hits = &mut hits[..rays.len()];
         if self.is_empty() || rays.is_empty() {
             hits.fill(None);
             return;
         }
-        #[cfg(not(target_arch = "x86_64"))]
-        for (h, r) in hits.iter_mut().zip(rays) {
-            *h = self.closest(r.sheared.origin, r.sheared.dir, r.tmax);
-        }
-        #[cfg(target_arch = "x86_64")]
-        {
-            // Per ray: the distance found so far (the box tests' tmax) and what was hit there.
-            let best = scratch.alloc_slice_fill_iter(rays.iter().map(|r| ClosestSoFar {
-                t: r.tmax,
-                slot: u32::MAX,
-                b1: 0.0,
-                b2: 0.0,
-            }));
-            self.traverse_stream(rays, &mut Closest { best: &mut *best }, scratch);
-            for (h, b) in hits.iter_mut().zip(best.iter()) {
-                *h = (b.slot != u32::MAX).then(|| Hit {
-                    t: b.t,
-                    prim: self.slot_prim[b.slot as usize],
-                    b1: b.b1,
-                    b2: b.b2,
-                });
-            }
+        // Per ray: the distance found so far (the box tests' tmax) and what was hit there.
+        let best = scratch.alloc_slice_fill_iter(rays.iter().map(|r| ClosestSoFar {
+            t: r.tmax,
+            slot: u32::MAX,
+            b1: 0.0,
+            b2: 0.0,
+        }));
+        isa.run_kernel(Traverse {
+            accel: self,
+            rays,
+            query: Closest { best: &mut *best },
+            scratch,
+        });
+        for (h, b) in hits.iter_mut().zip(best.iter()) {
+            *h = (b.slot != u32::MAX).then(|| Hit {
+                t: b.t,
+                prim: self.slot_prim[b.slot as usize],
+                b1: b.b1,
+                b2: b.b2,
+            });
         }
     }
 
     /// The traversal both queries share: depth first from the root, each node visited once with
     /// the rays that reached it; the node's leaf children go to `query` at once, its internal
     /// children are pushed with the rays that entered them and are not finished.
-    #[cfg(target_arch = "x86_64")]
-    fn traverse_stream<Q: StreamQuery>(&self, rays: &[StreamRay], query: &mut Q, scratch: &Bump) {
+    #[inline(always)]
+    fn traverse_stream<const W: usize, Q: StreamQuery>(
+        &self,
+        rays: &[StreamRay],
+        query: &mut Q,
+        scratch: &Bump,
+    ) {
         let n = rays.len();
         let root: &[u32] = scratch.alloc_slice_fill_iter(0..n as u32);
         let mut stack = BumpVec::new_in(scratch);
@@ -449,9 +538,10 @@ impl Accel {
             let (mut any_inner, mut any_leaf) = (0, 0);
             for (k, &r) in list.iter().enumerate() {
                 let r = r as usize;
-                let hits = query
-                    .box_tmax(rays, r)
-                    .map_or(0, |tmax| decoded.child_hits(&rays[r], tmax));
+                let hits = match query.box_tmax(rays, r) {
+                    Some(tmax) => decoded.child_hits::<W>(&rays[r], tmax),
+                    None => 0,
+                };
                 inner_hits[k] = (hits & imask) as u8;
                 leaf_hits[k] = (hits & !imask) as u8;
                 any_inner |= hits & imask;
@@ -459,7 +549,7 @@ impl Accel {
             }
             for c in bits(any_leaf) {
                 let k = split_into(list, leaf_hits, c, leaf_rays);
-                query.leaf(self, node, c, rays, &leaf_rays[..k]);
+                query.leaf::<W>(self, node, c, rays, &leaf_rays[..k]);
             }
             if Q::CAN_FINISH && any_leaf != 0 {
                 // Rays finished in this node's leaves go no further.
@@ -484,11 +574,10 @@ impl Accel {
     }
 
     /// Marks the rays `idx` (all reaching leaf child `c` of `node`) that a primitive of the leaf
-    /// blocks: four rays at a time (`lanes`), the triangle test's rare cases one ray at a time,
+    /// blocks: W rays at a time (`lanes`), the triangle test's rare cases one ray at a time,
     /// each lane answering as `Accel::occluded`'s test would.
-    #[cfg(target_arch = "x86_64")]
     #[inline(always)]
-    fn leaf_occlusion(
+    fn leaf_occlusion<const W: usize>(
         &self,
         node: &CwBvhNode,
         c: usize,
@@ -496,15 +585,15 @@ impl Accel {
         idx: &[u32],
         occluded: &mut [bool],
     ) {
-        for chunk in idx.chunks(4) {
-            let (lanes, at, valid) = self.gather_chunk(rays, chunk);
-            let tmax = at.map(|i| rays[i].tmax);
+        for chunk in idx.chunks(W) {
+            let (lanes, at, valid) = self.gather_chunk::<W>(rays, chunk);
+            let tmax = F32s::<W>::from_fn(|l| rays[at[l]].tmax).0;
             let mut open = valid;
             for slot in leaf_slots(node, c) {
                 if open == 0 {
                     break;
                 }
-                let got = self.lane_test(&lanes, slot, tmax, [false; 4]);
+                let got = self.lane_test(&lanes, slot, tmax, [false; W]);
                 open &= !got.hit;
                 for l in bits(got.fallback & open) {
                     let ray = &rays[at[l]];
@@ -522,11 +611,10 @@ impl Accel {
     }
 
     /// Updates the closest hits of the rays `idx` (all reaching leaf child `c` of `node`) with
-    /// the leaf's primitives: four rays at a time (`lanes`), the triangle test's rare cases
+    /// the leaf's primitives: W rays at a time (`lanes`), the triangle test's rare cases
     /// through `closer_hit`, each lane deciding as `Accel::closest` would.
-    #[cfg(target_arch = "x86_64")]
     #[inline(always)]
-    fn leaf_closest(
+    fn leaf_closest<const W: usize>(
         &self,
         node: &CwBvhNode,
         c: usize,
@@ -534,13 +622,17 @@ impl Accel {
         idx: &[u32],
         best: &mut [ClosestSoFar],
     ) {
-        for chunk in idx.chunks(4) {
-            let (lanes, at, valid) = self.gather_chunk(rays, chunk);
+        for chunk in idx.chunks(W) {
+            let (lanes, at, valid) = self.gather_chunk::<W>(rays, chunk);
             for slot in leaf_slots(node, c) {
-                let so_far = at.map(|r| best[r]);
-                // A lower slot wins a tie with a hit so far (whose distance is finite).
-                let tie = so_far.map(|b| (slot as u32) < b.slot && b.slot != u32::MAX);
-                let got = self.lane_test(&lanes, slot, so_far.map(|b| b.t), tie);
+                let (mut tmax, mut tie) = ([0.0; W], [false; W]);
+                for l in 0..W {
+                    let b = &best[at[l]];
+                    tmax[l] = b.t;
+                    // A lower slot wins a tie with a hit so far (whose distance is finite).
+                    tie[l] = (slot as u32) < b.slot && b.slot != u32::MAX;
+                }
+                let got = self.lane_test(&lanes, slot, tmax, tie);
                 for l in bits(got.hit & valid) {
                     best[at[l]] = ClosestSoFar {
                         t: got.t[l],
@@ -556,10 +648,15 @@ impl Accel {
         }
     }
 
-    /// BVH slot `slot` against the four rays of `lanes`, within each lane's range.
-    #[cfg(target_arch = "x86_64")]
+    /// BVH slot `slot` against the W rays of `lanes`, within each lane's range.
     #[inline(always)]
-    fn lane_test(&self, lanes: &Lanes, slot: usize, tmax: [f32; 4], tie: [bool; 4]) -> LaneHits {
+    fn lane_test<const W: usize>(
+        &self,
+        lanes: &Lanes<W>,
+        slot: usize,
+        tmax: [f32; W],
+        tie: [bool; W],
+    ) -> LaneHits<W> {
         let data = &self.slot_data[slot];
         if self.has_spheres && self.slot_prim[slot] >= self.first_sphere {
             lanes.sphere(data[0], data[1].x, tmax, tie)
@@ -568,18 +665,24 @@ impl Accel {
         }
     }
 
-    /// Up to four stream rays in lanes (a short chunk repeats its last ray; directions only when
+    /// Up to W stream rays in lanes (a short chunk repeats its last ray; directions only when
     /// there are spheres to test), their indices, and the mask of lanes that hold a ray of the
     /// chunk.
-    #[cfg(target_arch = "x86_64")]
     #[inline(always)]
-    fn gather_chunk(&self, rays: &[StreamRay], chunk: &[u32]) -> (Lanes, [usize; 4], u32) {
+    fn gather_chunk<const W: usize>(
+        &self,
+        rays: &[StreamRay],
+        chunk: &[u32],
+    ) -> (Lanes<W>, [usize; W], u32) {
         let last = chunk.len() - 1;
-        let at = [0, 1, 2, 3].map(|l| chunk[l.min(last)] as usize);
+        let mut at = [0; W];
+        for (l, a) in at.iter_mut().enumerate() {
+            *a = chunk[l.min(last)] as usize;
+        }
         (
             Lanes::gather(rays, at, self.has_spheres),
             at,
-            (1 << chunk.len()) - 1,
+            ((1u64 << chunk.len()) - 1) as u32,
         )
     }
 }
@@ -661,18 +764,26 @@ mod tests {
         (true, 600),
     ];
 
+    /// The vector levels this CPU runs (each streams at its own lane width).
+    fn levels() -> Vec<Isa> {
+        Isa::ALL.into_iter().filter(|l| l.supported()).collect()
+    }
+
     #[test]
     fn stream_occlusion_matches_single_ray_occlusion_exactly() {
-        for (spheres, n) in SCENES {
+        for (isa, (spheres, n)) in levels().into_iter().flat_map(|l| SCENES.map(|s| (l, s))) {
             let prims = scene(spheres, n);
             let accel = Accel::build(&prims);
             let rays = rays(&prims, 5000);
             let mut got = vec![true; rays.len()];
-            accel.occluded_stream(&rays, &mut got, &Bump::new());
+            accel.occluded_stream_at(isa, &rays, &mut got, &Bump::new());
             let mut blocked = 0;
             for (i, (r, &g)) in rays.iter().zip(&got).enumerate() {
                 let want = accel.occluded(r.sheared.origin, r.sheared.dir, r.tmax);
-                assert_eq!(g, want, "ray {i} ({n} prims, spheres {spheres}): {r:?}");
+                assert_eq!(
+                    g, want,
+                    "{isa}: ray {i} ({n} prims, spheres {spheres}): {r:?}"
+                );
                 blocked += want as usize;
             }
             // Both answers occur, so the comparison means something.
@@ -685,12 +796,12 @@ mod tests {
 
     #[test]
     fn stream_closest_hit_matches_single_ray_closest_hit_exactly() {
-        for (spheres, n) in SCENES {
+        for (isa, (spheres, n)) in levels().into_iter().flat_map(|l| SCENES.map(|s| (l, s))) {
             let prims = scene(spheres, n);
             let accel = Accel::build(&prims);
             let rays = rays(&prims, 5000);
             let mut got = vec![None; rays.len()];
-            accel.closest_stream(&rays, &mut got, &Bump::new());
+            accel.closest_stream_at(isa, &rays, &mut got, &Bump::new());
             let mut hit = 0;
             for (i, (r, g)) in rays.iter().zip(&got).enumerate() {
                 let want = accel.closest(r.sheared.origin, r.sheared.dir, r.tmax);
@@ -700,7 +811,7 @@ mod tests {
                 assert_eq!(
                     bits(*g),
                     bits(want),
-                    "ray {i} ({n} prims, spheres {spheres}): {r:?}"
+                    "{isa}: ray {i} ({n} prims, spheres {spheres}): {r:?}"
                 );
                 hit += want.is_some() as usize;
             }
@@ -787,8 +898,22 @@ mod tests {
                 f32::INFINITY
             }
         };
+        for isa in levels() {
+            build_matches_new_at(isa, &origin, &dirs, [&ox, &oy, &oz], [&dx, &dy, &dz], tmax);
+        }
+    }
+
+    fn build_matches_new_at(
+        isa: Isa,
+        origin: &[Vec3A],
+        dirs: &[Vec3A],
+        o: [&[f32]; 3],
+        d: [&[f32]; 3],
+        tmax: impl Fn(usize) -> f32 + Copy,
+    ) {
+        let n = dirs.len();
         let bump = Bump::new();
-        let built = build_rays([&ox, &oy, &oz], [&dx, &dy, &dz], tmax, &bump);
+        let built = build_rays_at(isa, o, d, tmax, &bump);
         assert_eq!(built.len(), n);
         let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
         for (i, b) in built.iter().enumerate() {
@@ -797,7 +922,7 @@ mod tests {
                 let s = r.sheared.shear();
                 [bits(s.x_axis), bits(s.y_axis), bits(s.z_axis)]
             };
-            let context = format!("ray {i}: dir {:?}", dirs[i].to_array());
+            let context = format!("{isa}: ray {i}: dir {:?}", dirs[i].to_array());
             assert_eq!(
                 bits(b.sheared.origin),
                 bits(want.sheared.origin),

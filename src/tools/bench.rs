@@ -10,6 +10,7 @@ use crate::render::{render, Integrator, RenderOptions, RenderOutput};
 use crate::sampling::SamplerKind;
 use crate::scene::load_scene;
 use crate::settings::Overrides;
+use crate::simd::Isa;
 use crate::stats::Stage;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -123,6 +124,12 @@ pub struct Machine {
     pub cpu_model: String,
     pub logical_cores: usize,
     pub target_features: Vec<&'static str>,
+    /// The vector level the wavefront's hot stages ran at (`--isa`, `WAVEPATH_ISA` or the
+    /// widest supported) and its lanes.
+    pub isa: &'static str,
+    pub isa_lanes: usize,
+    /// Every level this CPU runs.
+    pub isa_supported: Vec<&'static str>,
     pub debug_assertions: bool,
     pub os: &'static str,
     pub arch: &'static str,
@@ -190,6 +197,13 @@ pub fn machine() -> Machine {
         cpu_model,
         logical_cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
         target_features: f,
+        isa: Isa::active().name(),
+        isa_lanes: Isa::active().width(),
+        isa_supported: Isa::ALL
+            .into_iter()
+            .filter(|l| l.supported())
+            .map(Isa::name)
+            .collect(),
         debug_assertions: cfg!(debug_assertions),
         os: std::env::consts::OS,
         arch: std::env::consts::ARCH,

@@ -26,6 +26,8 @@ pub struct RenderPlan {
     pub light_strategy: LightStrategy,
     /// Shade grouped by material kind (one kernel per kind) rather than per path in queue order.
     pub split_by_material: bool,
+    /// The vector level the wavefront's hot stages run at.
+    pub isa: crate::simd::Isa,
 }
 
 impl RenderPlan {
@@ -44,6 +46,7 @@ impl RenderPlan {
             light_strategy: scene.settings.light_strategy,
             // A scene with one material kind gains nothing from grouping.
             split_by_material: scene.settings.split_by_material && scene.material_kinds().len() > 1,
+            isa: crate::simd::Isa::active(),
         }
     }
 }

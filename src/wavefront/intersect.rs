@@ -5,13 +5,15 @@
 //! writes `HitQueue` (t, prim, b1, b2), index-aligned.
 
 use super::queues::{HitQueue, PathQueue, NO_HIT};
-use crate::bvh::{build_rays, Accel};
+use crate::bvh::{build_rays_at, Accel};
 use crate::scene::Camera;
+use crate::simd::Isa;
 use bumpalo::Bump;
 use glam::Vec3A;
 
 #[inline(never)]
 pub fn intersect_closest(
+    isa: Isa,
     accel: &Accel,
     paths: &PathQueue,
     hits: &mut HitQueue,
@@ -25,9 +27,10 @@ pub fn intersect_closest(
     let dirs = [&p.dir_x[..n], &p.dir_y[..n], &p.dir_z[..n]];
     let origins: [&[f32]; 3] = [&p.origin_x, &p.origin_y, &p.origin_z];
     let rays = match far_clip {
-        None => build_rays(origins, dirs, |_| f32::INFINITY, scratch),
+        None => build_rays_at(isa, origins, dirs, |_| f32::INFINITY, scratch),
         // Camera rays: as far as the far-clip plane.
-        Some(camera) => build_rays(
+        Some(camera) => build_rays_at(
+            isa,
             origins,
             dirs,
             |i| camera.clip_distance(Vec3A::new(dirs[0][i], dirs[1][i], dirs[2][i])),
@@ -35,7 +38,7 @@ pub fn intersect_closest(
         ),
     };
     let found = scratch.alloc_slice_fill_copy(n, None);
-    accel.closest_stream(rays, found, scratch);
+    accel.closest_stream_at(isa, rays, found, scratch);
     let (t, prim, b1, b2) = (
         &mut hits.t[..n],
         &mut hits.prim[..n],

@@ -12,6 +12,7 @@ pub mod shadow;
 
 use crate::film::{accumulate_wave, FilmPixel};
 use crate::scene::Scene;
+use crate::simd::Isa;
 use crate::stats::{RenderStats, Stage};
 use crate::transport::RenderPlan;
 use queues::{HitQueue, PathQueue, ShadowQueue};
@@ -82,14 +83,21 @@ impl Workspace {
         self.stats.camera_rays += n as u64;
     }
 
-    fn intersect(&mut self, scene: &Scene, depth: u32) {
+    fn intersect(&mut self, scene: &Scene, isa: Isa, depth: u32) {
         self.stats.note_bounce(depth, self.paths.len());
         if depth > 0 {
             self.stats.extension_rays += self.paths.len() as u64;
         }
         let clip = (depth == 0 && scene.camera.far_clip < f32::INFINITY).then_some(&scene.camera);
         self.timed(Stage::Intersect, |w| {
-            intersect::intersect_closest(&scene.accel, &w.paths, &mut w.hits, &mut w.scratch, clip)
+            intersect::intersect_closest(
+                isa,
+                &scene.accel,
+                &w.paths,
+                &mut w.hits,
+                &mut w.scratch,
+                clip,
+            )
         });
     }
 
@@ -112,10 +120,16 @@ impl Workspace {
         });
     }
 
-    fn trace_shadows(&mut self, scene: &Scene) {
+    fn trace_shadows(&mut self, scene: &Scene, isa: Isa) {
         self.stats.shadow_rays += self.shadows.len() as u64;
         self.timed(Stage::Shadow, |w| {
-            shadow::trace_shadow_rays(&scene.accel, &w.shadows, &mut w.radiance, &mut w.scratch)
+            shadow::trace_shadow_rays(
+                isa,
+                &scene.accel,
+                &w.shadows,
+                &mut w.radiance,
+                &mut w.scratch,
+            )
         });
     }
 
@@ -154,10 +168,10 @@ pub fn render_wave(
     ws.generate(scene, plan, sample, first_pixel, film.len());
     let mut depth = 0;
     while !ws.paths.is_empty() {
-        ws.intersect(scene, depth);
+        ws.intersect(scene, plan.isa, depth);
         ws.shade(scene, plan, depth);
         if plan.nee {
-            ws.trace_shadows(scene);
+            ws.trace_shadows(scene, plan.isa);
         }
         ws.roulette(plan, depth);
         depth += 1;

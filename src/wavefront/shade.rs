@@ -81,19 +81,21 @@ fn shade_group<B: FromHit>(
 ) {
     let mut paths = paths.columns();
     let hits = hits.view(paths.slot.len());
-    for &i in idx {
-        let i = i as usize;
-        let mut path = load(&paths, i);
-        let r = shade_surface::<B>(
-            scene,
-            plan,
-            depth,
-            &mut path,
-            hits.at(i),
-            &mut radiance[paths.slot[i] as usize],
-        );
-        store(&mut paths, i, &path, &r, shadows, failed);
-    }
+    plan.isa.run(|| {
+        for &i in idx {
+            let i = i as usize;
+            let mut path = load(&paths, i);
+            let r = shade_surface::<B>(
+                scene,
+                plan,
+                depth,
+                &mut path,
+                hits.at(i),
+                &mut radiance[paths.slot[i] as usize],
+            );
+            store(&mut paths, i, &path, &r, shadows, failed);
+        }
+    })
 }
 
 #[inline(never)]

@@ -4,12 +4,14 @@
 //! identical to per-ray `Accel::occluded`. Reads `ShadowQueue`; writes the wave radiance buffer.
 
 use super::queues::ShadowQueue;
-use crate::bvh::{build_rays, Accel};
+use crate::bvh::{build_rays_at, Accel};
+use crate::simd::Isa;
 use crate::transport::SHADOW_TMAX;
 use bumpalo::Bump;
 
 #[inline(never)]
 pub fn trace_shadow_rays(
+    isa: Isa,
     accel: &Accel,
     shadows: &ShadowQueue,
     radiance: &mut [[f32; 3]],
@@ -21,14 +23,15 @@ pub fn trace_shadow_rays(
     let (tmax, slot) = (&s.tmax[..n], &s.slot[..n]);
     debug_assert!(tmax.iter().all(|&t| t == SHADOW_TMAX || t == f32::INFINITY));
     scratch.reset();
-    let rays = build_rays(
+    let rays = build_rays_at(
+        isa,
         [&s.origin_x, &s.origin_y, &s.origin_z],
         [&s.dir_x[..n], &s.dir_y[..n], &s.dir_z[..n]],
         |i| tmax[i],
         scratch,
     );
     let occluded = scratch.alloc_slice_fill_copy(n, false);
-    accel.occluded_stream(rays, occluded, scratch);
+    accel.occluded_stream_at(isa, rays, occluded, scratch);
     for i in 0..n {
         if !occluded[i] {
             let l = &mut radiance[slot[i] as usize];

@@ -59,12 +59,31 @@ fn tiny_bench_writes_the_documented_json_and_csv() {
         "cpu_model",
         "logical_cores",
         "target_features",
+        "isa",
+        "isa_lanes",
+        "isa_supported",
         "debug_assertions",
         "os",
         "arch",
     ] {
         assert!(v["machine"].get(key).is_some(), "missing machine.{key}");
     }
+    // The level the bench ran at is one this CPU supports, with its lane count.
+    let isa = v["machine"]["isa"].as_str().unwrap();
+    let lanes = v["machine"]["isa_lanes"].as_u64().unwrap();
+    assert!(v["machine"]["isa_supported"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|l| l == isa));
+    assert_eq!(
+        lanes,
+        match isa {
+            "avx512" => 16,
+            "avx2" => 8,
+            _ => 4,
+        }
+    );
     let results = v["results"].as_array().unwrap();
     // 2 scenes x 2 thread counts x 2 wave sizes x 2 integrators.
     assert_eq!(results.len(), 16);

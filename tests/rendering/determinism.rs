@@ -46,3 +46,58 @@ fn identical_for_threads_and_wave_sizes() {
         );
     }
 }
+
+/// Every vector level this CPU runs gives the same image bit for bit (the lane operations are the
+/// scalar tests' IEEE operations; no level contracts or reorders arithmetic), on a triangle
+/// scene, a sphere scene and a sky-lit one; a level the CPU lacks is refused before rendering.
+#[test]
+fn identical_for_every_vector_level() {
+    use wavepath::simd::Isa;
+    let levels: Vec<Isa> = Isa::ALL.into_iter().filter(|l| l.supported()).collect();
+    for scene_file in [
+        "scenes/cornell-box.toml",
+        "scenes/cornell-spheres.toml",
+        "scenes/sun-sky.toml",
+    ] {
+        let o = Overrides {
+            spp: Some(2),
+            width: Some(40),
+            height: Some(32),
+            ..Default::default()
+        };
+        let scene = load_scene(Path::new(scene_file), &o).unwrap();
+        let bits = |isa: Isa| {
+            let out = render(
+                &scene,
+                &RenderOptions {
+                    isa: Some(isa),
+                    wave_size: 500,
+                    ..Default::default()
+                },
+            );
+            assert_eq!(out.isa, Some(isa));
+            assert!(out
+                .summary()
+                .contains(&format!("{} ({} lanes)", isa.name(), isa.width())));
+            common::film_bits(&out.film)
+        };
+        let reference = bits(levels[0]);
+        for &isa in &levels[1..] {
+            assert_eq!(
+                reference,
+                bits(isa),
+                "{scene_file}: {:?} vs {:?}",
+                levels[0],
+                isa
+            );
+        }
+    }
+    for isa in Isa::ALL.into_iter().filter(|l| !l.supported()) {
+        let opts = RenderOptions {
+            isa: Some(isa),
+            ..Default::default()
+        };
+        let e = opts.validate().unwrap_err();
+        assert!(e.contains("not supported by this CPU"), "{e}");
+    }
+}

@@ -1,0 +1,401 @@
+//! `W` f32 lanes and their masks, every operation one IEEE operation per lane. The code using
+//! them is written once, generic over `W`, and compiled per level (`super::Isa`). On x86-64 each
+//! operation is written with the instructions of its width: SSE on 4 lanes, AVX on 8, and two
+//! AVX halves on 16 (so the AVX-512 level runs its 16 lanes as 256-bit operations; see
+//! docs/performance.md). The compiler is not trusted to vectorise array loops here: it splits
+//! them into 4-wide, 2-wide and scalar pieces. Elsewhere the operations are plain loops.
+//! `min`/`max` and the comparisons have the SSE instructions' NaN rules, so code ported from them
+//! answers alike.
+//!
+//! Width 8 and 16 use AVX instructions: they run only inside the AVX2 and AVX-512 levels'
+//! kernels (`Isa::run_kernel`), or where the caller has checked `Isa::Avx2.supported()`.
+//! Reads and writes only its arguments.
+
+#[cfg(target_arch = "x86_64")]
+use std::arch::x86_64::*;
+use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+
+/// `W` f32 lanes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(transparent)]
+pub struct F32s<const W: usize>(pub [f32; W]);
+
+/// `W` lane flags, each all ones (true) or all zeros, as a comparison instruction writes them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(transparent)]
+pub struct Mask<const W: usize>(pub [u32; W]);
+
+const SIGN: u32 = 0x8000_0000;
+
+/// `out[i] = op(in_1[i], ..)` over `W` lanes of 32-bit values: the AVX expression on 8 lanes at
+/// a time where W is a multiple of 8, the SSE one on 4 where it is a multiple of 4, else (and off
+/// x86-64) the scalar one lane by lane; each names its inputs. The inputs and the output are
+/// pointers to `W` 32-bit values. Written without closures, so nothing stands between the
+/// intrinsics and the kernel they are inlined into.
+macro_rules! lanewise {
+    ($out:expr; $($in:expr),+; |$($sp:ident),+| $sse:expr, |$($ap:ident),+| $avx:expr,
+     |$($xp:ident),+| $scalar:expr) => {{
+        let out: *mut f32 = $out;
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: every pointer covers W values; AVX runs only at widths that only AVX levels
+        // use (see the module header).
+        unsafe {
+            if W % 8 == 0 {
+                let mut c = 0;
+                while c < W {
+                    let ($($ap,)+) = ($(_mm256_loadu_ps($in.add(c)),)+);
+                    _mm256_storeu_ps(out.add(c), $avx);
+                    c += 8;
+                }
+            } else if W % 4 == 0 {
+                let mut c = 0;
+                while c < W {
+                    let ($($sp,)+) = ($(_mm_loadu_ps($in.add(c)),)+);
+                    _mm_storeu_ps(out.add(c), $sse);
+                    c += 4;
+                }
+            } else {
+                for i in 0..W {
+                    let ($($xp,)+): ($(lanewise!(@f32 $xp),)+) = ($(*$in.add(i),)+);
+                    *out.add(i) = $scalar;
+                }
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        // SAFETY: every pointer covers W values.
+        unsafe {
+            for i in 0..W {
+                let ($($xp,)+): ($(lanewise!(@f32 $xp),)+) = ($(*$in.add(i),)+);
+                *out.add(i) = $scalar;
+            }
+        }
+    }};
+    (@f32 $x:ident) => { f32 };
+}
+
+/// A lane-wise f32 operation returning `F32s`.
+macro_rules! float_op {
+    ($($in:expr),+; $($ops:tt)+) => {{
+        let mut r = [0.0f32; W];
+        lanewise!(r.as_mut_ptr(); $($in.0.as_ptr() as *const f32),+; $($ops)+);
+        F32s(r)
+    }};
+}
+
+/// A lane-wise operation returning a `Mask` (the scalar form returns the lane's bits as f32).
+macro_rules! mask_op {
+    ($($in:expr),+; $($ops:tt)+) => {{
+        let mut r = [0u32; W];
+        lanewise!(r.as_mut_ptr() as *mut f32; $($in.0.as_ptr() as *const f32),+; $($ops)+);
+        Mask(r)
+    }};
+}
+
+/// A scalar comparison's answer as lane bits.
+#[inline(always)]
+fn flag(b: bool) -> f32 {
+    f32::from_bits((b as u32).wrapping_neg())
+}
+
+/// The lane's f32 bits as a mask lane's bits and back.
+#[inline(always)]
+fn bits_op(a: f32, b: f32, f: impl Fn(u32, u32) -> u32) -> f32 {
+    f32::from_bits(f(a.to_bits(), b.to_bits()))
+}
+
+impl<const W: usize> F32s<W> {
+    #[inline(always)]
+    pub fn splat(x: f32) -> Self {
+        F32s([x; W])
+    }
+
+    #[inline(always)]
+    pub fn from_fn(mut f: impl FnMut(usize) -> f32) -> Self {
+        let mut r = [0.0; W];
+        for (i, x) in r.iter_mut().enumerate() {
+            *x = f(i);
+        }
+        F32s(r)
+    }
+
+    /// The first `W` values of `s`.
+    #[inline(always)]
+    pub fn from_slice(s: &[f32]) -> Self {
+        let s = &s[..W];
+        let mut r = [0.0; W];
+        r.copy_from_slice(s);
+        F32s(r)
+    }
+
+    #[inline(always)]
+    pub fn to_array(self) -> [f32; W] {
+        self.0
+    }
+
+    #[inline(always)]
+    pub fn sqrt(self) -> Self {
+        float_op!(self; |a| _mm_sqrt_ps(a), |a| _mm256_sqrt_ps(a), |a| a.sqrt())
+    }
+
+    /// |x| (clears the sign bit).
+    #[inline(always)]
+    pub fn abs(self) -> Self {
+        let m = F32s::<W>::splat(f32::from_bits(!SIGN));
+        float_op!(self, m; |a, m| _mm_and_ps(a, m), |a, m| _mm256_and_ps(a, m),
+            |a, m| bits_op(a, m, |a, m| a & m))
+    }
+
+    /// |self| with the sign bit of `sign`.
+    #[inline(always)]
+    pub fn with_sign_of(self, sign: Self) -> Self {
+        Mask([SIGN; W]).select(sign, self)
+    }
+
+    /// `maxps`: a where a > b, else b (so b where either is NaN).
+    #[inline(always)]
+    pub fn max(self, b: Self) -> Self {
+        float_op!(self, b; |a, b| _mm_max_ps(a, b), |a, b| _mm256_max_ps(a, b),
+            |a, b| if a > b { a } else { b })
+    }
+
+    /// `minps`: a where a < b, else b (so b where either is NaN).
+    #[inline(always)]
+    pub fn min(self, b: Self) -> Self {
+        float_op!(self, b; |a, b| _mm_min_ps(a, b), |a, b| _mm256_min_ps(a, b),
+            |a, b| if a < b { a } else { b })
+    }
+
+    #[inline(always)]
+    pub fn lt(self, o: Self) -> Mask<W> {
+        mask_op!(self, o; |a, b| _mm_cmplt_ps(a, b), |a, b| _mm256_cmp_ps::<_CMP_LT_OQ>(a, b),
+            |a, b| flag(a < b))
+    }
+
+    #[inline(always)]
+    pub fn le(self, o: Self) -> Mask<W> {
+        mask_op!(self, o; |a, b| _mm_cmple_ps(a, b), |a, b| _mm256_cmp_ps::<_CMP_LE_OQ>(a, b),
+            |a, b| flag(a <= b))
+    }
+
+    #[inline(always)]
+    pub fn gt(self, o: Self) -> Mask<W> {
+        mask_op!(self, o; |a, b| _mm_cmpgt_ps(a, b), |a, b| _mm256_cmp_ps::<_CMP_GT_OQ>(a, b),
+            |a, b| flag(a > b))
+    }
+
+    #[inline(always)]
+    pub fn eq(self, o: Self) -> Mask<W> {
+        mask_op!(self, o; |a, b| _mm_cmpeq_ps(a, b), |a, b| _mm256_cmp_ps::<_CMP_EQ_OQ>(a, b),
+            |a, b| flag(a == b))
+    }
+
+    /// a != b, true where either is NaN.
+    #[inline(always)]
+    pub fn ne(self, o: Self) -> Mask<W> {
+        mask_op!(self, o; |a, b| _mm_cmpneq_ps(a, b), |a, b| _mm256_cmp_ps::<_CMP_NEQ_UQ>(a, b),
+            |a, b| flag(a != b))
+    }
+
+    /// !(a < b): true where a >= b or either is NaN.
+    #[inline(always)]
+    pub fn not_lt(self, o: Self) -> Mask<W> {
+        mask_op!(self, o; |a, b| _mm_cmpnlt_ps(a, b), |a, b| _mm256_cmp_ps::<_CMP_NLT_UQ>(a, b),
+            |a, b| flag(!(a < b)))
+    }
+
+    /// Either is NaN.
+    #[inline(always)]
+    pub fn unordered(self, o: Self) -> Mask<W> {
+        mask_op!(self, o; |a, b| _mm_cmpunord_ps(a, b), |a, b| _mm256_cmp_ps::<_CMP_UNORD_Q>(a, b),
+            |a, b| flag(a.is_nan() | b.is_nan()))
+    }
+}
+
+impl<const W: usize> Mask<W> {
+    #[inline(always)]
+    pub fn from_bools(b: [bool; W]) -> Self {
+        let mut r = [0; W];
+        for (x, &b) in r.iter_mut().zip(&b) {
+            *x = (b as u32).wrapping_neg();
+        }
+        Mask(r)
+    }
+
+    /// Bit l set where lane l is true.
+    #[inline(always)]
+    pub fn bitmask(self) -> u32 {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as in `lanewise`.
+        unsafe {
+            let p = self.0.as_ptr() as *const f32;
+            if W % 8 == 0 {
+                let mut m = 0;
+                let mut c = 0;
+                while c < W {
+                    m |= (_mm256_movemask_ps(_mm256_loadu_ps(p.add(c))) as u32) << c;
+                    c += 8;
+                }
+                return m;
+            } else if W % 4 == 0 {
+                let mut m = 0;
+                let mut c = 0;
+                while c < W {
+                    m |= (_mm_movemask_ps(_mm_loadu_ps(p.add(c))) as u32) << c;
+                    c += 4;
+                }
+                return m;
+            }
+        }
+        let mut m = 0;
+        for (i, &x) in self.0.iter().enumerate() {
+            m |= (x >> 31) << i;
+        }
+        m
+    }
+
+    /// Lanes true here and false in `o`.
+    #[inline(always)]
+    pub fn and_not(self, o: Self) -> Self {
+        mask_op!(o, self; |a, b| _mm_andnot_ps(a, b), |a, b| _mm256_andnot_ps(a, b),
+            |a, b| bits_op(a, b, |a, b| !a & b))
+    }
+
+    /// `a` where true, `b` where false (bit by bit: a mask lane need not be all ones or zeros).
+    #[inline(always)]
+    pub fn select(self, a: F32s<W>, b: F32s<W>) -> F32s<W> {
+        float_op!(self, a, b;
+            |m, a, b| _mm_or_ps(_mm_and_ps(m, a), _mm_andnot_ps(m, b)),
+            |m, a, b| _mm256_or_ps(_mm256_and_ps(m, a), _mm256_andnot_ps(m, b)),
+            |m, a, b| f32::from_bits(m.to_bits() & a.to_bits() | !m.to_bits() & b.to_bits()))
+    }
+}
+
+macro_rules! lane_op {
+    ($trait:ident, $f:ident, $op:tt, $sse:ident, $avx:ident) => {
+        impl<const W: usize> $trait for F32s<W> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, o: Self) -> Self {
+                float_op!(self, o; |a, b| $sse(a, b), |a, b| $avx(a, b), |a, b| a $op b)
+            }
+        }
+    };
+}
+lane_op!(Add, add, +, _mm_add_ps, _mm256_add_ps);
+lane_op!(Sub, sub, -, _mm_sub_ps, _mm256_sub_ps);
+lane_op!(Mul, mul, *, _mm_mul_ps, _mm256_mul_ps);
+lane_op!(Div, div, /, _mm_div_ps, _mm256_div_ps);
+
+impl<const W: usize> Neg for F32s<W> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        let s = F32s::<W>::splat(-0.0);
+        float_op!(self, s; |a, s| _mm_xor_ps(a, s), |a, s| _mm256_xor_ps(a, s),
+            |a, s| bits_op(a, s, |a, s| a ^ s))
+    }
+}
+
+impl<const W: usize> BitAnd for Mask<W> {
+    type Output = Self;
+    #[inline(always)]
+    fn bitand(self, o: Self) -> Self {
+        mask_op!(self, o; |a, b| _mm_and_ps(a, b), |a, b| _mm256_and_ps(a, b),
+            |a, b| bits_op(a, b, |a, b| a & b))
+    }
+}
+
+impl<const W: usize> BitOr for Mask<W> {
+    type Output = Self;
+    #[inline(always)]
+    fn bitor(self, o: Self) -> Self {
+        mask_op!(self, o; |a, b| _mm_or_ps(a, b), |a, b| _mm256_or_ps(a, b),
+            |a, b| bits_op(a, b, |a, b| a | b))
+    }
+}
+
+impl<const W: usize> Not for Mask<W> {
+    type Output = Self;
+    #[inline(always)]
+    fn not(self) -> Self {
+        Mask([u32::MAX; W]).and_not(self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Eight pairs of inputs with NaNs, signed zeros, ties, and the expected answers, repeated to
+    /// fill `W` lanes.
+    fn nan_rules<const W: usize>() {
+        let nan = f32::NAN;
+        let cycle = |v: [f32; 8]| F32s::<W>::from_fn(|i| v[i % 8]);
+        let a = cycle([1.0, nan, 2.0, nan, -0.0, 0.0, 3.0, -1.0]);
+        let b = cycle([2.0, 1.0, nan, nan, 0.0, -0.0, 3.0, -2.0]);
+        let bits = |x: F32s<W>| x.0.map(f32::to_bits);
+        let mask = |m: u32| (0..W).fold(0, |acc, i| acc | (m >> (i % 8) & 1) << i);
+        assert_eq!(
+            bits(a.max(b)),
+            bits(cycle([2.0, 1.0, nan, nan, 0.0, -0.0, 3.0, -1.0]))
+        );
+        assert_eq!(
+            bits(a.min(b)),
+            bits(cycle([1.0, 1.0, nan, nan, 0.0, -0.0, 3.0, -2.0]))
+        );
+        assert_eq!(a.lt(b).bitmask(), mask(0b0000_0001));
+        assert_eq!(a.le(b).bitmask(), mask(0b0111_0001));
+        assert_eq!(a.not_lt(b).bitmask(), mask(0b1111_1110));
+        assert_eq!(a.unordered(b).bitmask(), mask(0b0000_1110));
+        assert_eq!(a.eq(b).bitmask(), mask(0b0111_0000));
+        assert_eq!(a.ne(b).bitmask(), mask(0b1000_1111));
+        let m = a.gt(b);
+        assert_eq!(m.bitmask(), mask(0b1000_0000));
+        assert_eq!((!m).bitmask(), mask(0b0111_1111));
+        assert_eq!((m | a.lt(b)).bitmask(), mask(0b1000_0001));
+        assert_eq!((m & a.lt(b)).bitmask(), 0);
+        assert_eq!(a.eq(b).and_not(a.lt(b)).bitmask(), mask(0b0111_0000));
+        for (i, &got) in bits(m.select(a, b)).iter().enumerate() {
+            let want = if i % 8 == 7 { a.0[i] } else { b.0[i] };
+            assert_eq!(got, want.to_bits(), "lane {i}");
+        }
+        let signs = cycle([1.0, -1.0, 0.0, -0.0, 1.0, 1.0, 1.0, 1.0]);
+        assert_eq!(
+            bits(F32s::splat(-3.0f32).with_sign_of(signs)),
+            bits(cycle([3.0, -3.0, 3.0, -3.0, 3.0, 3.0, 3.0, 3.0]))
+        );
+        assert_eq!(
+            bits(signs.abs()),
+            bits(cycle([1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0]))
+        );
+        assert_eq!((-F32s::<W>::splat(0.0)).0[0].to_bits(), (-0.0f32).to_bits());
+        let x = cycle([1.0, 2.0, 3.0, 4.0, 0.5, 9.0, 1e-3, 7.0]);
+        let y = cycle([3.0, 7.0, 1.0, 0.1, 2.0, 3.0, 1e3, 5.0]);
+        for i in 0..W {
+            let (p, q) = (x.0[i], y.0[i]);
+            assert_eq!((x + y).0[i], p + q);
+            assert_eq!((x - y).0[i], p - q);
+            assert_eq!((x * y).0[i], p * q);
+            assert_eq!((x / y).0[i], p / q);
+            assert_eq!(x.sqrt().0[i], p.sqrt());
+        }
+        let bools: [bool; W] = std::array::from_fn(|i| i % 3 == 0);
+        assert_eq!(
+            Mask::from_bools(bools).bitmask(),
+            (0..W).fold(0, |acc, i| acc | ((i % 3 == 0) as u32) << i)
+        );
+    }
+
+    /// The rules hold on every path: SSE (4), AVX (8, 16, where the CPU has it) and the scalar
+    /// lanes of widths that are no multiple of 4.
+    #[test]
+    fn nan_rules_follow_sse_at_every_width() {
+        nan_rules::<4>();
+        nan_rules::<3>();
+        nan_rules::<9>();
+        if crate::simd::Isa::Avx2.supported() {
+            nan_rules::<8>();
+            nan_rules::<16>();
+        }
+    }
+}

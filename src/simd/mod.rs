@@ -1,0 +1,267 @@
+//! The vector instruction set the hot stages are compiled for, chosen at run time, and the lane
+//! types their vector code is written in.
+//!
+//! One binary holds each hot kernel several times: for baseline x86-64 (SSE2, 4 lanes), for AVX2
+//! with FMA (8 lanes) and for AVX-512 (16 lanes). [`Isa::active`] picks the widest the CPU has,
+//! unless `WAVEPATH_ISA` or the command line forces a level ([`Isa::select`]); other architectures
+//! run the portable build of the same code. A kernel is a [`Kernel`] (lane code, generic over the
+//! width) or a closure (scalar code that gains from the wider ISA's instructions alone), run
+//! through [`Isa::run_kernel`] / [`Isa::run`].
+//!
+//! Every level gives the same image bit for bit: the lane operations are IEEE operations, one per
+//! lane, in the scalar code's order; Rust never contracts a multiply and an add into an FMA, and
+//! no level reorders a sum. Reads the CPU's feature flags and `WAVEPATH_ISA`; writes nothing but
+//! the process-wide selection.
+
+pub mod lanes;
+
+pub use lanes::{F32s, Mask};
+use std::sync::atomic::{AtomicU8, Ordering};
+
+/// A vector instruction set level.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Isa {
+    /// Architectures other than x86-64: the lane code as plain Rust, 4 lanes.
+    Portable,
+    /// x86-64 baseline: SSE2, 4 lanes.
+    Sse2,
+    /// AVX2 + FMA (x86-64-v3), 8 lanes.
+    Avx2,
+    /// AVX-512 F/VL/BW/DQ (x86-64-v4), 16 lanes.
+    Avx512,
+}
+
+/// Code whose lanes are `W` wide, compiled once per level.
+pub trait Kernel {
+    type Output;
+    /// The body; `#[inline(always)]` in implementations, so it is compiled with the level's
+    /// target features.
+    fn run<const W: usize>(self) -> Self::Output;
+}
+
+const UNSET: u8 = u8::MAX;
+static SELECTED: AtomicU8 = AtomicU8::new(UNSET);
+
+impl Isa {
+    pub const ALL: [Isa; 4] = [Isa::Portable, Isa::Sse2, Isa::Avx2, Isa::Avx512];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Portable => "portable",
+            Isa::Sse2 => "sse2",
+            Isa::Avx2 => "avx2",
+            Isa::Avx512 => "avx512",
+        }
+    }
+
+    /// Lanes per vector in the stream kernels.
+    pub fn width(self) -> usize {
+        match self {
+            Isa::Portable | Isa::Sse2 => 4,
+            Isa::Avx2 => 8,
+            Isa::Avx512 => 16,
+        }
+    }
+
+    /// Whether this CPU can run the level.
+    pub fn supported(self) -> bool {
+        match self {
+            Isa::Portable => cfg!(not(target_arch = "x86_64")),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Sse2 => true,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => {
+                std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+            }
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => {
+                Isa::Avx2.supported()
+                    && std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("avx512vl")
+                    && std::arch::is_x86_feature_detected!("avx512bw")
+                    && std::arch::is_x86_feature_detected!("avx512dq")
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// The widest level this CPU runs.
+    pub fn detect() -> Isa {
+        [Isa::Avx512, Isa::Avx2, Isa::Sse2]
+            .into_iter()
+            .find(|l| l.supported())
+            .unwrap_or(Isa::Portable)
+    }
+
+    /// The level named `name` (`auto` = [`Isa::detect`]), or why it cannot run here.
+    pub fn parse(name: &str) -> Result<Isa, String> {
+        let wanted = name.trim().to_ascii_lowercase();
+        if wanted == "auto" {
+            return Ok(Isa::detect());
+        }
+        let isa = Isa::ALL
+            .into_iter()
+            .find(|l| l.name() == wanted)
+            .ok_or_else(|| {
+                format!(
+                    "unknown vector level '{name}' (expected auto, portable, sse2, avx2 or avx512)"
+                )
+            })?;
+        if !isa.supported() {
+            return Err(format!(
+                "vector level '{}' is not supported by this CPU (it supports up to {})",
+                isa.name(),
+                Isa::detect().name()
+            ));
+        }
+        Ok(isa)
+    }
+
+    /// Makes `isa` the level every later render uses in this process.
+    pub fn select(isa: Isa) -> Result<(), String> {
+        if !isa.supported() {
+            return Err(format!(
+                "vector level '{}' is not supported by this CPU",
+                isa.name()
+            ));
+        }
+        SELECTED.store(isa as u8, Ordering::Relaxed);
+        Ok(())
+    }
+
+    /// The level in use: the selected one, else `WAVEPATH_ISA` where set (an invalid value is
+    /// reported by [`Isa::from_env`] before a render starts), else the widest supported.
+    pub fn active() -> Isa {
+        match SELECTED.load(Ordering::Relaxed) {
+            UNSET => {
+                let isa = Isa::from_env().ok().flatten().unwrap_or_else(Isa::detect);
+                SELECTED.store(isa as u8, Ordering::Relaxed);
+                isa
+            }
+            v => Isa::ALL[v as usize],
+        }
+    }
+
+    /// The level `WAVEPATH_ISA` asks for, None where unset, or why it cannot be used.
+    pub fn from_env() -> Result<Option<Isa>, String> {
+        match std::env::var("WAVEPATH_ISA") {
+            Ok(v) if !v.trim().is_empty() => Isa::parse(&v)
+                .map(Some)
+                .map_err(|e| format!("WAVEPATH_ISA: {e}")),
+            _ => Ok(None),
+        }
+    }
+
+    /// Runs the lane kernel `k` at this level's width, compiled for its instructions.
+    #[inline]
+    pub fn run_kernel<K: Kernel>(self, k: K) -> K::Output {
+        match self {
+            // SAFETY: the level is only selected where `supported` says the CPU has its features.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { x86::kernel_avx512(k) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { x86::kernel_avx2(k) },
+            _ => k.run::<4>(),
+        }
+    }
+
+    /// Runs scalar code `f` compiled for this level's instructions (three-operand encodings,
+    /// more registers); lane code inside it must go through `run_kernel`.
+    #[inline]
+    pub fn run<R>(self, f: impl FnOnce() -> R) -> R {
+        match self {
+            // SAFETY: as in `run_kernel`.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { x86::run_avx512(f) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { x86::run_avx2(f) },
+            _ => f(),
+        }
+    }
+}
+
+impl std::fmt::Display for Isa {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} ({} lanes)", self.name(), self.width())
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::Kernel;
+
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+    pub unsafe fn kernel_avx2<K: Kernel>(k: K) -> K::Output {
+        k.run::<8>()
+    }
+
+    #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+    pub unsafe fn kernel_avx512<K: Kernel>(k: K) -> K::Output {
+        k.run::<16>()
+    }
+
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+    pub unsafe fn run_avx2<R>(f: impl FnOnce() -> R) -> R {
+        f()
+    }
+
+    #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+    pub unsafe fn run_avx512<R>(f: impl FnOnce() -> R) -> R {
+        f()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_parse_back_and_unsupported_levels_are_refused() {
+        for isa in Isa::ALL {
+            match Isa::parse(isa.name()) {
+                Ok(got) => {
+                    assert!(isa.supported());
+                    assert_eq!(got, isa);
+                }
+                Err(e) => {
+                    assert!(!isa.supported());
+                    assert!(e.contains("not supported"), "{e}");
+                }
+            }
+        }
+        assert_eq!(Isa::parse("AUTO").unwrap(), Isa::detect());
+        let e = Isa::parse("avx3").unwrap_err();
+        assert!(e.contains("unknown vector level 'avx3'"), "{e}");
+        assert!(Isa::detect().supported());
+        #[cfg(target_arch = "x86_64")]
+        assert_ne!(Isa::detect(), Isa::Portable);
+    }
+
+    struct LaneSum(Vec<f32>);
+
+    impl Kernel for LaneSum {
+        type Output = (usize, f32);
+        #[inline(always)]
+        fn run<const W: usize>(self) -> (usize, f32) {
+            let mut acc = F32s::<W>::splat(0.0);
+            for c in self.0.chunks_exact(W) {
+                acc = acc + F32s::from_slice(c);
+            }
+            (W, acc.to_array().iter().sum())
+        }
+    }
+
+    /// Every supported level runs its kernel at its own width.
+    #[test]
+    fn each_level_runs_its_width() {
+        let data: Vec<f32> = (0..64).map(|i| i as f32).collect();
+        for isa in Isa::ALL.into_iter().filter(|l| l.supported()) {
+            let (w, sum) = isa.run_kernel(LaneSum(data.clone()));
+            assert_eq!(w, isa.width());
+            assert_eq!(sum, 2016.0);
+            assert_eq!(isa.run(|| 6 * 7), 42);
+        }
+    }
+}
