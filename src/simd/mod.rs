@@ -4,9 +4,11 @@
 //! One binary holds each hot kernel several times: for baseline x86-64 (SSE2, 4 lanes), for AVX2
 //! with FMA (8 lanes) and for AVX-512 (16 lanes). [`Isa::active`] picks the widest the CPU has,
 //! unless `WAVEPATH_ISA` or the command line forces a level ([`Isa::select`]); other architectures
-//! run the portable build of the same code. A kernel is a [`Kernel`] (lane code, generic over the
-//! width) or a closure (scalar code that gains from the wider ISA's instructions alone), run
-//! through [`Isa::run_kernel`] / [`Isa::run`].
+//! run the portable build of the same code. A kernel is a [`Kernel`]: code generic over the lane
+//! width, run through [`Isa::run_kernel`] (scalar code too, which gains from the wider levels'
+//! encodings alone). Its `run` must be `#[inline(always)]` and reach its work through
+//! `#[inline(always)]` functions only, not closures: anything not inlined into the level's
+//! function is compiled for the baseline.
 //!
 //! Every level gives the same image bit for bit: the lane operations are IEEE operations, one per
 //! lane, in the scalar code's order; Rust never contracts a multiply and an add into an FMA, and
@@ -166,20 +168,6 @@ impl Isa {
             _ => k.run::<4>(),
         }
     }
-
-    /// Runs scalar code `f` compiled for this level's instructions (three-operand encodings,
-    /// more registers); lane code inside it must go through `run_kernel`.
-    #[inline]
-    pub fn run<R>(self, f: impl FnOnce() -> R) -> R {
-        match self {
-            // SAFETY: as in `run_kernel`.
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { x86::run_avx512(f) },
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { x86::run_avx2(f) },
-            _ => f(),
-        }
-    }
 }
 
 impl std::fmt::Display for Isa {
@@ -200,16 +188,6 @@ mod x86 {
     #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
     pub unsafe fn kernel_avx512<K: Kernel>(k: K) -> K::Output {
         k.run::<16>()
-    }
-
-    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
-    pub unsafe fn run_avx2<R>(f: impl FnOnce() -> R) -> R {
-        f()
-    }
-
-    #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
-    pub unsafe fn run_avx512<R>(f: impl FnOnce() -> R) -> R {
-        f()
     }
 }
 
@@ -261,7 +239,6 @@ mod tests {
             let (w, sum) = isa.run_kernel(LaneSum(data.clone()));
             assert_eq!(w, isa.width());
             assert_eq!(sum, 2016.0);
-            assert_eq!(isa.run(|| 6 * 7), 42);
         }
     }
 }

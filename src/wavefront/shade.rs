@@ -8,15 +8,17 @@
 //! branches on the material kind and a scene without glass never runs glass code.
 
 use super::queues::{
-    HitQueue, PathColumns, PathQueue, ShadowItem, ShadowQueue, ShadowWriter, NO_HIT,
+    HitQueue, HitView, PathColumns, PathQueue, ShadowItem, ShadowQueue, ShadowWriter, NO_HIT,
 };
 use crate::materials::{with_bsdf, MaterialKind};
 use crate::scene::Scene;
+use crate::simd::Kernel;
 use crate::transport::{
     shade_miss, shade_surface, shade_vertex, FromHit, PathState, RenderPlan, VertexResult,
 };
 use bumpalo::Bump;
 use glam::Vec3A;
+use std::marker::PhantomData;
 
 #[inline(always)]
 fn load(paths: &PathColumns, i: usize) -> PathState {
@@ -65,7 +67,8 @@ fn store(
     }
 }
 
-/// One kind's kernel over its index list.
+/// One kind's kernel over its index list, compiled per vector level (`simd::Isa`): the shading
+/// is scalar, one path at a time, and gains from the wider levels' encodings only.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 fn shade_group<B: FromHit>(
@@ -79,23 +82,92 @@ fn shade_group<B: FromHit>(
     shadows: &mut ShadowWriter,
     failed: &mut u64,
 ) {
-    let mut paths = paths.columns();
+    let paths = paths.columns();
     let hits = hits.view(paths.slot.len());
-    plan.isa.run(|| {
-        for &i in idx {
-            let i = i as usize;
-            let mut path = load(&paths, i);
-            let r = shade_surface::<B>(
-                scene,
-                plan,
-                depth,
+    plan.isa.run_kernel(ShadeGroup::<B> {
+        scene,
+        plan,
+        depth,
+        idx,
+        paths,
+        hits,
+        radiance,
+        shadows,
+        failed,
+        kind: PhantomData,
+    });
+}
+
+struct ShadeGroup<'a, 'w, B> {
+    scene: &'a Scene,
+    plan: &'a RenderPlan,
+    depth: u32,
+    idx: &'a [u32],
+    paths: PathColumns<'a>,
+    hits: HitView<'a>,
+    radiance: &'a mut [[f32; 3]],
+    shadows: &'a mut ShadowWriter<'w>,
+    failed: &'a mut u64,
+    kind: PhantomData<B>,
+}
+
+/// Every path of the queue in queue order, each dispatching on its material kind (one kind in
+/// the scene, or `--no-material-split`).
+struct ShadeAll<'a, 'w> {
+    scene: &'a Scene,
+    plan: &'a RenderPlan,
+    depth: u32,
+    paths: PathColumns<'a>,
+    hits: HitView<'a>,
+    radiance: &'a mut [[f32; 3]],
+    shadows: &'a mut ShadowWriter<'w>,
+    failed: &'a mut u64,
+}
+
+impl Kernel for ShadeAll<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<const W: usize>(mut self) {
+        for i in 0..self.paths.slot.len() {
+            let mut path = load(&self.paths, i);
+            let hit = if self.hits.prim[i] != NO_HIT {
+                Some(self.hits.at(i))
+            } else {
+                None
+            };
+            let r = shade_vertex(
+                self.scene,
+                self.plan,
+                self.depth,
                 &mut path,
-                hits.at(i),
-                &mut radiance[paths.slot[i] as usize],
+                hit,
+                &mut self.radiance[self.paths.slot[i] as usize],
             );
-            store(&mut paths, i, &path, &r, shadows, failed);
+            store(&mut self.paths, i, &path, &r, self.shadows, self.failed);
         }
-    })
+    }
+}
+
+impl<B: FromHit> Kernel for ShadeGroup<'_, '_, B> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<const W: usize>(mut self) {
+        for &i in self.idx {
+            let i = i as usize;
+            let mut path = load(&self.paths, i);
+            let r = shade_surface::<B>(
+                self.scene,
+                self.plan,
+                self.depth,
+                &mut path,
+                self.hits.at(i),
+                &mut self.radiance[self.paths.slot[i] as usize],
+            );
+            store(&mut self.paths, i, &path, &r, self.shadows, self.failed);
+        }
+    }
 }
 
 #[inline(never)]
@@ -114,21 +186,18 @@ pub fn shade_hits(
     let n = paths.len();
     let shadows = &mut shadows.writer(n);
     if !plan.split_by_material {
-        let mut paths = paths.columns();
+        let paths = paths.columns();
         let hits = hits.view(n);
-        for i in 0..n {
-            let mut path = load(&paths, i);
-            let hit = (hits.prim[i] != NO_HIT).then(|| hits.at(i));
-            let r = shade_vertex(
-                scene,
-                plan,
-                depth,
-                &mut path,
-                hit,
-                &mut radiance[paths.slot[i] as usize],
-            );
-            store(&mut paths, i, &path, &r, shadows, failed_samples);
-        }
+        plan.isa.run_kernel(ShadeAll {
+            scene,
+            plan,
+            depth,
+            paths,
+            hits,
+            radiance,
+            shadows,
+            failed: failed_samples,
+        });
         return;
     }
     // Counting sort of path indices by group: 0 = miss, 1 + kind otherwise.
