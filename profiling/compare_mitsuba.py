@@ -15,9 +15,11 @@ dielectric(int_ior, ext_ior 1); metallic_roughness -> principled (base_color, ro
 metallic; an approximation: Mitsuba's principled has a clearcoat-free Disney lobe, not this exact
 GGX + (1-F)(1-F) diffuse); quads -> rectangle; spheres -> sphere; OBJ -> one temporary OBJ per
 material group (Mitsuba's OBJ loader ignores MTL); emission -> area emitter (Mitsuba's are
-one-sided, like wavepath's default); [background]/constant -> constant emitter. Environment maps and
-the procedural sky are not translated (the script says so and skips the scene). Depth: Mitsuba's
-max_depth = wavepath's + 1; rr_depth = wavepath's rr_start_depth.
+one-sided, like wavepath's default); [background]/constant -> constant emitter; [environment] (a
+map or the procedural sky) -> envmap of the EXR that `wavepath env-map` writes: wavepath's own
+radiance (scale, rotation and filter applied) resampled onto Mitsuba's grid (column c at
+u = (c + 0.5) / W, row r at v = r / (H - 1), pole to pole), 4x4 directions averaged per texel.
+Depth: Mitsuba's max_depth = wavepath's + 1; rr_depth = wavepath's rr_start_depth.
 """
 import argparse, json, os, pathlib, subprocess, sys, tempfile, time, tomllib
 
@@ -92,8 +94,6 @@ def translate(scene_path, res, tmp):
     import mitsuba as mi
     T = mi.ScalarTransform4f
     s = tomllib.loads(scene_path.read_text())
-    if "environment" in s:
-        return None, "environment maps / sky are not translated"
     cam, render = s["camera"], s.get("render", {})
     d = {
         "type": "scene",
@@ -106,6 +106,11 @@ def translate(scene_path, res, tmp):
     }
     if "background" in s:
         d["background"] = {"type": "constant", "radiance": rgb(s["background"]["radiance"])}
+    if "environment" in s:
+        env = tmp / f"{scene_path.stem}-env.exr"
+        subprocess.run([str(ROOT / "target/release/wavepath"), "env-map", str(scene_path), "-o", str(env),
+                        "--width", "2048"], check=True, capture_output=True)
+        d["environment"] = {"type": "envmap", "filename": str(env)}
     mats = s.get("materials", {})
     black = {"type": "diffuse", "reflectance": rgb([0, 0, 0])}
     for i, sh in enumerate(s.get("shapes", [])):
@@ -128,17 +133,23 @@ def translate(scene_path, res, tmp):
                 shape["emitter"] = emitter
             d[f"shape{i}"] = shape
         elif sh["type"] == "obj":
-            if "transform" in sh and set(sh["transform"]) - {"scale", "translate"}:
-                return None, "OBJ rotations are not translated"
+            if "transform" in sh and set(sh["transform"]) - {"scale", "translate", "rotate_axis", "rotate_degrees"}:
+                return None, "OBJ matrix transforms are not translated"
             verts, groups, mtl = load_obj_groups(scene_path.parent / sh["file"])
             tr = sh.get("transform", {})
             sc = np.array(tr.get("scale", 1.0), float) * np.ones(3)
             off = np.array(tr.get("translate", [0, 0, 0]), float)
+            # Scale, then rotate (right-handed, about the unit axis), then translate, as wavepath does.
+            axis = np.array(tr.get("rotate_axis", [0, 1, 0]), float)
+            axis /= np.linalg.norm(axis)
+            ang = np.radians(float(tr.get("rotate_degrees", 0.0)))
+            k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+            rot = np.eye(3) + np.sin(ang) * k + (1 - np.cos(ang)) * (k @ k)
             for g, faces in groups.items():
                 f = tmp / f"s{i}_{g}.obj"
                 with open(f, "w") as out:
                     for v in verts:
-                        p = np.array(v) * sc + off
+                        p = rot @ (np.array(v) * sc) + off
                         out.write(f"v {p[0]} {p[1]} {p[2]}\n")
                     for a, b, c in faces:
                         out.write(f"f {a+1} {b+1} {c+1}\n")
@@ -207,15 +218,17 @@ def main():
                                   f"{res[0]}x{res[1]}", "--spp", str(a.spp), "--threads", str(a.threads), "--max-depth",
                                   str(a.max_depth), "-o", str(tmp / "wp.exr")], check=True, capture_output=True, text=True).stdout
             wp_sps = float(out.split("M samples/s")[0].split()[-1]) * 1e6
+            level = out.split(" vectors")[0].split(", ")[-1]  # e.g. "avx2 (8 lanes)"
             ref_m = np.array(mi.render(scene, spp=a.ref_spp))
             wavepath_render(path, res, a.ref_spp, a.threads, a.max_depth, tmp / "wp_ref.exr")
             ref_w = read_exr(tmp / "wp_ref.exr")
             err = rel_mse(ref_w, ref_m)
-            rows.append((path.name, wp_sps, mitsuba_sps, err))
-            print(f"{path.name}: wavepath {wp_sps/1e6:.3f} M samples/s, Mitsuba {a.variant} {mitsuba_sps/1e6:.3f} M samples/s, "
+            rows.append((path.name, wp_sps, mitsuba_sps, err, level))
+            print(f"{path.name}: wavepath {wp_sps/1e6:.3f} M samples/s at {level}, Mitsuba {a.variant} {mitsuba_sps/1e6:.3f} M samples/s, "
                   f"ratio {wp_sps/mitsuba_sps:.2f}; relMSE of the {a.ref_spp}-spp images {err:.4f} "
                   f"(wavepath process wall times {', '.join(f'{t:.2f}s' for t in wp_times)})")
-    print(json.dumps([{"scene": r[0], "wavepath_samples_per_s": r[1], "mitsuba_samples_per_s": r[2], "relmse": r[3]} for r in rows], indent=1))
+    print(json.dumps([{"scene": r[0], "wavepath_samples_per_s": r[1], "mitsuba_samples_per_s": r[2], "relmse": r[3],
+                       "wavepath_vector_level": r[4]} for r in rows], indent=1))
 
 
 if __name__ == "__main__":

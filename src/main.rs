@@ -40,6 +40,19 @@ enum Command {
         #[arg(long, default_value_t = 16)]
         block: u32,
     },
+    /// Write a scene's environment (map or procedural sky, after its scale and rotation) as a
+    /// lat-long EXR in Mitsuba 3's envmap convention (for comparisons with Mitsuba).
+    EnvMap {
+        scene: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Columns of the map (it has width / 2 + 1 rows, pole to pole).
+        #[arg(long, default_value_t = 2048)]
+        width: u32,
+        /// Directions averaged per texel along each axis.
+        #[arg(long, default_value_t = 4)]
+        supersample: u32,
+    },
 }
 
 #[derive(clap::Args)]
@@ -357,6 +370,12 @@ fn main() -> ExitCode {
             block,
         } => run_diff(&image, &reference, block),
         Command::Converge(args) => run_converge(args),
+        Command::EnvMap {
+            scene,
+            output,
+            width,
+            supersample,
+        } => run_env_map(&scene, &output, width, supersample),
     }
 }
 
@@ -553,6 +572,48 @@ fn drop_nonfinite(a: &mut [[f32; 3]], b: &mut [[f32; 3]]) -> usize {
         }
     }
     n
+}
+
+fn run_env_map(
+    scene_file: &std::path::Path,
+    output: &std::path::Path,
+    width: u32,
+    supersample: u32,
+) -> ExitCode {
+    if let Err(e) = wavepath::output::check_output(output, "-o", &["exr"]) {
+        return fail(e);
+    }
+    if !(2..=16384).contains(&width) || !(1..=16).contains(&supersample) {
+        return fail("--width must be in 2..=16384 and --supersample in 1..=16");
+    }
+    let scene = match load_scene(scene_file, &Overrides::default()) {
+        Ok(s) => s,
+        Err(e) => return fail(format!("{}: {e}", scene_file.display())),
+    };
+    let Some(env) = &scene.environment else {
+        return fail(format!(
+            "{}: the scene has no environment",
+            scene_file.display()
+        ));
+    };
+    let (w, h, rows) = wavepath::tools::envmap::mitsuba_map(env, width, supersample);
+    let written = wavepath::output::write_atomic(output, |tmp| {
+        exr::prelude::write_rgb_file(tmp, w as usize, h as usize, |x, y| {
+            let p = rows[y * w as usize + x];
+            (p[0], p[1], p[2])
+        })
+        .map_err(|e| e.to_string())
+    });
+    match written {
+        Ok(()) => {
+            say!(
+                "wrote {} ({w}x{h}, Mitsuba 3 envmap convention)",
+                output.display()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => fail(format!("-o '{}': {e}", output.display())),
+    }
 }
 
 fn run_diff(image: &std::path::Path, reference: &std::path::Path, block: u32) -> ExitCode {

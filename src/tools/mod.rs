@@ -6,4 +6,5 @@
 pub mod bench;
 pub mod charts;
 pub mod converge;
+pub mod envmap;
 pub mod metrics;
