@@ -105,3 +105,102 @@ fn bad_input_fails_with_a_message_naming_the_file() {
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("spp"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `--isa` forces a level the summary names, refuses one this CPU lacks or does not know, and
+/// `WAVEPATH_ISA` does the same; `env-map` writes the sky in Mitsuba's grid and refuses a scene
+/// without an environment.
+#[test]
+fn vector_levels_and_env_map() {
+    let dir = common::scratch_dir("cli-isa");
+    let run = |args: &[&str], env: Option<&str>| {
+        let mut c = wavepath();
+        c.args(args);
+        if let Some(v) = env {
+            c.env("WAVEPATH_ISA", v);
+        }
+        let out = c.output().unwrap();
+        (
+            out.status.success(),
+            String::from_utf8_lossy(&out.stdout).to_string(),
+            String::from_utf8_lossy(&out.stderr).to_string(),
+        )
+    };
+    let exr = dir.join("c.exr");
+    let exr = exr.to_str().unwrap();
+    let render = |isa: &'static str| -> Vec<&str> {
+        vec![
+            "--isa",
+            isa,
+            "render",
+            "scenes/cornell-box.toml",
+            "--spp",
+            "1",
+            "--resolution",
+            "16x16",
+            "--quiet",
+            "-o",
+            exr,
+        ]
+    };
+    let (ok, stdout, stderr) = run(&render("sse2"), None);
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("sse2 (4 lanes) vectors"), "{stdout}");
+    let (ok, _, stderr) = run(&render("avx3"), None);
+    assert!(
+        !ok && stderr.contains("--isa: unknown vector level 'avx3'"),
+        "{stderr}"
+    );
+    let (ok, _, stderr) = run(
+        &["render", "scenes/cornell-box.toml", "-o", exr],
+        Some("sse5"),
+    );
+    assert!(
+        !ok && stderr.contains("WAVEPATH_ISA: unknown vector level 'sse5'"),
+        "{stderr}"
+    );
+    for level in ["avx2", "avx512"] {
+        let supported = wavepath::simd::Isa::parse(level).is_ok();
+        let (ok, stdout, stderr) = run(&render(level), None);
+        assert_eq!(ok, supported, "{level}: {stderr}");
+        if supported {
+            assert!(stdout.contains(&format!("{level} (")), "{stdout}");
+        } else {
+            assert!(stderr.contains("not supported by this CPU"), "{stderr}");
+        }
+    }
+
+    let map = dir.join("sky.exr");
+    let (ok, stdout, stderr) = run(
+        &[
+            "env-map",
+            "scenes/sun-sky.toml",
+            "--width",
+            "64",
+            "-o",
+            map.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(ok, "{stderr}");
+    assert!(stdout.contains("64x33"), "{stdout}");
+    let (w, h, px) = wavepath::output::read_exr(&map).unwrap();
+    assert_eq!((w, h), (64, 33));
+    assert!(px
+        .iter()
+        .all(|p| p.iter().all(|c| c.is_finite() && *c > 0.0)));
+    let (ok, _, stderr) = run(
+        &[
+            "env-map",
+            "scenes/cornell-box.toml",
+            "-o",
+            map.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(
+        !ok && stderr.contains("cornell-box.toml: the scene has no environment"),
+        "{stderr}"
+    );
+    let (ok, _, stderr) = run(&["env-map", "scenes/sun-sky.toml", "-o", "sky.png"], None);
+    assert!(!ok && stderr.contains("-o"), "{stderr}");
+}
