@@ -23,7 +23,7 @@ Usage:  venv/bin/python profiling/equal_time.py [scenes/*.toml ...] [--resolutio
             [--spp 4,8,16,32,64] [--seeds 3] [--ref-spp 4096] [--threads 2] [--max-depth 7]
             [--variant llvm_ad_rgb] [--wavepath-samplers independent,padded-sobol,sobol]
             [--mitsuba-samplers independent,multijitter] [--plot DIR] [--json FILE]
-Scenes go through compare_mitsuba.py's translation; those with [environment] run in wavepath only.
+Scenes go through compare_mitsuba.py's translation (an [environment] through `wavepath env-map`).
 """
 import argparse, json, pathlib, re, subprocess, sys, tempfile, time
 

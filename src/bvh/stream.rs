@@ -299,14 +299,38 @@ fn inner_child(node: &CwBvhNode, c: usize) -> usize {
     (node.child_base_idx + (node.imask as u32 & ((1u32 << slot) - 1)).count_ones()) as usize
 }
 
-/// The rays of `list` whose bit `c` is set in `inner_hits` (index-aligned with `list`), in order,
-/// in a scratch slice of `list`'s length (`split_into`). Slices of the exact count, from one more
-/// counting pass, saved 5% of peak memory at a 262,144-path wave for 1.4% more instructions.
+/// The rays of `list` entering each child whose bit is set in `hits` (index-aligned with
+/// `list`), in list order, as one exact slice per child: one counting pass per child entered (a
+/// sum of bits the compiler vectorises) and one scatter pass over the list for all children,
+/// where a pass per child would read the whole list once for each.
 #[inline(always)]
-fn split_list<'b>(list: &[u32], inner_hits: &[u8], c: usize, scratch: &'b Bump) -> &'b [u32] {
-    let out = scratch.alloc_slice_fill_copy(list.len(), 0u32);
-    let k = split_into(list, inner_hits, c, out);
-    &out[..k]
+fn split_children<'b>(list: &[u32], hits: &[u8], entered: u32, scratch: &'b Bump) -> [&'b [u32]; 8] {
+    let hits = &hits[..list.len()];
+    let mut count = [0usize; 8];
+    for c in bits(entered) {
+        count[c] = hits.iter().map(|&m| (m >> c & 1) as usize).sum();
+    }
+    let mut start = [0usize; 8];
+    for c in 1..8 {
+        start[c] = start[c - 1] + count[c - 1];
+    }
+    let out = scratch.alloc_slice_fill_copy(start[7] + count[7], 0u32);
+    let mut at = start;
+    for (&r, &m) in list.iter().zip(hits) {
+        let mut m = m as u32;
+        while m != 0 {
+            let c = m.trailing_zeros() as usize;
+            out[at[c]] = r;
+            at[c] += 1;
+            m &= m - 1;
+        }
+    }
+    let out: &'b [u32] = out;
+    let mut slices: [&'b [u32]; 8] = [&[]; 8];
+    for c in 0..8 {
+        slices[c] = &out[start[c]..start[c] + count[c]];
+    }
+    slices
 }
 
 /// Writes the rays of `list` whose bit `c` is set in `hits` (index-aligned with `list`) to the
@@ -566,9 +590,11 @@ impl Accel {
                 let octant = 7 - rays[list[0] as usize].negative;
                 order.sort_unstable_by_key(|&c| inner_slot(node, c).map_or(0, |s| s ^ octant));
             }
-            for c in order.into_iter().filter(|&c| any_inner >> c & 1 != 0) {
-                let rays_of_c = split_list(list, inner_hits, c, scratch);
-                stack.push((inner_child(node, c), rays_of_c));
+            if any_inner != 0 {
+                let lists = split_children(list, inner_hits, any_inner, scratch);
+                for c in order.into_iter().filter(|&c| any_inner >> c & 1 != 0) {
+                    stack.push((inner_child(node, c), lists[c]));
+                }
             }
         }
     }
