@@ -300,11 +300,18 @@ fn inner_child(node: &CwBvhNode, c: usize) -> usize {
 }
 
 /// The rays of `list` entering each child whose bit is set in `hits` (index-aligned with
-/// `list`), in list order, as one exact slice per child: one counting pass per child entered (a
-/// sum of bits the compiler vectorises) and one scatter pass over the list for all children,
-/// where a pass per child would read the whole list once for each.
+/// `list`), in list order, child after child in `out`: one counting pass per child entered (a sum
+/// of bits the compiler vectorises) and one scatter pass over the list for all children, where a
+/// pass per child would read the whole list once for each (measured: 2.2% fewer instructions on
+/// the Cornell box for the internal children alone). Returns each child's range of `out`, which
+/// needs room for the total (at most 8 per ray); `alloc` gets that total and gives `out`.
 #[inline(always)]
-fn split_children<'b>(list: &[u32], hits: &[u8], entered: u32, scratch: &'b Bump) -> [&'b [u32]; 8] {
+fn split_children<'o>(
+    list: &[u32],
+    hits: &[u8],
+    entered: u32,
+    alloc: impl FnOnce(usize) -> &'o mut [u32],
+) -> (&'o [u32], [std::ops::Range<usize>; 8]) {
     let hits = &hits[..list.len()];
     let mut count = [0usize; 8];
     for c in bits(entered) {
@@ -314,7 +321,7 @@ fn split_children<'b>(list: &[u32], hits: &[u8], entered: u32, scratch: &'b Bump
     for c in 1..8 {
         start[c] = start[c - 1] + count[c - 1];
     }
-    let out = scratch.alloc_slice_fill_copy(start[7] + count[7], 0u32);
+    let out = alloc(start[7] + count[7]);
     let mut at = start;
     for (&r, &m) in list.iter().zip(hits) {
         let mut m = m as u32;
@@ -325,25 +332,11 @@ fn split_children<'b>(list: &[u32], hits: &[u8], entered: u32, scratch: &'b Bump
             m &= m - 1;
         }
     }
-    let out: &'b [u32] = out;
-    let mut slices: [&'b [u32]; 8] = [&[]; 8];
+    let mut ranges: [std::ops::Range<usize>; 8] = Default::default();
     for c in 0..8 {
-        slices[c] = &out[start[c]..start[c] + count[c]];
+        ranges[c] = start[c]..start[c] + count[c];
     }
-    slices
-}
-
-/// Writes the rays of `list` whose bit `c` is set in `hits` (index-aligned with `list`) to the
-/// front of `out`, in order, and returns how many. Branch-free: every ray is written, and the
-/// write position advances only past the chosen ones.
-#[inline(always)]
-fn split_into(list: &[u32], hits: &[u8], c: usize, out: &mut [u32]) -> usize {
-    let mut w = 0;
-    for (&r, &m) in list.iter().zip(&hits[..list.len()]) {
-        out[w] = r;
-        w += (m >> c & 1) as usize;
-    }
-    w
+    (out, ranges)
 }
 
 /// Iterates the set bits of `mask`, lowest first.
@@ -554,7 +547,9 @@ impl Accel {
         // Per entry of the current node's list: the internal and the leaf children it enters.
         let inner_hits = scratch.alloc_slice_fill_copy(n, 0u8);
         let leaf_hits = scratch.alloc_slice_fill_copy(n, 0u8);
-        let leaf_rays = scratch.alloc_slice_fill_copy(n, 0u32);
+        // The rays of every leaf child of the current node, child after child (a ray enters at
+        // most the 8 children).
+        let leaf_rays = scratch.alloc_slice_fill_copy(8 * n, 0u32);
         while let Some((node_index, list)) = stack.pop() {
             let node = &self.bvh.nodes[node_index];
             let decoded = DecodedNode::of(node);
@@ -571,9 +566,12 @@ impl Accel {
                 any_inner |= hits & imask;
                 any_leaf |= hits & !imask;
             }
-            for c in bits(any_leaf) {
-                let k = split_into(list, leaf_hits, c, leaf_rays);
-                query.leaf::<W>(self, node, c, rays, &leaf_rays[..k]);
+            if any_leaf != 0 {
+                let (lists, of) =
+                    split_children(list, leaf_hits, any_leaf, |n| &mut leaf_rays[..n]);
+                for c in bits(any_leaf) {
+                    query.leaf::<W>(self, node, c, rays, &lists[of[c].clone()]);
+                }
             }
             if Q::CAN_FINISH && any_leaf != 0 {
                 // Rays finished in this node's leaves go no further.
@@ -591,9 +589,11 @@ impl Accel {
                 order.sort_unstable_by_key(|&c| inner_slot(node, c).map_or(0, |s| s ^ octant));
             }
             if any_inner != 0 {
-                let lists = split_children(list, inner_hits, any_inner, scratch);
+                let (lists, of) = split_children(list, inner_hits, any_inner, |n| {
+                    scratch.alloc_slice_fill_copy(n, 0u32)
+                });
                 for c in order.into_iter().filter(|&c| any_inner >> c & 1 != 0) {
-                    stack.push((inner_child(node, c), lists[c]));
+                    stack.push((inner_child(node, c), &lists[of[c].clone()]));
                 }
             }
         }
