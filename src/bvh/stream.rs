@@ -196,8 +196,7 @@ fn build_lanes<const W: usize>(
     }
     let inv = [ix, iy, iz];
     for (l, ray) in out.iter_mut().enumerate().take(W) {
-        let negative =
-            (nx >> l & 1) as u32 | ((ny >> l & 1) as u32) << 1 | ((nz >> l & 1) as u32) << 2;
+        let negative = (nx >> l & 1) | (ny >> l & 1) << 1 | (nz >> l & 1) << 2;
         *ray = StreamRay {
             sheared: ShearedRay::from_parts(
                 lane(&o, l),

@@ -40,14 +40,14 @@ macro_rules! lanewise {
         // SAFETY: every pointer covers W values; AVX runs only at widths that only AVX levels
         // use (see the module header).
         unsafe {
-            if W % 8 == 0 {
+            if W.is_multiple_of(8) {
                 let mut c = 0;
                 while c < W {
                     let ($($ap,)+) = ($(_mm256_loadu_ps($in.add(c)),)+);
                     _mm256_storeu_ps(out.add(c), $avx);
                     c += 8;
                 }
-            } else if W % 4 == 0 {
+            } else if W.is_multiple_of(4) {
                 let mut c = 0;
                 while c < W {
                     let ($($sp,)+) = ($(_mm_loadu_ps($in.add(c)),)+);
@@ -228,7 +228,7 @@ impl<const W: usize> Mask<W> {
         // SAFETY: as in `lanewise`.
         unsafe {
             let p = self.0.as_ptr() as *const f32;
-            if W % 8 == 0 {
+            if W.is_multiple_of(8) {
                 let mut m = 0;
                 let mut c = 0;
                 while c < W {
@@ -236,7 +236,7 @@ impl<const W: usize> Mask<W> {
                     c += 8;
                 }
                 return m;
-            } else if W % 4 == 0 {
+            } else if W.is_multiple_of(4) {
                 let mut m = 0;
                 let mut c = 0;
                 while c < W {
