@@ -2,7 +2,8 @@
 //! types their vector code is written in.
 //!
 //! One binary holds each hot kernel several times: for baseline x86-64 (SSE2, 4 lanes), for AVX2
-//! with FMA (8 lanes) and for AVX-512 (16 lanes). [`Isa::active`] picks the widest the CPU has,
+//! with FMA (8 lanes) and for AVX-512 (16 lanes, for now as two 256-bit halves: `lanes`).
+//! [`Isa::active`] picks the widest the CPU has,
 //! unless `WAVEPATH_ISA` or the command line forces a level ([`Isa::select`]); other architectures
 //! run the portable build of the same code. A kernel is a [`Kernel`]: code generic over the lane
 //! width, run through [`Isa::run_kernel`] (scalar code too, which gains from the wider levels'
@@ -29,7 +30,7 @@ pub enum Isa {
     Sse2,
     /// AVX2 + FMA (x86-64-v3), 8 lanes.
     Avx2,
-    /// AVX-512 F/VL/BW/DQ (x86-64-v4), 16 lanes.
+    /// AVX-512 F/VL/BW/DQ (x86-64-v4), 16 lanes (two 256-bit halves per operation).
     Avx512,
 }
 
