@@ -108,8 +108,9 @@ def translate(scene_path, res, tmp):
         d["background"] = {"type": "constant", "radiance": rgb(s["background"]["radiance"])}
     if "environment" in s:
         env = tmp / f"{scene_path.stem}-env.exr"
-        subprocess.run([str(ROOT / "target/release/wavepath"), "env-map", str(scene_path), "-o", str(env),
-                        "--width", "2048"], check=True, capture_output=True)
+        if not env.exists():  # equal_time.py translates a scene once per sampler and spp
+            subprocess.run([str(ROOT / "target/release/wavepath"), "env-map", str(scene_path), "-o", str(env),
+                            "--width", "2048"], check=True, capture_output=True)
         d["environment"] = {"type": "envmap", "filename": str(env)}
     mats = s.get("materials", {})
     black = {"type": "diffuse", "reflectance": rgb([0, 0, 0])}

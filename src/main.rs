@@ -309,14 +309,18 @@ impl Drop for Trace {
 fn main() -> ExitCode {
     use tracing_subscriber::prelude::*;
     let cli = Cli::parse();
+    // An invalid level is reported before anything runs; without one, `Isa::active` picks the
+    // widest the CPU has.
     let isa = match &cli.isa {
-        Some(name) => wavepath::simd::Isa::parse(name).map_err(|e| format!("--isa: {e}")),
-        None => {
-            wavepath::simd::Isa::from_env().map(|l| l.unwrap_or_else(wavepath::simd::Isa::detect))
-        }
+        Some(name) => wavepath::simd::Isa::parse(name)
+            .map(Some)
+            .map_err(|e| format!("--isa: {e}")),
+        None => wavepath::simd::Isa::from_env(),
     };
-    if let Err(e) = isa.and_then(wavepath::simd::Isa::select) {
-        return fail(e);
+    match isa {
+        Ok(Some(isa)) => wavepath::simd::Isa::select(isa),
+        Ok(None) => {}
+        Err(e) => return fail(e),
     }
     let filter =
         || tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into());
@@ -597,14 +601,7 @@ fn run_env_map(
         ));
     };
     let (w, h, rows) = wavepath::tools::envmap::mitsuba_map(env, width, supersample);
-    let written = wavepath::output::write_atomic(output, |tmp| {
-        exr::prelude::write_rgb_file(tmp, w as usize, h as usize, |x, y| {
-            let p = rows[y * w as usize + x];
-            (p[0], p[1], p[2])
-        })
-        .map_err(|e| e.to_string())
-    });
-    match written {
+    match wavepath::output::write_exr(output, w as usize, h as usize, &rows) {
         Ok(()) => {
             say!(
                 "wrote {} ({w}x{h}, Mitsuba 3 envmap convention)",

@@ -202,13 +202,7 @@ pub fn write_image(
     let rgb = film.to_rgb();
     let (w, h) = (film.width as usize, film.height as usize);
     match ext.as_deref() {
-        Some("exr") => write_atomic(path, |tmp| {
-            exr::prelude::write_rgb_file(tmp, w, h, |x, y| {
-                let p = rgb[y * w + x];
-                (p[0], p[1], p[2])
-            })
-            .map_err(|e| e.to_string())
-        }),
+        Some("exr") => write_exr(path, w, h, &rgb),
         Some("png") => {
             let scale = 2f32.powf(exposure_ev);
             let mut img = image::RgbImage::new(w as u32, h as u32);
@@ -230,6 +224,17 @@ pub fn write_image(
             path.display()
         )),
     }
+}
+
+/// Writes `w` x `h` linear RGB rows (top row first) as a float EXR, atomically.
+pub fn write_exr(path: &Path, w: usize, h: usize, rgb: &[[f32; 3]]) -> Result<(), String> {
+    write_atomic(path, |tmp| {
+        exr::prelude::write_rgb_file(tmp, w, h, |x, y| {
+            let p = rgb[y * w + x];
+            (p[0], p[1], p[2])
+        })
+        .map_err(|e| e.to_string())
+    })
 }
 
 /// Reads the first RGB(A) layer of an EXR as linear RGB rows; returns (width, height, pixels).

@@ -63,12 +63,8 @@ impl Default for RenderOptions {
 
 impl RenderOptions {
     pub fn validate(&self) -> Result<(), String> {
-        if let Some(isa) = self.isa.filter(|l| !l.supported()) {
-            return Err(format!(
-                "vector level '{}' is not supported by this CPU (it supports up to {})",
-                isa.name(),
-                Isa::detect().name()
-            ));
+        if let Some(isa) = self.isa {
+            isa.check_supported()?;
         }
         if self.wave_size == 0 || self.wave_size > MAX_WAVE_SIZE {
             return Err(format!(

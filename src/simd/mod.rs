@@ -112,26 +112,28 @@ impl Isa {
                     "unknown vector level '{name}' (expected auto, portable, sse2, avx2 or avx512)"
                 )
             })?;
-        if !isa.supported() {
-            return Err(format!(
-                "vector level '{}' is not supported by this CPU (it supports up to {})",
-                isa.name(),
-                Isa::detect().name()
-            ));
-        }
+        isa.check_supported()?;
         Ok(isa)
     }
 
-    /// Makes `isa` the level every later render uses in this process.
-    pub fn select(isa: Isa) -> Result<(), String> {
-        if !isa.supported() {
-            return Err(format!(
-                "vector level '{}' is not supported by this CPU",
-                isa.name()
-            ));
+    /// Ok where this CPU runs the level, else the message that says so.
+    pub fn check_supported(self) -> Result<(), String> {
+        if self.supported() {
+            return Ok(());
         }
-        SELECTED.store(isa as u8, Ordering::Relaxed);
-        Ok(())
+        Err(format!(
+            "vector level '{}' is not supported by this CPU (it supports up to {})",
+            self.name(),
+            Isa::detect().name()
+        ))
+    }
+
+    /// Makes `isa` the level every later render uses in this process (a level this CPU does not
+    /// run is ignored: `parse` and `check_supported` report it).
+    pub fn select(isa: Isa) {
+        if isa.supported() {
+            SELECTED.store(isa as u8, Ordering::Relaxed);
+        }
     }
 
     /// The level in use: the selected one, else `WAVEPATH_ISA` where set (an invalid value is
