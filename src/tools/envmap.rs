@@ -3,8 +3,8 @@
 //! direction d up at u = atan2(d.x, -d.z) / 2pi, v = acos(d.y) / pi, places column c at
 //! u = (c + 0.5) / W (wrapping across the seam) and row r at v = r / (H - 1) (the first and last
 //! rows on the poles), and interpolates bilinearly between those points (checked against Mitsuba
-//! 3.9.1's `envmap.eval` on a random map: equal to float rounding, and 20-40% off under the
-//! other placements). Each texel here is the
+//! 3.9.1's `envmap.eval` on a random map by `profiling/check_envmap_convention.py`: equal to float
+//! rounding, and 20-40% off under the other placements). Each texel here is the
 //! solid-angle-weighted mean of wavepath's own radiance (`Environment::radiance`, after its scale,
 //! rotation and filter) over an S x S grid of directions in the texel's cell around that point, so
 //! a sun a few texels wide keeps its power. Reads an `Environment`; writes RGB rows.
