@@ -30,6 +30,8 @@ pub struct RenderSettings {
     pub sampler: crate::sampling::SamplerKind,
     /// Group hits by material kind in the shade stage (the default; off for measuring what it buys).
     pub split_by_material: bool,
+    /// Shade the diffuse group in SIMD lanes (the default; off for measuring what they buy).
+    pub lane_shading: bool,
 }
 
 /// How direct light is estimated.
@@ -61,6 +63,7 @@ impl Default for RenderSettings {
             env_sampling: EnvSampling::Alias,
             sampler: crate::sampling::SamplerKind::PaddedSobol,
             split_by_material: true,
+            lane_shading: true,
         }
     }
 }
@@ -166,6 +169,13 @@ pub struct Overrides {
         )
     )]
     pub split_by_material: Option<bool>,
+    /// Shade the diffuse group in SIMD lanes (`--scalar-shading` turns it off, to measure what
+    /// the lanes buy; the image is the same).
+    #[cfg_attr(
+        feature = "tools",
+        arg(long = "scalar-shading", num_args = 0, default_missing_value = "false")
+    )]
+    pub lane_shading: Option<bool>,
     /// Render without the scene's emitters (environment and point, spot, directional lights only).
     #[serde(skip)]
     #[cfg_attr(feature = "tools", arg(long))]
@@ -234,6 +244,7 @@ impl RenderSettings {
         s.env_sampling = o.env_sampling.unwrap_or(s.env_sampling);
         s.sampler = o.sampler.unwrap_or(s.sampler);
         s.split_by_material = o.split_by_material.unwrap_or(s.split_by_material);
+        s.lane_shading = o.lane_shading.unwrap_or(s.lane_shading);
         s.validate().map_err(|e| format!("{ctx}: {e}"))
     }
 }

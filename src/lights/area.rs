@@ -90,19 +90,22 @@ impl Light for Emitter {
         let wi = to_light / dist2.sqrt();
         let cos_light = lp.n_geom.dot(wi).abs();
         let pdf = pick_pmf * dist2 / (cos_light * self.area);
-        (cos_light > 0.0 && dist2 > 0.0 && pdf.is_finite()).then(|| {
-            let origin = offset_ray_origin(at.p, at.p_error, at.n, wi);
-            // The shadow ray ends at the light point moved off its surface toward the receiver.
-            let target = offset_ray_origin(lp.p, lp.p_error, lp.n_geom, origin - lp.p);
-            LightLi {
-                wi,
-                radiance: self.radiance_towards(lp.n_geom, -wi),
-                pdf,
-                delta: false,
-                origin,
-                dir: target - origin,
-                tmax: SHADOW_TMAX,
-            }
+        // An `if`, not `bool::then` with a closure: a closure is compiled apart from the
+        // vector-level kernel this is inlined into, at the baseline level, and called.
+        if !(cos_light > 0.0 && dist2 > 0.0 && pdf.is_finite()) {
+            return None;
+        }
+        let origin = offset_ray_origin(at.p, at.p_error, at.n, wi);
+        // The shadow ray ends at the light point moved off its surface toward the receiver.
+        let target = offset_ray_origin(lp.p, lp.p_error, lp.n_geom, origin - lp.p);
+        Some(LightLi {
+            wi,
+            radiance: self.radiance_towards(lp.n_geom, -wi),
+            pdf,
+            delta: false,
+            origin,
+            dir: target - origin,
+            tmax: SHADOW_TMAX,
         })
     }
 

@@ -153,7 +153,10 @@ impl Microfacet {
     #[inline(always)]
     pub fn sample_reflection(&self, wo: Vec3A, u: Vec2) -> Option<Vec3A> {
         let h = self.sample_visible_normal(wo, u);
-        (h != Vec3A::ZERO).then(|| reflect(wo, h))
+        if h == Vec3A::ZERO {
+            return None;
+        }
+        Some(reflect(wo, h))
     }
 
     /// Samples a micro-normal visible from `wo` (wo.z > 0), with density `visible_normal_pdf`.

@@ -209,9 +209,68 @@ impl<const W: usize> F32s<W> {
         mask_op!(self, o; |a, b| _mm_cmpunord_ps(a, b), |a, b| _mm256_cmp_ps::<_CMP_UNORD_Q>(a, b),
             |a, b| flag(a.is_nan() | b.is_nan()))
     }
+
+    /// The f32 whose bits are this lane's bits plus `step`'s, as wrapping 32-bit integers: the
+    /// next float away from zero where step is 1 and toward it where step is all ones (-1).
+    #[inline(always)]
+    pub fn add_bits(self, step: Mask<W>) -> Self {
+        float_op!(self, step;
+            |a, s| _mm_castsi128_ps(_mm_add_epi32(_mm_castps_si128(a), _mm_castps_si128(s))),
+            |a, s| _mm256_castsi256_ps(_mm256_add_epi32(_mm256_castps_si256(a),
+                _mm256_castps_si256(s))),
+            |a, s| bits_op(a, s, |a, s| a.wrapping_add(s)))
+    }
+
+    /// The next float above each lane (`math::next_float_up`: +inf stays, -0 steps as +0, NaN
+    /// lanes step their bits down as it does).
+    #[inline(always)]
+    pub fn next_up(self) -> Self {
+        let zero = F32s::splat(0.0);
+        let v = self.eq(zero).select(zero, self);
+        let step = zero.le(v).pick(Mask([1; W]), Mask([u32::MAX; W]));
+        self.eq(F32s::splat(f32::INFINITY))
+            .select(self, v.add_bits(step))
+    }
+
+    /// The next float below each lane (`math::next_float_down`).
+    #[inline(always)]
+    pub fn next_down(self) -> Self {
+        let zero = F32s::splat(0.0);
+        let v = self.eq(zero).select(F32s::splat(-0.0), self);
+        let step = v.gt(zero).pick(Mask([u32::MAX; W]), Mask([1; W]));
+        self.eq(F32s::splat(f32::NEG_INFINITY))
+            .select(self, v.add_bits(step))
+    }
+
+    /// Lane-wise `x.is_finite()`.
+    #[inline(always)]
+    pub fn finite(self) -> Mask<W> {
+        self.abs().lt(F32s::splat(f32::INFINITY))
+    }
 }
 
 impl<const W: usize> Mask<W> {
+    /// `a` where true, `b` where false, bit by bit.
+    #[inline(always)]
+    pub fn pick(self, a: Mask<W>, b: Mask<W>) -> Mask<W> {
+        mask_op!(self, a, b;
+            |m, a, b| _mm_or_ps(_mm_and_ps(m, a), _mm_andnot_ps(m, b)),
+            |m, a, b| _mm256_or_ps(_mm256_and_ps(m, a), _mm256_andnot_ps(m, b)),
+            |m, a, b| f32::from_bits(m.to_bits() & a.to_bits() | !m.to_bits() & b.to_bits()))
+    }
+
+    /// Lanes where both masks agree.
+    #[inline(always)]
+    pub fn same_as(self, o: Self) -> Self {
+        (self & o) | !(self | o)
+    }
+
+    /// Whether lane `l` is true.
+    #[inline(always)]
+    pub fn lane(&self, l: usize) -> bool {
+        self.0[l] >> 31 != 0
+    }
+
     #[inline(always)]
     pub fn from_bools(b: [bool; W]) -> Self {
         let mut r = [0; W];
@@ -384,6 +443,64 @@ mod tests {
             Mask::from_bools(bools).bitmask(),
             (0..W).fold(0, |acc, i| acc | ((i % 3 == 0) as u32) << i)
         );
+    }
+
+    /// `next_up`/`next_down` step as `math::next_float_up`/`next_float_down` on signed zeros,
+    /// infinities, NaN, the largest finite value and subnormals; `add_bits` wraps.
+    fn ulp_steps<const W: usize>() {
+        use crate::math::{next_float_down, next_float_up};
+        let special = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            f32::MAX,
+            -f32::MAX,
+            f32::MIN_POSITIVE,
+            -f32::from_bits(1),
+            f32::from_bits(1),
+            3.5e-3,
+        ];
+        for start in 0..special.len() {
+            let x = F32s::<W>::from_fn(|i| special[(start + i) % special.len()]);
+            for i in 0..W {
+                let v = x.0[i];
+                assert_eq!(
+                    x.next_up().0[i].to_bits(),
+                    next_float_up(v).to_bits(),
+                    "up {v}"
+                );
+                assert_eq!(
+                    x.next_down().0[i].to_bits(),
+                    next_float_down(v).to_bits(),
+                    "down {v}"
+                );
+                assert_eq!(x.finite().lane(i), v.is_finite(), "finite {v}");
+            }
+        }
+        let wrapped = F32s::<W>::splat(f32::from_bits(u32::MAX)).add_bits(Mask([1; W]));
+        assert!(wrapped.0.iter().all(|x| x.to_bits() == 0));
+        let m = F32s::<W>::from_fn(|i| i as f32).lt(F32s::splat(2.0));
+        let picked = m.pick(Mask([7; W]), Mask([9; W]));
+        for i in 0..W {
+            assert_eq!(picked.0[i], if i < 2 { 7 } else { 9 });
+            assert_eq!(m.same_as(m).lane(i), true);
+            assert_eq!(m.same_as(!m).lane(i), false);
+        }
+    }
+
+    #[test]
+    fn ulp_steps_match_the_scalar_ones_at_every_width() {
+        ulp_steps::<4>();
+        ulp_steps::<3>();
+        ulp_steps::<9>();
+        if crate::simd::Isa::Avx2.supported() {
+            ulp_steps::<8>();
+            ulp_steps::<16>();
+        }
     }
 
     /// The rules hold on every path: SSE (4), AVX (8, 16, where the CPU has it) and the scalar

@@ -7,7 +7,7 @@
 use super::bsdf_at_hit::FromHit;
 use super::RenderPlan;
 use crate::bvh::Hit;
-use crate::lights::{Arrival, Light, Receiver};
+use crate::lights::{Arrival, Light, LightLi, Receiver};
 use crate::materials::with_bsdf;
 use crate::math::{offset_ray_origin, power_heuristic, Frame};
 use crate::sampling::{rng::bounce_stream, samples, Dim};
@@ -87,6 +87,67 @@ pub fn shade_miss(
     DEAD
 }
 
+/// Emission seen by the ray of `path` at `hit` (geometric normal `n_geom`), MIS-weighted against
+/// having sampled this point as a light, added to `radiance`.
+#[inline(always)]
+pub fn add_emission(
+    scene: &Scene,
+    plan: &RenderPlan,
+    path: &PathState,
+    hit: &Hit,
+    n_geom: Vec3A,
+    radiance: &mut [f32; 3],
+) {
+    let emitter = scene.prim_emitter[hit.prim as usize];
+    if emitter == NO_EMITTER {
+        return;
+    }
+    let e = &scene.lights.emitters[emitter as usize];
+    let arrival = Arrival {
+        dir: path.dir,
+        t: hit.t,
+        n_geom,
+    };
+    let le = e.eval(&arrival);
+    if le != Vec3A::ZERO {
+        let weight = match plan.light_strategy {
+            _ if !plan.nee || path.prev_pdf == f32::INFINITY => 1.0,
+            LightStrategy::BsdfOnly => 1.0,
+            LightStrategy::LightOnly => 0.0,
+            LightStrategy::Mis => {
+                let pick_pmf = scene.lights.pick_pmf(emitter as usize);
+                power_heuristic(
+                    path.prev_pdf,
+                    e.pdf_li(&arrival, pick_pmf, plan.env_sampling),
+                )
+            }
+        };
+        add(radiance, path.beta * le * weight);
+    }
+}
+
+/// A direction toward light `li` (picked with probability `pick_pmf`) from `at`, with `u` the
+/// light's two numbers; None where the strategy samples no such light or the sample fails.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn sample_picked_light(
+    scene: &Scene,
+    plan: &RenderPlan,
+    li: usize,
+    pick_pmf: f32,
+    at: &Receiver,
+    u: Vec2,
+    key: u64,
+    stream: u32,
+) -> Option<LightLi> {
+    let l = scene.light(li);
+    if plan.light_strategy == LightStrategy::BsdfOnly && !l.is_delta() {
+        return None;
+    }
+    let more = || samples::<2>(key, stream, Dim::ENV_BIN);
+    l.sample_li(at, pick_pmf, u, more, plan.env_sampling)
+}
+
 /// Shades one path at bounce `depth` on a hit whose material is of kind `B`.
 #[inline(always)]
 pub fn shade_surface<B: FromHit>(
@@ -102,32 +163,7 @@ pub fn shade_surface<B: FromHit>(
     let sp = scene.surface(&hit, path.origin, path.dir);
     let wo = -path.dir;
 
-    // Emission seen by this ray, MIS-weighted against having sampled this point as a light.
-    let emitter = scene.prim_emitter[prim];
-    if emitter != NO_EMITTER {
-        let e = &scene.lights.emitters[emitter as usize];
-        let arrival = Arrival {
-            dir: path.dir,
-            t: hit.t,
-            n_geom: sp.n_geom,
-        };
-        let le = e.eval(&arrival);
-        if le != Vec3A::ZERO {
-            let weight = match plan.light_strategy {
-                _ if !plan.nee || path.prev_pdf == f32::INFINITY => 1.0,
-                LightStrategy::BsdfOnly => 1.0,
-                LightStrategy::LightOnly => 0.0,
-                LightStrategy::Mis => {
-                    let pick_pmf = scene.lights.pick_pmf(emitter as usize);
-                    power_heuristic(
-                        path.prev_pdf,
-                        e.pdf_li(&arrival, pick_pmf, plan.env_sampling),
-                    )
-                }
-            };
-            add(radiance, beta * le * weight);
-        }
-    }
+    add_emission(scene, plan, path, &hit, sp.n_geom, radiance);
     if depth >= plan.max_depth {
         return DEAD;
     }
@@ -159,15 +195,16 @@ pub fn shade_surface<B: FromHit>(
             n: n_geom,
         };
         let sampled = match scene.lights.pick(u_pick, u_keep) {
-            Some((li, pick_pmf)) => {
-                let l = scene.light(li);
-                if plan.light_strategy == LightStrategy::BsdfOnly && !l.is_delta() {
-                    None
-                } else {
-                    let more = || samples::<2>(key, stream, Dim::ENV_BIN);
-                    l.sample_li(&at, pick_pmf, Vec2::new(lu, lv), more, plan.env_sampling)
-                }
-            }
+            Some((li, pick_pmf)) => sample_picked_light(
+                scene,
+                plan,
+                li,
+                pick_pmf,
+                &at,
+                Vec2::new(lu, lv),
+                key,
+                stream,
+            ),
             None => None,
         };
         if let Some(ls) = sampled {
@@ -201,12 +238,15 @@ pub fn shade_surface<B: FromHit>(
     // (possible with shading normals) ends the path instead of leaking light.
     let [u_lobe, bu, bv] = samples::<3>(key, stream, Dim::BSDF_LOBE);
     let u = Vec2::new(bu, bv);
-    let next = bsdf.sample(wo_local, u_lobe, u).and_then(|s| {
-        let wi = frame.to_world(s.wi);
-        let same_side = (wi.dot(n_geom) > 0.0) == (s.wi.z > 0.0);
-        (same_side && s.wi.z != 0.0 && s.weight.is_finite() && s.pdf > 0.0 && wi.is_finite())
-            .then_some((wi, s))
-    });
+    let next = match bsdf.sample(wo_local, u_lobe, u) {
+        Some(s) => {
+            let wi = frame.to_world(s.wi);
+            let same_side = (wi.dot(n_geom) > 0.0) == (s.wi.z > 0.0);
+            (same_side && s.wi.z != 0.0 && s.weight.is_finite() && s.pdf > 0.0 && wi.is_finite())
+                .then_some((wi, s))
+        }
+        None => None,
+    };
     match next {
         Some((wi, s)) => {
             path.beta = beta * s.weight;

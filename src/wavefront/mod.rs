@@ -8,6 +8,7 @@ pub mod intersect;
 pub mod queues;
 pub mod roulette;
 pub mod shade;
+pub mod shade_lanes;
 pub mod shadow;
 
 use crate::film::{accumulate_wave, FilmPixel};

@@ -10,6 +10,7 @@
 use super::queues::{
     HitQueue, HitView, PathColumns, PathQueue, ShadowItem, ShadowQueue, ShadowWriter, NO_HIT,
 };
+use super::shade_lanes::DiffuseLanes;
 use crate::materials::{with_bsdf, MaterialKind};
 use crate::scene::Scene;
 use crate::simd::Kernel;
@@ -240,6 +241,20 @@ pub fn shade_hits(
     for &kind in MaterialKind::ALL {
         let idx = range(1 + kind as usize);
         if idx.is_empty() {
+            continue;
+        }
+        if kind == MaterialKind::Diffuse && plan.lane_shading && depth < plan.max_depth {
+            plan.isa.run_kernel(DiffuseLanes {
+                scene,
+                plan,
+                depth,
+                idx,
+                paths: paths.columns(),
+                hits: hits.view(n),
+                radiance,
+                shadows,
+                failed: failed_samples,
+            });
             continue;
         }
         with_bsdf!(kind, B => shade_group::<B>(

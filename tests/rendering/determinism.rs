@@ -101,3 +101,59 @@ fn identical_for_every_vector_level() {
         assert!(e.contains("not supported by this CPU"), "{e}");
     }
 }
+
+/// The diffuse group shaded in SIMD lanes (`wavefront::shade_lanes`) leaves every path with the
+/// bits the scalar shading gives it: the same image, at every vector level, for every light
+/// strategy and two samplers, on scenes whose lights take each of the lanes' routes (triangle
+/// emitters in lanes; sphere emitters, point, spot and directional lights and the sky sampled by
+/// the scalar code), textured and constant albedo, and both of the sky's sides.
+#[test]
+fn lane_shading_gives_the_scalar_image() {
+    use wavepath::scene::LightStrategy;
+    use wavepath::simd::Isa;
+    let levels: Vec<Isa> = Isa::ALL.into_iter().filter(|l| l.supported()).collect();
+    for scene_file in [
+        "scenes/cornell-box.toml",
+        "scenes/cornell-spheres.toml",
+        "scenes/assignment.toml",
+        "scenes/sun-sky.toml",
+        "scenes/material-showcase.toml",
+        "tests/xml/delta-lights.xml",
+    ] {
+        for strategy in [
+            LightStrategy::Mis,
+            LightStrategy::LightOnly,
+            LightStrategy::BsdfOnly,
+        ] {
+            for sampler in [SamplerKind::PaddedSobol, SamplerKind::Independent] {
+                let bits = |lanes: bool, isa: Isa| {
+                    let o = Overrides {
+                        spp: Some(2),
+                        width: Some(32),
+                        height: Some(24),
+                        light_strategy: Some(strategy),
+                        sampler: Some(sampler),
+                        lane_shading: Some(lanes),
+                        ..Default::default()
+                    };
+                    let scene = load_scene(Path::new(scene_file), &o).unwrap();
+                    let kinds = scene.material_kinds();
+                    assert!(kinds.contains(&wavepath::materials::MaterialKind::Diffuse));
+                    let opts = RenderOptions {
+                        isa: Some(isa),
+                        wave_size: 300,
+                        ..Default::default()
+                    };
+                    common::film_bits(&render(&scene, &opts).film)
+                };
+                let scalar = bits(false, levels[0]);
+                for &isa in &levels {
+                    assert!(
+                        scalar == bits(true, isa),
+                        "{scene_file}, {strategy:?}, {sampler:?}, {isa:?}: lanes differ"
+                    );
+                }
+            }
+        }
+    }
+}
