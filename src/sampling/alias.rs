@@ -1,14 +1,23 @@
 //! Walker / Vose alias tables: O(n) construction, O(1) sampling of a discrete distribution.
-//! Used to pick emitters by power (and environment texels in the environment-light issue).
+//! Used to pick lights by power and environment texels by luminance x sin(theta).
 //! Construction reads a weight slice; sampling reads the table only.
+
+/// One bin: what a sample that lands on it reads, in one 16-byte record (a single cache line
+/// fetch for a table far larger than the caches: a sky map's has 2^21 bins).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(16))]
+struct Bin {
+    /// Probability of keeping this bin rather than jumping to `alias`.
+    threshold: f32,
+    alias: u32,
+    /// Normalised probability of this bin and of its alias.
+    pmf: f32,
+    alias_pmf: f32,
+}
 
 #[derive(Debug, Clone)]
 pub struct AliasTable {
-    /// Probability of keeping bin i rather than jumping to `alias[i]`.
-    threshold: Vec<f32>,
-    alias: Vec<u32>,
-    /// Normalised probability of each bin (what `sample` returns alongside the index).
-    pmf: Vec<f32>,
+    bins: Vec<Bin>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -88,25 +97,29 @@ impl AliasTable {
             threshold[i as usize] = 1.0;
             alias[i as usize] = i;
         }
-        Ok(AliasTable {
-            threshold,
-            alias,
-            pmf,
-        })
+        let bins = (0..n)
+            .map(|i| Bin {
+                threshold: threshold[i],
+                alias: alias[i],
+                pmf: pmf[i],
+                alias_pmf: pmf[alias[i] as usize],
+            })
+            .collect();
+        Ok(AliasTable { bins })
     }
 
     pub fn len(&self) -> usize {
-        self.pmf.len()
+        self.bins.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.pmf.is_empty()
+        self.bins.is_empty()
     }
 
     /// Probability of bin `i`.
     #[inline(always)]
     pub fn pmf(&self, i: usize) -> f32 {
-        self.pmf[i]
+        self.bins[i].pmf
     }
 
     /// Picks a bin: `u_bin` chooses the column, `u_keep` decides between it and its alias. Two
@@ -114,19 +127,20 @@ impl AliasTable {
     /// 24-bit uniforms. Returns the bin and its probability.
     #[inline(always)]
     pub fn sample(&self, u_bin: f32, u_keep: f32) -> (usize, f32) {
-        let n = self.threshold.len();
+        let n = self.bins.len();
         let i = ((u_bin as f64 * n as f64) as usize).min(n - 1);
-        let chosen = if u_keep < self.threshold[i] {
-            i
-        } else {
-            self.alias[i] as usize
-        };
-        (chosen, self.pmf[chosen])
+        let b = self.bins[i];
+        // Both answers come from the one record; the choice is a select, not a branch (which
+        // would be mispredicted half the time on a table of many partly kept bins).
+        let keep = u_keep < b.threshold;
+        let chosen = if keep { i } else { b.alias as usize };
+        let p = if keep { b.pmf } else { b.alias_pmf };
+        (chosen, p)
     }
 
     /// Bytes the table occupies.
     pub fn bytes(&self) -> usize {
-        self.len() * (4 + 4 + 4)
+        self.len() * std::mem::size_of::<Bin>()
     }
 }
 
