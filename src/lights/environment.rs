@@ -18,19 +18,19 @@ impl Light for Environment {
         mode: EnvSampling,
     ) -> Option<LightLi> {
         let [u_bin, u_keep] = more();
-        self.sample(u_bin, u_keep, u, mode)
-            .and_then(|(wi, radiance, pdf)| {
-                let origin = offset_ray_origin(at.p, at.p_error, at.n, wi);
-                (pdf > 0.0).then_some(LightLi {
-                    wi,
-                    radiance,
-                    pdf: pick_pmf * pdf,
-                    delta: false,
-                    origin,
-                    dir: wi,
-                    tmax: f32::INFINITY,
-                })
-            })
+        // A `match`, not `and_then` with a closure (see `Emitter::sample_li`).
+        match self.sample(u_bin, u_keep, u, mode) {
+            Some((wi, radiance, pdf)) if pdf > 0.0 => Some(LightLi {
+                wi,
+                radiance,
+                pdf: pick_pmf * pdf,
+                delta: false,
+                origin: offset_ray_origin(at.p, at.p_error, at.n, wi),
+                dir: wi,
+                tmax: f32::INFINITY,
+            }),
+            _ => None,
+        }
     }
 
     #[inline(always)]

@@ -127,8 +127,7 @@ impl AliasTable {
     /// 24-bit uniforms. Returns the bin and its probability.
     #[inline(always)]
     pub fn sample(&self, u_bin: f32, u_keep: f32) -> (usize, f32) {
-        let n = self.bins.len();
-        let i = ((u_bin as f64 * n as f64) as usize).min(n - 1);
+        let i = self.bin_of(u_bin);
         let b = self.bins[i];
         // Both answers come from the one record; the choice is a select, not a branch (which
         // would be mispredicted half the time on a table of many partly kept bins).
@@ -136,6 +135,25 @@ impl AliasTable {
         let chosen = if keep { i } else { b.alias as usize };
         let p = if keep { b.pmf } else { b.alias_pmf };
         (chosen, p)
+    }
+
+    /// The bin `sample` reads for `u_bin`.
+    #[inline(always)]
+    fn bin_of(&self, u_bin: f32) -> usize {
+        let n = self.bins.len();
+        ((u_bin as f64 * n as f64) as usize).min(n - 1)
+    }
+
+    /// Fetches what `sample(u_bin, ..)` will read into the cache ahead of time.
+    #[inline(always)]
+    pub fn prefetch_sample(&self, u_bin: f32) {
+        crate::simd::prefetch(&self.bins[self.bin_of(u_bin)]);
+    }
+
+    /// Fetches what `pmf(i)` will read into the cache ahead of time.
+    #[inline(always)]
+    pub fn prefetch_pmf(&self, i: usize) {
+        crate::simd::prefetch(&self.bins[i]);
     }
 
     /// Bytes the table occupies.

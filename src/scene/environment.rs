@@ -47,6 +47,17 @@ pub enum RowLayout {
     Poles,
 }
 
+/// Where a direction falls on a map (its texel cell, sin theta and map coordinates): located
+/// once, then prefetched and looked up (`EnvMap::point_of`).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct MapPoint {
+    col: usize,
+    row: usize,
+    sin_theta: f32,
+    u: f32,
+    v: f32,
+}
+
 /// A lat-long radiance map with its sampling table.
 #[derive(Clone, Debug)]
 pub struct EnvMap {
@@ -499,7 +510,48 @@ impl EnvMap {
     /// Radiance and `pdf` at `w` with one texel lookup (what an escaped ray needs).
     #[inline(always)]
     pub fn radiance_pdf(&self, w: Vec3A) -> (Vec3A, f32) {
-        let (c, r, sin_theta, (u, v)) = self.locate(w);
+        self.radiance_pdf_at(&self.point_of(w))
+    }
+
+    /// Where the unit world direction `w` falls on the map.
+    #[inline(always)]
+    pub fn point_of(&self, w: Vec3A) -> MapPoint {
+        let (col, row, sin_theta, (u, v)) = self.locate(w);
+        MapPoint {
+            col,
+            row,
+            sin_theta,
+            u,
+            v,
+        }
+    }
+
+    /// Fetches what `radiance_pdf_at(p)` will read into the cache ahead of time: the texel rows
+    /// around the point and its table bin.
+    #[inline(always)]
+    pub fn prefetch_point(&self, p: &MapPoint) {
+        let w = self.width as usize;
+        let at = p.row * w + p.col;
+        self.table.prefetch_pmf(at);
+        crate::simd::prefetch(&self.texels[at]);
+        if p.row > 0 {
+            crate::simd::prefetch(&self.texels[at - w]);
+        }
+        if p.row + 1 < self.height as usize {
+            crate::simd::prefetch(&self.texels[at + w]);
+        }
+    }
+
+    /// Fetches the table bin `sample(u_bin, ..)` will read into the cache ahead of time.
+    #[inline(always)]
+    pub fn prefetch_sample(&self, u_bin: f32) {
+        self.table.prefetch_sample(u_bin);
+    }
+
+    /// `radiance_pdf` at a located point.
+    #[inline(always)]
+    pub fn radiance_pdf_at(&self, p: &MapPoint) -> (Vec3A, f32) {
+        let (c, r, sin_theta, u, v) = (p.col, p.row, p.sin_theta, p.u, p.v);
         let i = r * self.width as usize + c;
         let pdf = if sin_theta > 0.0 {
             self.table.pmf(i) * (self.width as f32 * self.height as f32)

@@ -19,6 +19,22 @@
 pub mod lanes;
 
 pub use lanes::{F32s, Mask};
+
+/// Asks for the cache line holding `*p` ahead of its use (a hint: no effect on results; nothing
+/// off x86-64). For gathers from tables larger than the caches, issued for a batch of paths
+/// before the batch reads them, so the misses overlap instead of queueing one per path.
+#[inline(always)]
+pub fn prefetch<T>(p: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults and reads nothing the program sees.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+            p as *const T as *const i8,
+        );
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
 use std::sync::atomic::{AtomicU8, Ordering};
 
 /// A vector instruction set level.

@@ -14,6 +14,6 @@ pub use camera_ray::camera_ray;
 pub use plan::RenderPlan;
 pub use roulette::{russian_roulette, RR_CAP_DEPTH, RR_MAX_SURVIVAL};
 pub use vertex::{
-    add, add_emission, sample_picked_light, shade_miss, shade_surface, shade_vertex, LightSample,
-    PathState, VertexResult, SHADOW_TMAX,
+    add, add_emission, add_escaped, sample_picked_light, shade_miss, shade_surface, shade_vertex,
+    LightSample, PathState, VertexResult, SHADOW_TMAX,
 };

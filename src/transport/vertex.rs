@@ -73,18 +73,32 @@ pub fn shade_miss(
             };
             // The pick probability multiplies the density only where MIS needs it.
             let (le, env_pdf) = env.eval_and_pdf(&arrival, 1.0, plan.env_sampling);
-            let weight = match (plan.light_strategy, scene.lights.environment_index()) {
-                _ if !plan.nee || path.prev_pdf == f32::INFINITY => 1.0,
-                (LightStrategy::BsdfOnly, _) | (_, None) => 1.0,
-                (LightStrategy::LightOnly, _) => 0.0,
-                (LightStrategy::Mis, Some(i)) => {
-                    power_heuristic(path.prev_pdf, scene.lights.pick_pmf(i) * env_pdf)
-                }
-            };
-            add(radiance, path.beta * le * weight);
+            add_escaped(scene, plan, path, le, env_pdf, radiance);
         }
     }
     DEAD
+}
+
+/// What `shade_miss` adds for an escaped ray that finds radiance `le` whose environment
+/// sampling density (without the pick probability) is `env_pdf`.
+#[inline(always)]
+pub fn add_escaped(
+    scene: &Scene,
+    plan: &RenderPlan,
+    path: &PathState,
+    le: Vec3A,
+    env_pdf: f32,
+    radiance: &mut [f32; 3],
+) {
+    let weight = match (plan.light_strategy, scene.lights.environment_index()) {
+        _ if !plan.nee || path.prev_pdf == f32::INFINITY => 1.0,
+        (LightStrategy::BsdfOnly, _) | (_, None) => 1.0,
+        (LightStrategy::LightOnly, _) => 0.0,
+        (LightStrategy::Mis, Some(i)) => {
+            power_heuristic(path.prev_pdf, scene.lights.pick_pmf(i) * env_pdf)
+        }
+    };
+    add(radiance, path.beta * le * weight);
 }
 
 /// Emission seen by the ray of `path` at `hit` (geometric normal `n_geom`), MIS-weighted against

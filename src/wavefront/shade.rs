@@ -12,10 +12,12 @@ use super::queues::{
 };
 use super::shade_lanes::DiffuseLanes;
 use crate::materials::{with_bsdf, MaterialKind};
-use crate::scene::Scene;
+use crate::scene::environment::MapPoint;
+use crate::scene::{EnvSampling, Environment, Scene};
 use crate::simd::Kernel;
 use crate::transport::{
-    shade_miss, shade_surface, shade_vertex, FromHit, PathState, RenderPlan, VertexResult,
+    add_escaped, shade_miss, shade_surface, shade_vertex, FromHit, PathState, RenderPlan,
+    VertexResult,
 };
 use bumpalo::Bump;
 use glam::Vec3A;
@@ -231,11 +233,38 @@ pub fn shade_hits(
     let range = |g: usize| &order[start[g]..start[g + 1]];
     {
         let mut paths = paths.columns();
-        for &i in range(0) {
-            let i = i as usize;
-            let path = load(&paths, i);
-            let r = shade_miss(scene, plan, &path, &mut radiance[paths.slot[i] as usize]);
-            store(&mut paths, i, &path, &r, shadows, failed_samples);
+        match (&scene.environment, plan.env_sampling) {
+            (Some(Environment::Map(map)), EnvSampling::Alias) if plan.escaped => {
+                // Located and prefetched a batch at a time, then looked up: the texel and bin
+                // fetches of a batch overlap (a sky map is far larger than the caches).
+                const BATCH: usize = 16;
+                for batch in range(0).chunks(BATCH) {
+                    let mut points = [MapPoint::default(); BATCH];
+                    for (point, &i) in points.iter_mut().zip(batch) {
+                        let i = i as usize;
+                        let dir = Vec3A::new(paths.dir_x[i], paths.dir_y[i], paths.dir_z[i]);
+                        *point = map.point_of(dir);
+                        map.prefetch_point(point);
+                    }
+                    for (point, &i) in points.iter().zip(batch) {
+                        let i = i as usize;
+                        let path = load(&paths, i);
+                        // `Light::eval_and_pdf` at pick probability 1, as `shade_miss` asks.
+                        let (le, pdf) = map.radiance_pdf_at(point);
+                        let radiance = &mut radiance[paths.slot[i] as usize];
+                        add_escaped(scene, plan, &path, le, 1.0 * pdf, radiance);
+                        paths.alive[i] = false;
+                    }
+                }
+            }
+            _ => {
+                for &i in range(0) {
+                    let i = i as usize;
+                    let path = load(&paths, i);
+                    let r = shade_miss(scene, plan, &path, &mut radiance[paths.slot[i] as usize]);
+                    store(&mut paths, i, &path, &r, shadows, failed_samples);
+                }
+            }
         }
     }
     for &kind in MaterialKind::ALL {
