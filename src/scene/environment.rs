@@ -548,6 +548,21 @@ impl EnvMap {
         self.table.prefetch_sample(u_bin);
     }
 
+    /// Fetches the texel rows `sample(u_bin, u_keep, ..)` will read (reads the bin: call it once
+    /// `prefetch_sample` has had time to bring it).
+    #[inline(always)]
+    pub fn prefetch_sample_texels(&self, u_bin: f32, u_keep: f32) {
+        let (i, _) = self.table.sample(u_bin, u_keep);
+        let w = self.width as usize;
+        crate::simd::prefetch(&self.texels[i]);
+        if i >= w {
+            crate::simd::prefetch(&self.texels[i - w]);
+        }
+        if i + w < self.texels.len() {
+            crate::simd::prefetch(&self.texels[i + w]);
+        }
+    }
+
     /// `radiance_pdf` at a located point.
     #[inline(always)]
     pub fn radiance_pdf_at(&self, p: &MapPoint) -> (Vec3A, f32) {

@@ -12,8 +12,9 @@ use super::queues::{
 };
 use super::shade_lanes::DiffuseLanes;
 use crate::materials::{with_bsdf, MaterialKind};
+use crate::sampling::{rng::bounce_stream, samples, Dim};
 use crate::scene::environment::MapPoint;
-use crate::scene::{EnvSampling, Environment, Scene};
+use crate::scene::{EnvSampling, Environment, LightStrategy, Scene};
 use crate::simd::Kernel;
 use crate::transport::{
     add_escaped, shade_miss, shade_surface, shade_vertex, FromHit, PathState, RenderPlan,
@@ -157,7 +158,12 @@ impl<B: FromHit> Kernel for ShadeGroup<'_, '_, B> {
 
     #[inline(always)]
     fn run<const W: usize>(mut self) {
-        for &i in self.idx {
+        let stream = bounce_stream(self.depth);
+        for (k, &i) in self.idx.iter().enumerate() {
+            if !B::DELTA && k % 16 == 0 {
+                let batch = &self.idx[k..(k + 16).min(self.idx.len())];
+                prefetch_env_samples(self.scene, self.plan, stream, batch, self.paths.key);
+            }
             let i = i as usize;
             let mut path = load(&self.paths, i);
             let r = shade_surface::<B>(
@@ -170,6 +176,46 @@ impl<B: FromHit> Kernel for ShadeGroup<'_, '_, B> {
             );
             store(&mut self.paths, i, &path, &r, self.shadows, self.failed);
         }
+    }
+}
+
+/// For the paths `batch` (indices into `keys`) about to sample a light at `stream`: those that
+/// will pick an environment map have its alias bin, then the texels of the cell the bin chooses,
+/// fetched ahead, all of the batch's fetches in flight together. The same numbers as the
+/// shading draws; changes nothing but the caches.
+#[inline(always)]
+pub fn prefetch_env_samples(
+    scene: &Scene,
+    plan: &RenderPlan,
+    stream: u32,
+    batch: &[u32],
+    keys: &[u64],
+) {
+    let (Some(Environment::Map(map)), EnvSampling::Alias, Some(env)) = (
+        &scene.environment,
+        plan.env_sampling,
+        scene.lights.environment_index(),
+    ) else {
+        return;
+    };
+    if !plan.nee || plan.light_strategy == LightStrategy::BsdfOnly {
+        return;
+    }
+    const MAX: usize = 16;
+    let mut picked = [(0.0f32, 0.0f32); MAX];
+    let mut n = 0;
+    for &i in batch.iter().take(MAX) {
+        let key = keys[i as usize];
+        let [u_pick, u_keep] = samples::<2>(key, stream, Dim::LIGHT_PICK);
+        if matches!(scene.lights.pick(u_pick, u_keep), Some((li, _)) if li == env) {
+            let [u_bin, u_keep] = samples::<2>(key, stream, Dim::ENV_BIN);
+            map.prefetch_sample(u_bin);
+            picked[n] = (u_bin, u_keep);
+            n += 1;
+        }
+    }
+    for &(u_bin, u_keep) in &picked[..n] {
+        map.prefetch_sample_texels(u_bin, u_keep);
     }
 }
 

@@ -16,11 +16,12 @@
 //! 3. one path at a time: stores and shadow-queue appends.
 
 use super::queues::{HitView, PathColumns, ShadowItem, ShadowWriter};
+use super::shade::prefetch_env_samples;
 use crate::lights::{EmitterShape, LightRef, Receiver};
 use crate::materials::{DiffuseBsdf, Material};
 use crate::math::gamma;
 use crate::sampling::{rng::bounce_stream, samples, Dim};
-use crate::scene::{EnvSampling, Environment, LightStrategy, Scene};
+use crate::scene::{LightStrategy, Scene};
 use crate::simd::{F32s, Kernel, Mask};
 use crate::transport::{
     add_emission, sample_picked_light, FromHit, PathState, RenderPlan, SHADOW_TMAX,
@@ -357,12 +358,8 @@ impl DiffuseLanes<'_, '_> {
         // Lanes whose light the scalar code sampled, and what it gave.
         let mut other = [None; W];
         let mut other_lanes = 0u32;
-        let nowhere = Receiver {
-            p: Vec3A::ZERO,
-            p_error: Vec3A::ZERO,
-            n: Vec3A::ZERO,
-        };
-        let mut pending = [(0, 0.0, nowhere, Vec2::ZERO, 0u64); W];
+
+        prefetch_env_samples(scene, plan, stream, chunk, self.paths.key);
 
         // Pass 1, one path at a time.
         for (l, &i) in chunk.iter().enumerate() {
@@ -441,21 +438,21 @@ impl DiffuseLanes<'_, '_> {
                             tri.picked.0[l] = u32::MAX;
                         }
                         None => {
-                            if let (
-                                LightRef::Environment(Environment::Map(m)),
-                                EnvSampling::Alias,
-                            ) = (scene.light(li), plan.env_sampling)
-                            {
-                                // Sampled after this pass, when the bin has arrived.
-                                let [u_bin, _] = samples::<2>(key, stream, Dim::ENV_BIN);
-                                m.prefetch_sample(u_bin);
-                            }
                             let at = Receiver {
                                 p: sp.p,
                                 p_error: sp.p_error,
                                 n: ng,
                             };
-                            pending[l] = (li, pick_pmf, at, Vec2::new(lu, lv), key);
+                            other[l] = sample_picked_light(
+                                scene,
+                                plan,
+                                li,
+                                pick_pmf,
+                                &at,
+                                Vec2::new(lu, lv),
+                                key,
+                                stream,
+                            );
                             other_lanes |= 1 << l;
                         }
                     }
@@ -464,15 +461,6 @@ impl DiffuseLanes<'_, '_> {
             let [_, u, v] = samples::<3>(key, stream, Dim::BSDF_LOBE);
             bu.0[l] = u;
             bv.0[l] = v;
-        }
-
-        // Lights other than triangle emitters, by the scalar code.
-        let mut left = other_lanes;
-        while left != 0 {
-            let l = left.trailing_zeros() as usize;
-            left &= left - 1;
-            let (li, pick_pmf, at, u, key) = pending[l];
-            other[l] = sample_picked_light(scene, plan, li, pick_pmf, &at, u, key, stream);
         }
 
         // Pass 2, in lanes.
