@@ -13,7 +13,7 @@ use super::queues::{
 use super::shade_lanes::DiffuseLanes;
 use crate::materials::{with_bsdf, MaterialKind};
 use crate::sampling::{rng::bounce_stream, samples, Dim};
-use crate::scene::environment::MapPoint;
+use crate::scene::environment::{EnvMap, MapPoint};
 use crate::scene::{EnvSampling, Environment, LightStrategy, Scene};
 use crate::simd::Kernel;
 use crate::transport::{
@@ -179,6 +179,53 @@ impl<B: FromHit> Kernel for ShadeGroup<'_, '_, B> {
     }
 }
 
+/// The misses of a scene lit by an environment map (sampled by its alias table): located and
+/// prefetched a batch at a time, then looked up, so the texel and bin fetches of a batch overlap
+/// (a sky map is far larger than the caches). What `shade_miss` computes, path for path.
+struct ShadeMapMisses<'a> {
+    scene: &'a Scene,
+    plan: &'a RenderPlan,
+    map: &'a EnvMap,
+    idx: &'a [u32],
+    paths: PathColumns<'a>,
+    radiance: &'a mut [[f32; 3]],
+}
+
+impl Kernel for ShadeMapMisses<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<const W: usize>(self) {
+        const BATCH: usize = 16;
+        let ShadeMapMisses {
+            scene,
+            plan,
+            map,
+            idx,
+            paths,
+            radiance,
+        } = self;
+        for batch in idx.chunks(BATCH) {
+            let mut points = [MapPoint::default(); BATCH];
+            for (point, &i) in points.iter_mut().zip(batch) {
+                let i = i as usize;
+                let dir = Vec3A::new(paths.dir_x[i], paths.dir_y[i], paths.dir_z[i]);
+                *point = map.point_of(dir);
+                map.prefetch_point(point);
+            }
+            for (point, &i) in points.iter().zip(batch) {
+                let i = i as usize;
+                let path = load(&paths, i);
+                // `Light::eval_and_pdf` at pick probability 1, as `shade_miss` asks.
+                let (le, pdf) = map.radiance_pdf_at(point);
+                let radiance = &mut radiance[paths.slot[i] as usize];
+                add_escaped(scene, plan, &path, le, 1.0 * pdf, radiance);
+                paths.alive[i] = false;
+            }
+        }
+    }
+}
+
 /// For the paths `batch` (indices into `keys`) about to sample a light at `stream`: those that
 /// will pick an environment map have its alias bin, then the texels of the cell the bin chooses,
 /// fetched ahead, all of the batch's fetches in flight together. The same numbers as the
@@ -278,32 +325,20 @@ pub fn shade_hits(
     }
     let range = |g: usize| &order[start[g]..start[g + 1]];
     {
-        let mut paths = paths.columns();
+        let paths = paths.columns();
         match (&scene.environment, plan.env_sampling) {
             (Some(Environment::Map(map)), EnvSampling::Alias) if plan.escaped => {
-                // Located and prefetched a batch at a time, then looked up: the texel and bin
-                // fetches of a batch overlap (a sky map is far larger than the caches).
-                const BATCH: usize = 16;
-                for batch in range(0).chunks(BATCH) {
-                    let mut points = [MapPoint::default(); BATCH];
-                    for (point, &i) in points.iter_mut().zip(batch) {
-                        let i = i as usize;
-                        let dir = Vec3A::new(paths.dir_x[i], paths.dir_y[i], paths.dir_z[i]);
-                        *point = map.point_of(dir);
-                        map.prefetch_point(point);
-                    }
-                    for (point, &i) in points.iter().zip(batch) {
-                        let i = i as usize;
-                        let path = load(&paths, i);
-                        // `Light::eval_and_pdf` at pick probability 1, as `shade_miss` asks.
-                        let (le, pdf) = map.radiance_pdf_at(point);
-                        let radiance = &mut radiance[paths.slot[i] as usize];
-                        add_escaped(scene, plan, &path, le, 1.0 * pdf, radiance);
-                        paths.alive[i] = false;
-                    }
-                }
+                plan.isa.run_kernel(ShadeMapMisses {
+                    scene,
+                    plan,
+                    map,
+                    idx: range(0),
+                    paths,
+                    radiance,
+                });
             }
             _ => {
+                let mut paths = paths;
                 for &i in range(0) {
                     let i = i as usize;
                     let path = load(&paths, i);
