@@ -74,6 +74,21 @@ pub struct EnvMap {
     world_from_map: Mat3A,
     /// Integral of luminance over the sphere (for light selection by power).
     pub luminance_integral: f64,
+    /// (sin, cos) of each row's top edge, theta = pi r / H, and of each column's left edge,
+    /// phi = 2 pi c / W: a sampled angle is an edge plus an offset below one texel, whose sine
+    /// and cosine a short polynomial gives (`sample`).
+    row_edges: Vec<(f32, f32)>,
+    col_edges: Vec<(f32, f32)>,
+}
+
+/// (sin, cos) of `n` equal steps of `span / n`, each rounded from f64.
+fn edge_angles(n: u32, span: f64) -> Vec<(f32, f32)> {
+    (0..n)
+        .map(|i| {
+            let (s, c) = (span * i as f64 / n as f64).sin_cos();
+            (s as f32, c as f32)
+        })
+        .collect()
 }
 
 #[derive(Clone, Debug)]
@@ -162,6 +177,8 @@ impl EnvMap {
             map_from_world,
             world_from_map: map_from_world.transpose(),
             luminance_integral: 0.0,
+            row_edges: edge_angles(height, std::f64::consts::PI),
+            col_edges: edge_angles(width, 2.0 * std::f64::consts::PI),
         };
         map.build_table(what)?;
         Ok(map)
@@ -583,13 +600,29 @@ impl EnvMap {
         let (i, p) = self.table.sample(u_bin, u_keep);
         let (w, h) = (self.width as usize, self.height as usize);
         let (row, col) = (i / w, i % w);
-        let theta = PI * (row as f32 + u.y) / h as f32;
-        let phi = 2.0 * PI * (col as f32 + u.x) / w as f32;
-        let sin_theta = theta.sin();
+        // theta = pi (row + u.y) / H and phi = 2 pi (col + u.x) / W by angle addition from the
+        // cell's edges: the offsets are below one texel, within sin_cos_quarter's pi/4 on every
+        // map of at least 4 rows and 8 columns (smaller ones take libm).
+        let (sin_theta, cos_theta, sin_phi, cos_phi) = if h >= 4 && w >= 8 {
+            let (st, ct) = self.row_edges[row];
+            let (sp, cp) = self.col_edges[col];
+            let (sd, cd) = warps::sin_cos_quarter(PI * u.y / h as f32);
+            let (se, ce) = warps::sin_cos_quarter(2.0 * PI * u.x / w as f32);
+            (
+                st * cd + ct * sd,
+                ct * cd - st * sd,
+                sp * ce + cp * se,
+                cp * ce - sp * se,
+            )
+        } else {
+            let theta = PI * (row as f32 + u.y) / h as f32;
+            let phi = 2.0 * PI * (col as f32 + u.x) / w as f32;
+            (theta.sin(), theta.cos(), phi.sin(), phi.cos())
+        };
         if !(sin_theta > 0.0) {
             return None;
         }
-        let m = Vec3A::new(sin_theta * phi.sin(), theta.cos(), sin_theta * phi.cos());
+        let m = Vec3A::new(sin_theta * sin_phi, cos_theta, sin_theta * cos_phi);
         let pdf = p * (w as f32 * h as f32) / (2.0 * PI * PI * sin_theta);
         let (mu, mv) = ((col as f32 + u.x) / w as f32, (row as f32 + u.y) / h as f32);
         Some((
@@ -599,9 +632,11 @@ impl EnvMap {
         ))
     }
 
-    /// Bytes held by the texels and the table.
+    /// Bytes held by the texels, the table and the edge angles.
     pub fn bytes(&self) -> usize {
-        self.texels.len() * 16 + self.table.bytes()
+        self.texels.len() * 16
+            + self.table.bytes()
+            + (self.row_edges.len() + self.col_edges.len()) * 8
     }
 }
 
@@ -669,6 +704,42 @@ mod tests {
             .map(|(r, c)| Vec3A::splat(f(c, r)))
             .collect();
         EnvMap::new(w, h, texels, 1.0, 0.0, "test", &mut Vec::new()).unwrap()
+    }
+
+    /// The sampled directions built by angle addition from the cell edges agree with the
+    /// direct sin/cos of theta and phi to a few float roundings (1e-6), on a map large enough to
+    /// use the tables and on one small enough to take libm (which must agree exactly).
+    #[test]
+    fn sampled_directions_match_the_direct_angles() {
+        for (w, h) in [(64u32, 32u32), (2048, 1024), (6, 3)] {
+            let m = map(w, h, |c, r| 1.0 + ((c * 7 + r * 3) % 5) as f32);
+            let mut k = 3u64;
+            let mut unit = || {
+                k = crate::sampling::rng::mix64(k.wrapping_add(0x9e37_79b9_7f4a_7c15));
+                (k >> 40) as f32 / (1u64 << 24) as f32
+            };
+            for _ in 0..20_000 {
+                let (u_bin, u_keep, u) = (unit(), unit(), Vec2::new(unit(), unit()));
+                let (i, _) = m.table.sample(u_bin, u_keep);
+                let (row, col) = (i / w as usize, i % w as usize);
+                let theta = PI * (row as f32 + u.y) / h as f32;
+                let phi = 2.0 * PI * (col as f32 + u.x) / w as f32;
+                let direct = Vec3A::new(
+                    theta.sin() * phi.sin(),
+                    theta.cos(),
+                    theta.sin() * phi.cos(),
+                );
+                let Some((got, _, pdf)) = m.sample(u_bin, u_keep, u) else {
+                    assert!(!(theta.sin() > 0.0));
+                    continue;
+                };
+                assert!(pdf > 0.0 && pdf.is_finite());
+                let want = m.to_world(direct).normalize();
+                let err = (got - want).abs().max_element();
+                let bound = if h >= 4 && w >= 8 { 1e-6 } else { 0.0 };
+                assert!(err <= bound, "{w}x{h}: {got} vs {want} ({err})");
+            }
+        }
     }
 
     #[test]

@@ -7,7 +7,7 @@
 use super::bsdf_at_hit::FromHit;
 use super::RenderPlan;
 use crate::bvh::Hit;
-use crate::lights::{Arrival, Light, LightLi, Receiver};
+use crate::lights::{Arrival, Light, LightLi, LightRef, Receiver};
 use crate::materials::with_bsdf;
 use crate::math::{offset_ray_origin, power_heuristic, Frame};
 use crate::sampling::{rng::bounce_stream, samples, Dim};
@@ -158,8 +158,13 @@ pub fn sample_picked_light(
     if plan.light_strategy == LightStrategy::BsdfOnly && !l.is_delta() {
         return None;
     }
-    let more = || samples::<2>(key, stream, Dim::ENV_BIN);
-    l.sample_li(at, pick_pmf, u, more, plan.env_sampling)
+    // Drawn here rather than in a closure that draws them: a closure with work in it stays a
+    // function of its own, compiled for the baseline level and called.
+    let more = match l {
+        LightRef::Environment(_) => samples::<2>(key, stream, Dim::ENV_BIN),
+        _ => [0.0; 2],
+    };
+    l.sample_li(at, pick_pmf, u, move || more, plan.env_sampling)
 }
 
 /// Shades one path at bounce `depth` on a hit whose material is of kind `B`.
