@@ -97,6 +97,37 @@ impl Frame {
     }
 }
 
+/// atan2(y, x) in (-pi, pi] without a libm call: reduced to an angle of at most pi/8 and its
+/// Taylor series to the 15th power (truncation below 2e-8); within 4e-7 of the exact angle
+/// (tested), signed zeros and the axes as libm answers them.
+#[inline(always)]
+pub fn atan2(y: f32, x: f32) -> f32 {
+    use std::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+    let (ax, ay) = (x.abs(), y.abs());
+    let steep = ay > ax;
+    let (num, den) = if steep { (ax, ay) } else { (ay, ax) };
+    let t = if den == 0.0 { 0.0 } else { num / den };
+    // tan(pi/8): above it, atan t = pi/4 + atan((t - 1) / (t + 1)).
+    let far = t > 0.414_213_57;
+    let z = if far { (t - 1.0) / (t + 1.0) } else { t };
+    let z2 = z * z;
+    let series = z + z
+        * z2
+        * (-1.0 / 3.0
+            + z2 * (1.0 / 5.0
+                + z2 * (-1.0 / 7.0
+                    + z2 * (1.0 / 9.0
+                        + z2 * (-1.0 / 11.0 + z2 * (1.0 / 13.0 + z2 * (-1.0 / 15.0)))))));
+    let mut a = if far { FRAC_PI_4 + series } else { series };
+    if steep {
+        a = FRAC_PI_2 - a;
+    }
+    if x.is_sign_negative() {
+        a = PI - a;
+    }
+    a.copysign(y)
+}
+
 /// Rec. 709 luminance of a linear RGB triple.
 #[inline(always)]
 pub fn luminance(c: Vec3A) -> f32 {
@@ -120,6 +151,34 @@ pub fn power_heuristic(pdf_a: f32, pdf_b: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn atan2_is_within_4e7_of_the_exact_angle() {
+        let mut k = 11u64;
+        let mut unit = || {
+            k = crate::sampling::rng::mix64(k.wrapping_add(0x9e37_79b9_7f4a_7c15));
+            (k >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        };
+        let mut points: Vec<(f32, f32)> = (0..200_000).map(|_| (unit(), unit())).collect();
+        for a in [0.0f32, -0.0, 1.0, -1.0, 1e-30, -1e-30, 0.414_213_57, 3.0] {
+            for b in [0.0f32, -0.0, 1.0, -1.0, 1e-30, -1e-30, 0.414_213_57, 3.0] {
+                points.push((a, b));
+            }
+        }
+        for (y, x) in points {
+            let got = atan2(y, x);
+            let want = (y as f64).atan2(x as f64);
+            assert!(
+                (got as f64 - want).abs() <= 4e-7,
+                "atan2({y}, {x}) = {got}, want {want}"
+            );
+            assert_eq!(
+                got.is_sign_negative(),
+                want.is_sign_negative(),
+                "atan2({y}, {x})"
+            );
+        }
+    }
 
     #[test]
     fn ulp_steps_are_one_ulp() {

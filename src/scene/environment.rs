@@ -496,8 +496,8 @@ impl EnvMap {
         let m = self.to_map(w);
         // w is unit length: sin(theta) is the length of its x-z part (no sin(atan2(..)) needed).
         let sin_theta = (m.x * m.x + m.z * m.z).sqrt();
-        let theta = sin_theta.atan2(m.y);
-        let mut phi = m.x.atan2(m.z);
+        let theta = crate::math::atan2(sin_theta, m.y);
+        let mut phi = crate::math::atan2(m.x, m.z);
         if phi < 0.0 {
             phi += 2.0 * PI;
         }
