@@ -6,8 +6,13 @@ the two converged images.
 Setup:  pip install mitsuba numpy
         # the vectorised llvm_ad_rgb variant also needs LLVM 19:
         apt-get install libllvm19 && export DRJIT_LIBLLVM_PATH=/usr/lib/llvm-19/lib/libLLVM.so.1
-Usage:  profiling/compare_mitsuba.py [--variant llvm_ad_rgb] [--threads 2] [--spp 8]
+Usage:  profiling/compare_mitsuba.py [--variant llvm_ad_rgb] [--threads 2] [--spp 8] [--reps 3]
             [--ref-spp 256] [--resolution 512x512] [--max-depth 7] [scenes/*.toml ...]
+
+Timing: after a warm-up render, each of --reps reps renders once in Mitsuba (the render call,
+JIT already done) and then once in wavepath (its render time from the summary line: no process
+start or scene load), so the machine's drift falls on both alike; printed are both medians and
+the median [min, max] of the per-rep ratios.
 
 Scene translation (TOML -> Mitsuba dict): camera -> perspective sensor (fov_axis y, look_at),
 box pixel filter; diffuse -> diffuse; mirror -> conductor 'none' with the tint; dielectric ->
@@ -205,31 +210,38 @@ def main():
             n = res[0] * res[1] * a.spp
             img = mi.render(scene, spp=a.spp)  # warm-up (JIT compilation for llvm)
             dr.eval(img)
-            times = []
+            # Interleaved: each rep renders in Mitsuba (its warm render call) and then in
+            # wavepath (its own render time, from the summary line: no process start or scene
+            # load), so the VM's drift falls on both alike; the ratio is the median of the
+            # per-rep ratios.
+            times, wp_rates, level = [], [], "?"
             for _ in range(a.reps):
                 t = time.perf_counter()
                 img = mi.render(scene, spp=a.spp, seed=len(times) + 1)
                 dr.eval(img)
                 dr.sync_thread()
                 times.append(time.perf_counter() - t)
+                out = subprocess.run([str(ROOT / "target/release/wavepath"), "render", str(path), "--quiet",
+                                      "--resolution", f"{res[0]}x{res[1]}", "--spp", str(a.spp), "--threads",
+                                      str(a.threads), "--max-depth", str(a.max_depth), "-o", str(tmp / "wp.exr")],
+                                     check=True, capture_output=True, text=True).stdout
+                wp_rates.append(float(out.split("M samples/s")[0].split()[-1]) * 1e6)
+                level = out.split(" vectors")[0].split(", ")[-1]  # e.g. "avx2 (8 lanes)"
             mitsuba_sps = n / sorted(times)[len(times) // 2]
-            wp_times = [wavepath_render(path, res, a.spp, a.threads, a.max_depth, tmp / "wp.exr") for _ in range(a.reps)]
-            # wavepath's own summary is the fairer number (excludes process start and scene load):
-            out = subprocess.run([str(ROOT / "target/release/wavepath"), "render", str(path), "--quiet", "--resolution",
-                                  f"{res[0]}x{res[1]}", "--spp", str(a.spp), "--threads", str(a.threads), "--max-depth",
-                                  str(a.max_depth), "-o", str(tmp / "wp.exr")], check=True, capture_output=True, text=True).stdout
-            wp_sps = float(out.split("M samples/s")[0].split()[-1]) * 1e6
-            level = out.split(" vectors")[0].split(", ")[-1]  # e.g. "avx2 (8 lanes)"
+            wp_sps = sorted(wp_rates)[len(wp_rates) // 2]
+            paired = sorted(w / (n / t) for w, t in zip(wp_rates, times))
             ref_m = np.array(mi.render(scene, spp=a.ref_spp))
             wavepath_render(path, res, a.ref_spp, a.threads, a.max_depth, tmp / "wp_ref.exr")
             ref_w = read_exr(tmp / "wp_ref.exr")
             err = rel_mse(ref_w, ref_m)
-            rows.append((path.name, wp_sps, mitsuba_sps, err, level))
-            print(f"{path.name}: wavepath {wp_sps/1e6:.3f} M samples/s at {level}, Mitsuba {a.variant} {mitsuba_sps/1e6:.3f} M samples/s, "
-                  f"ratio {wp_sps/mitsuba_sps:.2f}; relMSE of the {a.ref_spp}-spp images {err:.4f} "
-                  f"(wavepath process wall times {', '.join(f'{t:.2f}s' for t in wp_times)})")
+            ratio = paired[len(paired) // 2]
+            rows.append((path.name, wp_sps, mitsuba_sps, err, level, ratio, paired[0], paired[-1]))
+            print(f"{path.name}: wavepath {wp_sps/1e6:.3f} M samples/s at {level}, Mitsuba {a.variant} {mitsuba_sps/1e6:.3f} M samples/s "
+                  f"(medians of {a.reps}), ratio {ratio:.2f} [{paired[0]:.2f}, {paired[-1]:.2f}] (median [min, max] of the "
+                  f"per-rep ratios); relMSE of the {a.ref_spp}-spp images {err:.4f}")
     print(json.dumps([{"scene": r[0], "wavepath_samples_per_s": r[1], "mitsuba_samples_per_s": r[2], "relmse": r[3],
-                       "wavepath_vector_level": r[4]} for r in rows], indent=1))
+                       "wavepath_vector_level": r[4], "paired_ratio_median": r[5], "paired_ratio_min": r[6],
+                       "paired_ratio_max": r[7]} for r in rows], indent=1))
 
 
 if __name__ == "__main__":

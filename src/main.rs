@@ -125,6 +125,9 @@ struct BenchArgs {
     /// Shade in queue order instead of grouped by material kind.
     #[arg(long)]
     no_material_split: bool,
+    /// Shade the diffuse group one path at a time instead of in SIMD lanes.
+    #[arg(long)]
+    scalar_shading: bool,
     /// Samplers to compare, e.g. independent,padded-sobol,sobol: the wavefront renders each
     /// (interleaved), and the report gives each one's time per sample over the first's. Default:
     /// the scene's sampler.
@@ -715,6 +718,7 @@ fn run_bench(a: BenchArgs) -> ExitCode {
             rr_start_depth: Some(a.rr_start_depth),
             seed: a.seed,
             split_by_material: a.no_material_split.then_some(false),
+            lane_shading: a.scalar_shading.then_some(false),
             ..Default::default()
         },
         megakernel: !a.no_megakernel,
