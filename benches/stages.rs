@@ -35,10 +35,18 @@ fn capture(scene: &Scene, plan: &RenderPlan) -> Captured {
         100_000,
         WAVE,
         &mut camera,
+        plan.isa,
     );
     let mut scratch = bumpalo::Bump::new();
     let mut camera_hits = HitQueue::with_capacity(WAVE as usize);
-    intersect::intersect_closest(&scene.accel, &camera, &mut camera_hits, &mut scratch, None);
+    intersect::intersect_closest(
+        plan.isa,
+        &scene.accel,
+        &camera,
+        &mut camera_hits,
+        &mut scratch,
+        None,
+    );
     let mut bounce = camera.clone();
     let mut shadows = ShadowQueue::with_capacity(WAVE as usize);
     let mut radiance = vec![[0.0f32; 3]; WAVE as usize];
@@ -56,7 +64,14 @@ fn capture(scene: &Scene, plan: &RenderPlan) -> Captured {
     );
     bounce.compact();
     let mut bounce_hits = HitQueue::with_capacity(WAVE as usize);
-    intersect::intersect_closest(&scene.accel, &bounce, &mut bounce_hits, &mut scratch, None);
+    intersect::intersect_closest(
+        plan.isa,
+        &scene.accel,
+        &bounce,
+        &mut bounce_hits,
+        &mut scratch,
+        None,
+    );
     Captured {
         camera,
         camera_hits,
@@ -89,6 +104,7 @@ fn stages(c: &mut Criterion) {
                     100_000,
                     WAVE,
                     black_box(&mut q),
+                    wavepath::simd::Isa::active(),
                 )
             })
         });
@@ -99,6 +115,7 @@ fn stages(c: &mut Criterion) {
                 let mut scratch = bumpalo::Bump::new();
                 b.iter(|| {
                     intersect::intersect_closest(
+                        wavepath::simd::Isa::active(),
                         &scene.accel,
                         black_box(rays),
                         &mut h,
@@ -162,6 +179,7 @@ fn stages(c: &mut Criterion) {
             let mut scratch = bumpalo::Bump::new();
             b.iter(|| {
                 shadow::trace_shadow_rays(
+                    wavepath::simd::Isa::active(),
                     &scene.accel,
                     black_box(&cap.shadows),
                     &mut radiance,

@@ -79,6 +79,7 @@ impl Workspace {
                 first,
                 count,
                 &mut w.paths,
+                plan.isa,
             )
         });
         self.stats.camera_rays += n as u64;
