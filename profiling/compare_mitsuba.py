@@ -18,15 +18,16 @@ Scene translation (TOML -> Mitsuba dict): camera -> perspective sensor (fov_axis
 box pixel filter; diffuse -> diffuse; mirror -> conductor 'none' with the tint; dielectric ->
 dielectric(int_ior, ext_ior 1); metallic_roughness -> principled (base_color, roughness,
 metallic; an approximation: Mitsuba's principled has a clearcoat-free Disney lobe, not this exact
-GGX + (1-F)(1-F) diffuse); quads -> rectangle; spheres -> sphere; OBJ -> one temporary OBJ per
-material group (Mitsuba's OBJ loader ignores MTL); emission -> area emitter (Mitsuba's are
+GGX + (1-F)(1-F) diffuse); quads -> rectangle; spheres -> sphere; OBJ (plain or gzip) -> one temporary OBJ per
+material group (Mitsuba's OBJ loader ignores MTL; the MTL's materials mapped as wavepath maps them);
+PLY -> a plain copy with to_world (Mitsuba reads no gzip); smooth_normals -> face_normals false; emission -> area emitter (Mitsuba's are
 one-sided, like wavepath's default); [background]/constant -> constant emitter; [environment] (a
 map or the procedural sky) -> envmap of the EXR that `wavepath env-map` writes: wavepath's own
 radiance (scale, rotation and filter applied) resampled onto Mitsuba's grid (column c at
 u = (c + 0.5) / W, row r at v = r / (H - 1), pole to pole), 4x4 directions averaged per texel.
 Depth: Mitsuba's max_depth = wavepath's + 1; rr_depth = wavepath's rr_start_depth.
 """
-import argparse, json, os, pathlib, subprocess, sys, tempfile, time, tomllib
+import argparse, gzip, json, os, pathlib, subprocess, sys, tempfile, time, tomllib
 
 import numpy as np
 
@@ -47,9 +48,12 @@ def parse_args():
 
 
 def load_obj_groups(path):
-    """Our OBJ reader: positions and faces grouped by `usemtl`, plus the MTL's Kd/Ke."""
+    """Our OBJ reader (plain or gzip): positions and faces grouped by `usemtl`, plus the MTL's
+    Kd, Ke, Ks, Ns, Ni, Pr, Pm and illum."""
     verts, groups, cur, mtllib = [], {}, "default", None
-    for line in open(path):
+    data = path.read_bytes()
+    text = (gzip.decompress(data) if data[:2] == b"\x1f\x8b" else data).decode("utf-8", "replace")
+    for line in text.splitlines():
         t = line.split()
         if not t:
             continue
@@ -73,9 +77,29 @@ def load_obj_groups(path):
             if t[0] == "newmtl":
                 name = t[1]
                 mats[name] = {}
-            elif name and t[0] in ("Kd", "Ke"):
+            elif name and t[0] in ("Kd", "Ke", "Ks"):
                 mats[name][t[0]] = [float(x) for x in t[1:4]]
+            elif name and t[0] in ("Ns", "Ni", "Pr", "Pm", "illum"):
+                mats[name][t[0]] = float(t[1])
     return verts, groups, mats
+
+
+def mtl_bsdf(m):
+    """An MTL material as wavepath maps it (src/scene/mesh.rs, mtl_material)."""
+    kd = [min(x, 1.0) for x in m.get("Kd", [0.8] * 3)]
+    ks = [min(x, 1.0) for x in m.get("Ks", [0.0] * 3)]
+    illum = int(m.get("illum", 2))
+    if illum in (3, 5):
+        return bsdf_of({"type": "mirror", "tint": ks if max(ks) > 0 else [1, 1, 1]})
+    if illum in (4, 6, 7):
+        return bsdf_of({"type": "dielectric", "ior": m.get("Ni", 1.5)})
+    if "Pr" in m or "Pm" in m:
+        return bsdf_of({"type": "metallic_roughness", "albedo": kd, "roughness": m.get("Pr", 1.0),
+                        "metalness": m.get("Pm", 0.0)})
+    if max(ks) > 0:
+        alpha = (2.0 / (max(m.get("Ns", 10.0), 0.0) + 2.0)) ** 0.5
+        return bsdf_of({"type": "metallic_roughness", "albedo": kd, "roughness": alpha ** 0.5, "metalness": 0.0})
+    return {"type": "diffuse", "reflectance": rgb(kd)}
 
 
 def rgb(v):
@@ -93,6 +117,21 @@ def bsdf_of(m):
     if t == "metallic_roughness":
         return {"type": "principled", "base_color": rgb(m["albedo"]), "roughness": float(m["roughness"]), "metallic": float(m["metalness"])}
     raise ValueError(f"material type {t}")
+
+
+def placement(tr):
+    """A shape's world-from-object matrix: scale, then rotate (right-handed, about the unit axis),
+    then translate, as wavepath does."""
+    sc = np.array(tr.get("scale", 1.0), float) * np.ones(3)
+    axis = np.array(tr.get("rotate_axis", [0, 1, 0]), float)
+    axis /= np.linalg.norm(axis)
+    ang = np.radians(float(tr.get("rotate_degrees", 0.0)))
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    rot = np.eye(3) + np.sin(ang) * k + (1 - np.cos(ang)) * (k @ k)
+    m = np.eye(4)
+    m[:3, :3] = rot @ np.diag(sc)
+    m[:3, 3] = np.array(tr.get("translate", [0, 0, 0]), float)
+    return m
 
 
 def translate(scene_path, res, tmp):
@@ -138,31 +177,35 @@ def translate(scene_path, res, tmp):
             if emitter:
                 shape["emitter"] = emitter
             d[f"shape{i}"] = shape
-        elif sh["type"] == "obj":
+        elif sh["type"] in ("obj", "ply"):
             if "transform" in sh and set(sh["transform"]) - {"scale", "translate", "rotate_axis", "rotate_degrees"}:
-                return None, "OBJ matrix transforms are not translated"
+                return None, "mesh matrix transforms are not translated"
+            world = placement(sh.get("transform", {}))
+            if sh["type"] == "ply":
+                # Mitsuba reads PLY but not gzip: a plain copy, placed by to_world.
+                src = scene_path.parent / sh["file"]
+                f = tmp / f"s{i}.ply"
+                if not f.exists():
+                    data = src.read_bytes()
+                    f.write_bytes(gzip.decompress(data) if data[:2] == b"\x1f\x8b" else data)
+                shape = {"type": "ply", "filename": str(f), "to_world": T(world.tolist()),
+                         "face_normals": not sh.get("smooth_normals", False), "bsdf": bsdf}
+                if emitter:
+                    shape["emitter"] = emitter
+                d[f"shape{i}"] = shape
+                continue
             verts, groups, mtl = load_obj_groups(scene_path.parent / sh["file"])
-            tr = sh.get("transform", {})
-            sc = np.array(tr.get("scale", 1.0), float) * np.ones(3)
-            off = np.array(tr.get("translate", [0, 0, 0]), float)
-            # Scale, then rotate (right-handed, about the unit axis), then translate, as wavepath does.
-            axis = np.array(tr.get("rotate_axis", [0, 1, 0]), float)
-            axis /= np.linalg.norm(axis)
-            ang = np.radians(float(tr.get("rotate_degrees", 0.0)))
-            k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-            rot = np.eye(3) + np.sin(ang) * k + (1 - np.cos(ang)) * (k @ k)
             for g, faces in groups.items():
                 f = tmp / f"s{i}_{g}.obj"
                 with open(f, "w") as out:
                     for v in verts:
-                        p = rot @ (np.array(v) * sc) + off
+                        p = world[:3, :3] @ np.array(v) + world[:3, 3]
                         out.write(f"v {p[0]} {p[1]} {p[2]}\n")
                     for a, b, c in faces:
                         out.write(f"f {a+1} {b+1} {c+1}\n")
-                kd = mtl.get(g, {}).get("Kd", [0.8] * 3)
                 ke = sh.get("emission") or mtl.get(g, {}).get("Ke")
-                shape = {"type": "obj", "filename": str(f), "face_normals": True,
-                         "bsdf": bsdf if "material" in sh else {"type": "diffuse", "reflectance": rgb(kd)}}
+                shape = {"type": "obj", "filename": str(f), "face_normals": not sh.get("smooth_normals", False),
+                         "bsdf": bsdf if "material" in sh else mtl_bsdf(mtl.get(g, {}))}
                 if ke and max(ke) > 0:
                     shape["emitter"] = {"type": "area", "radiance": rgb(ke)}
                 d[f"shape{i}_{g}"] = shape

@@ -1,6 +1,7 @@
 //! OBJ/MTL loading through tobj: positions, vertex normals, and MTL materials (Kd -> diffuse albedo,
 //! Ke -> emission); and the placement every object-space mesh goes through (OBJ, PLY, the XML
-//! importer's cube and disk). Reads the OBJ and MTL files; writes triangles into a `SceneBuilder`.
+//! importer's cube and disk). Reads the OBJ and MTL files (mesh files may be gzip-compressed:
+//! `read_mesh_file`); writes triangles into a `SceneBuilder`.
 
 use super::{Emission, SceneBuilder, SceneError};
 use crate::materials::Material;
@@ -193,17 +194,25 @@ pub fn load_obj(
     };
     builder.inputs.push(path.to_path_buf());
     say_when_large(path, ctx);
-    check_mtl_colours(path, ctx, builder, opts.material.is_none())?;
+    let text = read_mesh_file(path)
+        .map_err(|e| SceneError(format!("{ctx}: cannot read mesh '{}': {e}", path.display())))?;
     // tobj 4.0.5 panics on some malformed MTL lines (an `Ke` with one number, found by fuzzing);
     // `check_mtl_colours` refuses the known ones with a line number, this catches the rest.
-    let loaded = std::panic::catch_unwind(|| tobj::load_obj(path, &load)).map_err(|_| {
+    check_mtl_colours(path, &text, ctx, builder, opts.material.is_none())?;
+    let mtl_dir = path.parent().unwrap_or(Path::new("."));
+    let loaded = std::panic::catch_unwind(|| {
+        tobj::load_obj_buf(&mut text.as_slice(), &load, |mtl| {
+            tobj::load_mtl(mtl_dir.join(mtl))
+        })
+    })
+    .map_err(|_| {
         SceneError(format!(
             "{ctx}: mesh '{}' or its MTL is malformed (the OBJ reader gave up on it)",
             path.display()
         ))
     })?;
     let (models, materials) = loaded.map_err(|e| {
-        let detail = bad_face_line(path).unwrap_or_else(|| e.to_string());
+        let detail = bad_face_line(&text).unwrap_or_else(|| e.to_string());
         SceneError(format!(
             "{ctx}: cannot load mesh '{}': {detail}",
             path.display()
@@ -224,7 +233,6 @@ pub fn load_obj(
     // Map each MTL material to a scene material, validating its numbers.
     let mut mtl_ids = Vec::with_capacity(mtl.len());
     let mut mtl_emission = Vec::with_capacity(mtl.len());
-    let mtl_dir = path.parent().unwrap_or(Path::new("."));
     for m in &mtl {
         let material = mtl_material(builder, m, ctx, mtl_dir)?;
         mtl_ids.push(builder.add_material(material));
@@ -294,6 +302,21 @@ pub fn load_obj(
     Ok(kept)
 }
 
+/// A mesh file's bytes, gunzipped when the file is gzip data (by its first two bytes, whatever
+/// its name), so that large meshes can ship compressed (`dragon.ply.gz`, `kitchen.obj.gz`).
+pub fn read_mesh_file(path: &Path) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let bytes = std::fs::read(path)?;
+    if !bytes.starts_with(&[0x1f, 0x8b]) {
+        return Ok(bytes);
+    }
+    let mut out = Vec::with_capacity(bytes.len() * 4);
+    flate2::read::MultiGzDecoder::new(bytes.as_slice())
+        .read_to_end(&mut out)
+        .map_err(|e| std::io::Error::new(e.kind(), format!("bad gzip data: {e}")))?;
+    Ok(out)
+}
+
 /// Mesh and map files above this size are announced on stderr before they load (seconds of silence
 /// otherwise).
 const LARGE_MESH_BYTES: u64 = 64 << 20;
@@ -327,9 +350,8 @@ fn checked_rgb(c: [f32; 3], what: &str) -> Result<Vec3A, SceneError> {
 
 /// The first face line of an OBJ that refers to a vertex, texture coordinate or normal that does
 /// not exist (OBJ indices are 1-based; negative ones count back from the last element read).
-fn bad_face_line(obj: &Path) -> Option<String> {
-    let text = std::fs::read(obj).ok()?;
-    let text = String::from_utf8_lossy(&text);
+fn bad_face_line(text: &[u8]) -> Option<String> {
+    let text = String::from_utf8_lossy(text);
     let (mut v, mut vt, mut vn) = (0i64, 0i64, 0i64);
     for (n, line) in text.lines().enumerate() {
         let mut words = line.split_whitespace();
@@ -470,14 +492,12 @@ fn mtl_material(
 /// Also warns (when `warn_missing`) about every `mtllib` that cannot be read, naming the OBJ line.
 fn check_mtl_colours(
     obj: &Path,
+    text: &[u8],
     ctx: &str,
     builder: &mut SceneBuilder,
     warn_missing: bool,
 ) -> Result<(), SceneError> {
-    let Ok(text) = std::fs::read(obj) else {
-        return Ok(());
-    };
-    let text = String::from_utf8_lossy(&text);
+    let text = String::from_utf8_lossy(text);
     let dir = obj.parent().unwrap_or(Path::new("."));
     for (obj_line, line) in text.lines().enumerate() {
         let mut words = line.split_whitespace();

@@ -1,5 +1,6 @@
 //! PLY meshes (ASCII and binary, through ply-rs-bw): vertex positions, optional normals and UVs,
-//! and polygon faces triangulated as fans. Reads the PLY file; returns an object-space mesh.
+//! and polygon faces triangulated as fans. Reads the PLY file (gzipped or not); returns an
+//! object-space mesh.
 
 use super::mesh::ObjectMesh;
 use glam::{DVec3, Vec2, Vec3A};
@@ -64,9 +65,9 @@ fn plain(message: &str) -> String {
 /// Loads `path`; `what` names the referring element in errors.
 pub fn load_ply(path: &Path, what: &str) -> Result<ObjectMesh, String> {
     super::mesh::say_when_large(path, what);
-    let file = std::fs::File::open(path)
-        .map_err(|e| format!("{what}: cannot open mesh '{}': {e}", path.display()))?;
-    let mut reader = std::io::BufReader::new(file);
+    let bytes = super::mesh::read_mesh_file(path)
+        .map_err(|e| format!("{what}: cannot read mesh '{}': {e}", path.display()))?;
+    let mut reader = bytes.as_slice();
     let parser = Parser::<DefaultElement>::new();
     let ply = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         parser.read_ply(&mut reader)

@@ -5,6 +5,7 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod compressed_meshes;
 mod proptest_intersection;
 mod proptest_parser;
 mod ray_robustness;

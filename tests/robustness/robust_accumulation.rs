@@ -58,7 +58,9 @@ fn non_finite_samples_are_counted_not_written() {
 
 #[test]
 fn every_shipped_scene_renders_with_no_non_finite_sample() {
-    for path in wavepath::tools::bench::shipped_scenes(Path::new("scenes")) {
+    let mut scenes = wavepath::tools::bench::shipped_scenes(Path::new("scenes"));
+    scenes.push("scenes/veach-bidir/scene.xml".into());
+    for path in scenes {
         let o = Overrides {
             spp: Some(8),
             width: Some(48),
