@@ -196,7 +196,7 @@ def translate(scene_path, res, tmp):
                 continue
             verts, groups, mtl = load_obj_groups(scene_path.parent / sh["file"])
             for g, faces in groups.items():
-                f = tmp / f"s{i}_{g}.obj"
+                f = tmp / f"s{i}_{g.replace('/', '_')}.obj"
                 with open(f, "w") as out:
                     for v in verts:
                         p = world[:3, :3] @ np.array(v) + world[:3, 3]
@@ -208,7 +208,7 @@ def translate(scene_path, res, tmp):
                          "bsdf": bsdf if "material" in sh else mtl_bsdf(mtl.get(g, {}))}
                 if ke and max(ke) > 0:
                     shape["emitter"] = {"type": "area", "radiance": rgb(ke)}
-                d[f"shape{i}_{g}"] = shape
+                d[f"shape{i}_{g}".replace(".", "_")] = shape  # '.' is Mitsuba's path delimiter
     return d, None
 
 

@@ -3,7 +3,9 @@
 //! decoded to f32 once per visit and tested against every ray of its list; each leaf's primitives
 //! are tested W rays at a time (`lanes`; W = 4, 8 or 16, the width of the vector level
 //! `simd::Isa` the traversal runs at); the rays themselves are built W at a time from the
-//! queue's columns (`build_rays`). What a stream can share and a single path cannot.
+//! queue's columns (`build_rays`). What a stream can share and a single path cannot. Once a
+//! node's list is short (`SINGLE_RAY_BELOW`), sharing costs more than it saves: each of its rays
+//! finishes that subtree alone, by obvhs's single-ray traversal with the same tests.
 //!
 //! The box test is obvhs's `intersect_ray_simd` operation for operation (same products, sums,
 //! min/max order and NaN behaviour), so a ray reaches exactly the leaves single-ray traversal
@@ -19,11 +21,18 @@ use crate::geometry::{intersect_triangle, ShearedRay};
 use crate::simd::{F32s, Isa, Kernel, Mask};
 use bumpalo::collections::Vec as BumpVec;
 use bumpalo::Bump;
-use glam::{Mat3A, Vec3A};
+use glam::{Mat3A, UVec2, Vec3A};
 use obvhs::cwbvh::node::CwBvhNode;
+use obvhs::ray::Ray;
 
 /// obvhs's lower bound on a box's entry distance (`cwbvh::node::EPSILON`, crate-private there).
 const BOX_TMIN: f32 = 0.0001;
+
+/// A node reached by fewer rays than this is traversed one ray at a time (`StreamQuery::single`).
+/// (Measured at 16 lanes, 2 threads, 4 spp: 0 / 4 / 8 / 16 / 32 on the dragon box 0.41 / 0.53 /
+/// 0.54 / 0.53 / 0.54 M samples/s, the bunny box 0.65 / 0.90 / 0.87 / 0.92, the kitchen 0.33 /
+/// 0.34 / 0.36 / 0.34, the Cornell box unchanged within noise.)
+pub const SINGLE_RAY_BELOW: usize = 8;
 
 /// One ray of a stream with what the node and primitive tests need, computed once per ray.
 #[derive(Clone, Copy, Debug)]
@@ -369,6 +378,9 @@ trait StreamQuery {
     );
     /// Ray `r` is answered and enters no more nodes.
     fn finished(&self, r: usize) -> bool;
+    /// Traverses the subtree under node `node_index` with ray `r` alone (obvhs's single-ray
+    /// traversal, the same box and primitive tests), answering it as the stream would.
+    fn single(&mut self, accel: &Accel, node_index: usize, rays: &[StreamRay], r: usize);
 }
 
 /// Any-hit: a ray is finished once blocked; the order of the leaves does not matter.
@@ -402,6 +414,13 @@ impl StreamQuery for Occlusion<'_> {
     fn finished(&self, r: usize) -> bool {
         self.occluded[r]
     }
+
+    #[inline(always)]
+    fn single(&mut self, accel: &Accel, node_index: usize, rays: &[StreamRay], r: usize) {
+        if !self.occluded[r] {
+            self.occluded[r] = accel.occluded_below(node_index, &rays[r]);
+        }
+    }
 }
 
 /// Closest hit: boxes are culled behind the hit found so far, so near leaves first pay.
@@ -433,6 +452,11 @@ impl StreamQuery for Closest<'_> {
     #[inline(always)]
     fn finished(&self, _: usize) -> bool {
         false
+    }
+
+    #[inline(always)]
+    fn single(&mut self, accel: &Accel, node_index: usize, rays: &[StreamRay], r: usize) {
+        accel.closest_below(node_index, &rays[r], &mut self.best[r]);
     }
 }
 
@@ -550,6 +574,14 @@ impl Accel {
         // most the 8 children).
         let leaf_rays = scratch.alloc_slice_fill_copy(8 * n, 0u32);
         while let Some((node_index, list)) = stack.pop() {
+            if list.len() < SINGLE_RAY_BELOW {
+                // Too few rays left to share a node's decoding or fill the leaf lanes: each
+                // goes on alone, without the list bookkeeping.
+                for &r in list {
+                    query.single(self, node_index, rays, r as usize);
+                }
+                continue;
+            }
             let node = &self.bvh.nodes[node_index];
             let decoded = DecodedNode::of(node);
             let imask = node.imask as u32;
@@ -596,6 +628,70 @@ impl Accel {
                 }
             }
         }
+    }
+
+    /// obvhs's ray for `ray`'s box tests up to `tmax` (what `super::box_ray` makes).
+    #[inline(always)]
+    fn obvhs_ray(ray: &StreamRay, tmax: f32) -> Ray {
+        Ray {
+            origin: ray.sheared.origin,
+            direction: ray.sheared.dir + Vec3A::ZERO,
+            inv_direction: ray.inv_dir,
+            tmin: 0.0,
+            tmax,
+        }
+    }
+
+    /// Single-ray closest-hit traversal of the subtree under node `node_index`, keeping in
+    /// `so_far` what `closer_hit` keeps (so the answer is the stream's).
+    #[inline(always)]
+    fn closest_below(&self, node_index: usize, ray: &StreamRay, so_far: &mut ClosestSoFar) {
+        let mut box_ray = Self::obvhs_ray(ray, so_far.t);
+        let mut state = self.bvh.new_traversal(box_ray.direction);
+        state.current_group = UVec2::new(node_index as u32, 0x8000_0000);
+        let mut node;
+        obvhs::traverse!(
+            self.bvh,
+            node,
+            state,
+            node.intersect_ray(&box_ray, state.oct_inv4),
+            {
+                self.closer_hit(&ray.sheared, state.primitive_id as usize, so_far);
+                box_ray.tmax = so_far.t;
+            }
+        );
+    }
+
+    /// Single-ray any-hit traversal of the subtree under node `node_index`: true when one of
+    /// its primitives blocks `ray`.
+    #[inline(always)]
+    fn occluded_below(&self, node_index: usize, ray: &StreamRay) -> bool {
+        let box_ray = Self::obvhs_ray(ray, ray.tmax);
+        let mut state = self.bvh.new_traversal(box_ray.direction);
+        state.current_group = UVec2::new(node_index as u32, 0x8000_0000);
+        let mut node;
+        let mut blocked = false;
+        let (mut b1, mut b2) = (0.0, 0.0);
+        obvhs::traverse!(
+            self.bvh,
+            node,
+            state,
+            node.intersect_ray(&box_ray, state.oct_inv4),
+            {
+                let slot = state.primitive_id as usize;
+                let t = if self.has_spheres {
+                    self.slot_test(&ray.sheared, ray.tmax, false, slot, &mut b1, &mut b2)
+                } else {
+                    intersect_triangle(&ray.sheared, &self.slot_data[slot], 0.0, ray.tmax)
+                        .map_or(f32::INFINITY, |h| h.t)
+                };
+                if t < ray.tmax {
+                    blocked = true;
+                    break;
+                }
+            }
+        );
+        blocked
     }
 
     /// Marks the rays `idx` (all reaching leaf child `c` of `node`) that a primitive of the leaf

@@ -1,11 +1,12 @@
 //! PLY meshes (ASCII and binary, through ply-rs-bw): vertex positions, optional normals and UVs,
 //! and polygon faces triangulated as fans. Reads the PLY file (gzipped or not); returns an
-//! object-space mesh.
+//! object-space mesh. Elements are read into one fixed record type (`Record`), not ply-rs's
+//! map per element, which took 2 s of the Stanford dragon's 3 s load.
 
 use super::mesh::ObjectMesh;
 use glam::{DVec3, Vec2, Vec3A};
 use ply_rs_bw::parser::Parser;
-use ply_rs_bw::ply::{DefaultElement, Property};
+use ply_rs_bw::ply::{Property, PropertyAccess, PropertyAccessResult};
 use std::path::Path;
 
 fn scalar(p: &Property) -> Option<f64> {
@@ -62,13 +63,58 @@ fn plain(message: &str) -> String {
     out
 }
 
+/// One PLY element, vertex or face, holding only what the mesh needs (other properties, such
+/// as a scan's confidence, are ignored).
+#[derive(Default)]
+struct Record {
+    /// Which of x, y, z, nx, ny, nz, u, v were given (bit i for value i).
+    given: u8,
+    values: [f64; 8],
+    indices: Option<Vec<i64>>,
+}
+
+impl Record {
+    fn value(&self, i: usize) -> Option<f64> {
+        (self.given & (1 << i) != 0).then_some(self.values[i])
+    }
+}
+
+impl PropertyAccess for Record {
+    fn new() -> Self {
+        Record::default()
+    }
+
+    fn set_property(&mut self, name: &str, property: Property) -> PropertyAccessResult {
+        let slot = match name {
+            "x" => 0,
+            "y" => 1,
+            "z" => 2,
+            "nx" => 3,
+            "ny" => 4,
+            "nz" => 5,
+            "u" | "s" | "texture_u" => 6,
+            "v" | "t" | "texture_v" => 7,
+            "vertex_indices" | "vertex_index" => {
+                self.indices = index_list(&property);
+                return PropertyAccessResult::Set;
+            }
+            _ => return PropertyAccessResult::Ignored,
+        };
+        if let Some(x) = scalar(&property) {
+            self.values[slot] = x;
+            self.given |= 1 << slot;
+        }
+        PropertyAccessResult::Set
+    }
+}
+
 /// Loads `path`; `what` names the referring element in errors.
 pub fn load_ply(path: &Path, what: &str) -> Result<ObjectMesh, String> {
     super::mesh::say_when_large(path, what);
     let bytes = super::mesh::read_mesh_file(path)
         .map_err(|e| format!("{what}: cannot read mesh '{}': {e}", path.display()))?;
     let mut reader = bytes.as_slice();
-    let parser = Parser::<DefaultElement>::new();
+    let parser = Parser::<Record>::new();
     let ply = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         parser.read_ply(&mut reader)
     }))
@@ -90,50 +136,42 @@ pub fn load_ply(path: &Path, what: &str) -> Result<ObjectMesh, String> {
         .payload
         .get("vertex")
         .ok_or_else(|| bad("no 'vertex' element".into()))?;
-    let get = |v: &DefaultElement, k: &str| v.get(k).and_then(scalar);
-    let mut mesh = ObjectMesh::default();
+    let mut mesh = ObjectMesh {
+        positions: Vec::with_capacity(vertices.len()),
+        ..ObjectMesh::default()
+    };
     for (i, v) in vertices.iter().enumerate() {
-        match (get(v, "x"), get(v, "y"), get(v, "z")) {
+        match (v.value(0), v.value(1), v.value(2)) {
             (Some(x), Some(y), Some(z)) => mesh.positions.push(DVec3::new(x, y, z)),
             _ => return Err(bad(format!("vertex {i} lacks a numeric x, y or z"))),
         }
     }
     let first = vertices.first();
-    if first.is_some_and(|v| get(v, "nx").is_some()) {
+    if first.is_some_and(|v| v.value(3).is_some()) {
         mesh.normals = vertices
             .iter()
             .map(|v| {
                 Some(Vec3A::new(
-                    get(v, "nx")? as f32,
-                    get(v, "ny")? as f32,
-                    get(v, "nz")? as f32,
+                    v.value(3)? as f32,
+                    v.value(4)? as f32,
+                    v.value(5)? as f32,
                 ))
             })
             .collect();
     }
-    let uv_keys = [("u", "v"), ("s", "t"), ("texture_u", "texture_v")];
-    if let Some((ku, kv)) = uv_keys
-        .iter()
-        .find(|(u, _)| first.is_some_and(|v| get(v, u).is_some()))
-    {
+    if first.is_some_and(|v| v.value(6).is_some()) {
         mesh.uvs = vertices
             .iter()
-            .map(|v| Some(Vec2::new(get(v, ku)? as f32, get(v, kv)? as f32)))
+            .map(|v| Some(Vec2::new(v.value(6)? as f32, v.value(7)? as f32)))
             .collect();
     }
     let n = mesh.positions.len() as i64;
-    for (fi, f) in ply
-        .payload
-        .get("face")
-        .map(|v| v.as_slice())
-        .unwrap_or(&[])
-        .iter()
-        .enumerate()
-    {
+    let faces = ply.payload.get("face").map(|v| v.as_slice()).unwrap_or(&[]);
+    mesh.indices.reserve(faces.len() * 3);
+    for (fi, f) in faces.iter().enumerate() {
         let list = f
-            .get("vertex_indices")
-            .or_else(|| f.get("vertex_index"))
-            .and_then(index_list)
+            .indices
+            .as_ref()
             .ok_or_else(|| bad(format!("face {fi} has no integer list 'vertex_indices'")))?;
         if list.len() < 3 {
             return Err(bad(format!("face {fi} has {} vertices (< 3)", list.len())));
