@@ -29,6 +29,21 @@ enum Command {
     Render(RenderArgs),
     /// Measure throughput and stage costs (see profiling/README.md).
     Bench(BenchArgs),
+    /// Time wavepath's traversal on rays written by `bench --dump-rays` (a BVH built over the
+    /// dumped triangles; each batch traced as the intersect and shadow stages trace it).
+    TraceRays {
+        /// A folder `bench --dump-rays` wrote for one scene.
+        dir: PathBuf,
+        /// Thread counts, e.g. 1,2.
+        #[arg(long, value_delimiter = ',', default_value = "1,2")]
+        threads: Vec<usize>,
+        /// Timed repetitions per batch (the fastest counts).
+        #[arg(long, default_value_t = 3)]
+        reps: usize,
+        /// Also write the report as JSON.
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
     /// Error against a reference as spp doubles (MSE, relMSE, efficiency per step).
     Converge(ConvergeArgs),
     /// Error of an image against a reference (both EXR): MSE, relMSE (mean of (x - ref)^2 /
@@ -141,6 +156,11 @@ struct BenchArgs {
     /// Write stage-breakdown.svg and thread-scaling.svg into this folder.
     #[arg(long)]
     charts: Option<PathBuf>,
+    /// Instead of timing: render each scene once on one thread (at --spp, --resolution) and
+    /// write its triangles and every bounce's closest-hit and shadow rays into DIR/<scene>/, for
+    /// `trace-rays` and profiling/embree_rays.py.
+    #[arg(long, value_name = "DIR")]
+    dump_rays: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -371,6 +391,12 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Render(args) => run_render(args, trace),
         Command::Bench(args) => run_bench(args),
+        Command::TraceRays {
+            dir,
+            threads,
+            reps,
+            json,
+        } => run_trace_rays(&dir, &threads, reps, json.as_deref()),
         Command::Diff {
             image,
             reference,
@@ -658,6 +684,34 @@ fn run_diff(image: &std::path::Path, reference: &std::path::Path, block: u32) ->
     }
 }
 
+fn run_trace_rays(
+    dir: &std::path::Path,
+    threads: &[usize],
+    reps: usize,
+    json: Option<&std::path::Path>,
+) -> ExitCode {
+    if threads.is_empty() || threads.contains(&0) || reps == 0 {
+        return fail("--threads needs counts >= 1 and --reps must be >= 1");
+    }
+    if let Some(p) = json {
+        if let Err(e) = wavepath::output::check_output(p, "--json", &["json"]) {
+            return fail(e);
+        }
+    }
+    let report = match wavepath::tools::rays::trace(dir, threads, reps) {
+        Ok(r) => r,
+        Err(e) => return fail(e),
+    };
+    say!("{}", wavepath::tools::rays::to_table(&report).trim_end());
+    if let Some(p) = json {
+        let text = serde_json::to_string_pretty(&report).unwrap_or_default();
+        if let Err(e) = wavepath::output::write_text(p, &text) {
+            return fail(e);
+        }
+    }
+    ExitCode::SUCCESS
+}
+
 fn run_bench(a: BenchArgs) -> ExitCode {
     if a.reps == 0 {
         return fail("--reps must be >= 1");
@@ -724,6 +778,31 @@ fn run_bench(a: BenchArgs) -> ExitCode {
         megakernel: !a.no_megakernel,
         samplers: a.sampler.clone(),
     };
+    if let Some(dir) = &a.dump_rays {
+        for path in &cfg.scenes {
+            let scene = match load_scene(path, &cfg.overrides) {
+                Ok(s) => s,
+                Err(e) => return fail(e),
+            };
+            let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+            let out = dir.join(&*stem);
+            match wavepath::tools::rays::dump(&scene, &out) {
+                Ok(index) => {
+                    let rays: usize = index.batches.iter().map(|b| b.rays).sum();
+                    say!(
+                        "{}: {} triangles, {} rays in {} batches -> {}",
+                        path.display(),
+                        index.triangles,
+                        rays,
+                        index.batches.len(),
+                        out.display()
+                    );
+                }
+                Err(e) => return fail(format!("{}: {e}", path.display())),
+            }
+        }
+        return ExitCode::SUCCESS;
+    }
     // Every scene is loaded (and refused) before the first timed render.
     for scene in &cfg.scenes {
         match load_scene(scene, &cfg.overrides) {

@@ -133,6 +133,19 @@ impl Accel {
         self.bvh.nodes.len()
     }
 
+    /// The triangles the BVH holds (in the scene's normalised frame, BVH slot order), or None
+    /// when it holds spheres too.
+    pub fn triangles(&self) -> Option<&[[Vec3A; 3]]> {
+        (!self.has_spheres).then_some(&self.slot_data[..])
+    }
+
+    /// Bytes of the BVH nodes, the per-slot primitive data and ids.
+    pub fn bytes(&self) -> usize {
+        self.bvh.nodes.len() * std::mem::size_of::<obvhs::cwbvh::node::CwBvhNode>()
+            + self.slot_data.len() * std::mem::size_of::<[Vec3A; 3]>()
+            + self.slot_prim.len() * 4
+    }
+
     /// Closest hit of the ray origin + t dir, t in (0, tmax). `dir` need not be unit length. Of
     /// primitives at exactly the same distance the one in the lower BVH slot wins, so stream
     /// traversal (`closest_stream`), which visits leaves in another order, finds the same hit.

@@ -158,6 +158,17 @@ impl Workspace {
     }
 }
 
+/// Sees the rays of a wave as the stages trace them (`tools::rays` records them); `()` sees
+/// nothing and costs nothing.
+pub trait RayObserver {
+    /// The path queue, about to be intersected at bounce `depth` (0 = camera rays).
+    fn closest(&mut self, _depth: u32, _paths: &PathQueue) {}
+    /// The shadow queue of bounce `depth`, about to be traced.
+    fn shadow(&mut self, _depth: u32, _shadows: &ShadowQueue) {}
+}
+
+impl RayObserver for () {}
+
 /// Renders sample `sample` of pixels `first_pixel .. first_pixel + film.len()` into `film`.
 pub fn render_wave(
     scene: &Scene,
@@ -167,12 +178,27 @@ pub fn render_wave(
     first_pixel: u32,
     film: &mut [FilmPixel],
 ) {
+    render_wave_observed(scene, plan, ws, sample, first_pixel, film, &mut ());
+}
+
+/// [`render_wave`], showing every ray batch to `observer` before it is traced.
+pub fn render_wave_observed(
+    scene: &Scene,
+    plan: &RenderPlan,
+    ws: &mut Workspace,
+    sample: u32,
+    first_pixel: u32,
+    film: &mut [FilmPixel],
+    observer: &mut impl RayObserver,
+) {
     ws.generate(scene, plan, sample, first_pixel, film.len());
     let mut depth = 0;
     while !ws.paths.is_empty() {
+        observer.closest(depth, &ws.paths);
         ws.intersect(scene, plan.isa, depth);
         ws.shade(scene, plan, depth);
         if plan.nee {
+            observer.shadow(depth, &ws.shadows);
             ws.trace_shadows(scene, plan.isa);
         }
         ws.roulette(plan, depth);
