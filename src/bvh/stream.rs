@@ -21,7 +21,7 @@ use crate::geometry::{intersect_triangle, ShearedRay};
 use crate::simd::{F32s, Isa, Kernel, Mask};
 use bumpalo::collections::Vec as BumpVec;
 use bumpalo::Bump;
-use glam::{Mat3A, UVec2, Vec3A};
+use glam::{Mat3A, Vec3A};
 use obvhs::cwbvh::node::CwBvhNode;
 use obvhs::ray::Ray;
 
@@ -383,6 +383,52 @@ trait StreamQuery {
     fn single(&mut self, accel: &Accel, node_index: usize, rays: &[StreamRay], r: usize);
 }
 
+/// What single-ray traversal (`Accel::walk_single`) does at each primitive slot it reaches.
+trait SingleQuery {
+    /// The box tests' tmax now.
+    fn tmax(&self) -> f32;
+    /// Tests slot `slot`; true stops the traversal.
+    fn test(&mut self, accel: &Accel, ray: &StreamRay, slot: usize) -> bool;
+}
+
+struct ClosestSingle<'a>(&'a mut ClosestSoFar);
+
+impl SingleQuery for ClosestSingle<'_> {
+    #[inline(always)]
+    fn tmax(&self) -> f32 {
+        self.0.t
+    }
+
+    #[inline(always)]
+    fn test(&mut self, accel: &Accel, ray: &StreamRay, slot: usize) -> bool {
+        accel.closer_hit(&ray.sheared, slot, self.0);
+        false
+    }
+}
+
+/// (blocked, the ray's tmax)
+struct OccludedSingle(bool, f32);
+
+impl SingleQuery for OccludedSingle {
+    #[inline(always)]
+    fn tmax(&self) -> f32 {
+        self.1
+    }
+
+    #[inline(always)]
+    fn test(&mut self, accel: &Accel, ray: &StreamRay, slot: usize) -> bool {
+        let (mut b1, mut b2) = (0.0, 0.0);
+        let t = if accel.has_spheres {
+            accel.slot_test(&ray.sheared, self.1, false, slot, &mut b1, &mut b2)
+        } else {
+            intersect_triangle(&ray.sheared, &accel.slot_data[slot], 0.0, self.1)
+                .map_or(f32::INFINITY, |h| h.t)
+        };
+        self.0 = t < self.1;
+        self.0
+    }
+}
+
 /// Any-hit: a ray is finished once blocked; the order of the leaves does not matter.
 struct Occlusion<'a> {
     occluded: &'a mut [bool],
@@ -630,15 +676,84 @@ impl Accel {
         }
     }
 
-    /// obvhs's ray for `ray`'s box tests up to `tmax` (what `super::box_ray` makes).
+    /// Depth-first single-ray traversal of the subtree under node `root` (the compressed-wide
+    /// BVH walk of Ylitie et al. 2017, with obvhs's node test, so it reaches the leaves obvhs's
+    /// own traversal reaches): every primitive slot the ray reaches goes to `query`, which says
+    /// when to stop. When a node is tested, the children and primitives it lets the ray into are
+    /// prefetched together, so their cache misses overlap instead of following one another.
     #[inline(always)]
-    fn obvhs_ray(ray: &StreamRay, tmax: f32) -> Ray {
-        Ray {
+    fn walk_single(&self, root: usize, ray: &StreamRay, query: &mut impl SingleQuery) {
+        let nodes = &self.bvh.nodes;
+        let mut box_ray = Ray {
             origin: ray.sheared.origin,
             direction: ray.sheared.dir + Vec3A::ZERO,
             inv_direction: ray.inv_dir,
             tmin: 0.0,
-            tmax,
+            tmax: query.tmax(),
+        };
+        // obvhs's octant code: per byte, 7 - (the octant's bits) (x = 4, y = 2, z = 1).
+        let octant =
+            7 - (((ray.negative & 1) << 2) | (ray.negative & 2) | ((ray.negative >> 2) & 1));
+        let oct_inv4 = octant * 0x0101_0101;
+        // A group is (first child index, hit bits 24..31 | the parent's imask): the root alone
+        // is "child 0 of a node with no internal children" at index `root`.
+        let mut group = (root as u32, 0x8000_0000u32);
+        let mut prims = (0u32, 0u32);
+        let mut stack = [(0u32, 0u32); 32];
+        let mut depth = 0;
+        loop {
+            while prims.1 != 0 {
+                let b = 31 - prims.1.leading_zeros();
+                prims.1 &= !(1 << b);
+                if query.test(self, ray, (prims.0 + b) as usize) {
+                    return;
+                }
+                box_ray.tmax = query.tmax();
+            }
+            if group.1 & 0xff00_0000 != 0 {
+                let bits = group.1;
+                let offset = 31 - bits.leading_zeros();
+                group.1 &= !(1 << offset);
+                if group.1 & 0xff00_0000 != 0 {
+                    stack[depth] = group;
+                    depth += 1;
+                }
+                let slot = (offset - 24) ^ (oct_inv4 & 0xff);
+                let index = group.0 + (bits & !(u32::MAX << slot)).count_ones();
+                let node = &nodes[index as usize];
+                let hits = node.intersect_ray(&box_ray, oct_inv4);
+                group = (
+                    node.child_base_idx,
+                    (hits & 0xff00_0000) | node.imask as u32,
+                );
+                prims = (node.primitive_base_idx, hits & 0x00ff_ffff);
+                let mut inner = hits >> 24;
+                while inner != 0 {
+                    let c = inner.trailing_zeros();
+                    inner &= inner - 1;
+                    let slot = c ^ (oct_inv4 & 7);
+                    let rel = (node.imask as u32 & !(u32::MAX << slot)).count_ones();
+                    let child = &nodes[(node.child_base_idx + rel) as usize];
+                    // 80 bytes: its first and last fields cover the lines it spans but rarely one.
+                    crate::simd::prefetch(child);
+                    crate::simd::prefetch(&child.child_max_z);
+                }
+                let mut leaf = prims.1;
+                while leaf != 0 {
+                    let b = leaf.trailing_zeros();
+                    leaf &= leaf - 1;
+                    crate::simd::prefetch(&self.slot_data[(prims.0 + b) as usize]);
+                }
+            } else {
+                group.1 = 0;
+            }
+            if prims.1 == 0 && group.1 & 0xff00_0000 == 0 {
+                if depth == 0 {
+                    return;
+                }
+                depth -= 1;
+                group = stack[depth];
+            }
         }
     }
 
@@ -646,52 +761,16 @@ impl Accel {
     /// `so_far` what `closer_hit` keeps (so the answer is the stream's).
     #[inline(always)]
     fn closest_below(&self, node_index: usize, ray: &StreamRay, so_far: &mut ClosestSoFar) {
-        let mut box_ray = Self::obvhs_ray(ray, so_far.t);
-        let mut state = self.bvh.new_traversal(box_ray.direction);
-        state.current_group = UVec2::new(node_index as u32, 0x8000_0000);
-        let mut node;
-        obvhs::traverse!(
-            self.bvh,
-            node,
-            state,
-            node.intersect_ray(&box_ray, state.oct_inv4),
-            {
-                self.closer_hit(&ray.sheared, state.primitive_id as usize, so_far);
-                box_ray.tmax = so_far.t;
-            }
-        );
+        self.walk_single(node_index, ray, &mut ClosestSingle(so_far));
     }
 
     /// Single-ray any-hit traversal of the subtree under node `node_index`: true when one of
     /// its primitives blocks `ray`.
     #[inline(always)]
     fn occluded_below(&self, node_index: usize, ray: &StreamRay) -> bool {
-        let box_ray = Self::obvhs_ray(ray, ray.tmax);
-        let mut state = self.bvh.new_traversal(box_ray.direction);
-        state.current_group = UVec2::new(node_index as u32, 0x8000_0000);
-        let mut node;
-        let mut blocked = false;
-        let (mut b1, mut b2) = (0.0, 0.0);
-        obvhs::traverse!(
-            self.bvh,
-            node,
-            state,
-            node.intersect_ray(&box_ray, state.oct_inv4),
-            {
-                let slot = state.primitive_id as usize;
-                let t = if self.has_spheres {
-                    self.slot_test(&ray.sheared, ray.tmax, false, slot, &mut b1, &mut b2)
-                } else {
-                    intersect_triangle(&ray.sheared, &self.slot_data[slot], 0.0, ray.tmax)
-                        .map_or(f32::INFINITY, |h| h.t)
-                };
-                if t < ray.tmax {
-                    blocked = true;
-                    break;
-                }
-            }
-        );
-        blocked
+        let mut q = OccludedSingle(false, ray.tmax);
+        self.walk_single(node_index, ray, &mut q);
+        q.0
     }
 
     /// Marks the rays `idx` (all reaching leaf child `c` of `node`) that a primitive of the leaf
