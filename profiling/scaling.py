@@ -1,0 +1,121 @@
+#!/usr/bin/env python3
+"""How cost grows with scene size, kept outside CI: the Cornell box with the Stanford dragon at
+four resolutions (11K, 48K, 203K and 871K triangles, the same camera and lights) and the empty
+box (32 triangles), measured in one run.
+
+Per point: the wavefront's samples/s and camera / extension / shadow rays/s (`wavepath bench`,
+--threads, 512x512, --spp, median of --reps), its peak memory (the bench process's VmHWM), and
+from one dumped pass of rays (`bench --dump-rays`, `trace-rays --threads 1`) the BVH build time,
+bytes of BVH and triangles per triangle and the traversal's closest-hit and shadow Mrays/s.
+Prints a table, writes --json and, with matplotlib, a log-log SVG per quantity (--plot DIR).
+
+Usage:  profiling/scaling.py [--threads 2] [--spp 4] [--reps 3] [--json F] [--plot DIR]
+"""
+import argparse, json, pathlib, subprocess, sys, tempfile
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+EXE = ROOT / "target/release/wavepath"
+DRAGONS = ["dragon_vrip_res4.ply.gz", "dragon_vrip_res3.ply.gz", "dragon_vrip_res2.ply.gz", "dragon_vrip.ply.gz"]
+
+
+def scenes(tmp):
+    """(label, scene file): the empty box, then the dragon box with each resolution of the dragon."""
+    base = (ROOT / "scenes/dragon-box.toml").read_text()
+    out = [("cornell-box", ROOT / "scenes/cornell-box.toml")]
+    for name in DRAGONS:
+        # Absolute mesh paths: the scene file lives in the temporary folder.
+        text = base.replace('"stanford/dragon_vrip.ply.gz"', json.dumps(str(ROOT / "scenes/stanford" / name)))
+        text = text.replace('"cornell-box/walls.obj"', json.dumps(str(ROOT / "scenes/cornell-box/walls.obj")))
+        label = name.replace(".ply.gz", "")
+        path = tmp / f"{label}.toml"
+        path.write_text(text)
+        out.append((label, path))
+    return out
+
+
+def run(args):
+    return subprocess.run([str(EXE)] + [str(a) for a in args], check=True, capture_output=True, text=True)
+
+
+def measure(label, scene, a, tmp):
+    bench = tmp / f"{label}.json"
+    run(["bench", scene, "--threads", a.threads, "--spp", a.spp, "--reps", a.reps, "--no-megakernel",
+         "--json", bench])
+    b = json.loads(bench.read_text())
+    r = b["results"][0]
+    run(["bench", scene, "--dump-rays", tmp / "rays", "--spp", 1, "--resolution", "512x512"])
+    trace = tmp / f"{label}-trace.json"
+    run(["trace-rays", tmp / "rays" / scene.stem, "--threads", 1, "--reps", 3, "--json", trace])
+    t = json.loads(trace.read_text())
+
+    def rate(kind):
+        of = [x for x in t["results"] if x["kind"] == kind]
+        return sum(x["rays"] for x in of) / sum(x["seconds"] for x in of) * 1e-6
+
+    return {"scene": label, "triangles": t["triangles"], "samples_per_second": r["samples_per_second"]["median"],
+            "camera_rays_per_second": r["camera_rays_per_second"]["median"],
+            "extension_rays_per_second": r["extension_rays_per_second"]["median"],
+            "shadow_rays_per_second": r["shadow_rays_per_second"]["median"], "peak_rss_bytes": b["peak_rss_bytes"],
+            "build_seconds": t["build_seconds"], "bytes_per_triangle": t["bytes_per_triangle"],
+            "trace_closest_mrays_1t": rate("closest"), "trace_shadow_mrays_1t": rate("shadow"), "isa": t["isa"]}
+
+
+def plot(rows, folder):
+    import matplotlib
+    matplotlib.use("svg")
+    import matplotlib.pyplot as plt
+    n = [r["triangles"] for r in rows]
+    panels = [
+        ("rays-per-second.svg", "rays/s (M), whole render", [("camera", "camera_rays_per_second", 1e-6),
+                                                              ("extension", "extension_rays_per_second", 1e-6),
+                                                              ("shadow", "shadow_rays_per_second", 1e-6)]),
+        ("bvh-build.svg", "BVH build (s)", [("build", "build_seconds", 1)]),
+        ("bytes-per-triangle.svg", "BVH + triangles, bytes per triangle", [("bytes", "bytes_per_triangle", 1)]),
+        ("peak-memory.svg", "peak memory (MB)", [("peak RSS", "peak_rss_bytes", 1e-6)]),
+    ]
+    folder.mkdir(parents=True, exist_ok=True)
+    for file, ylabel, series in panels:
+        fig, ax = plt.subplots(figsize=(5, 3.5))
+        for name, key, scale in series:
+            ax.plot(n, [r[key] * scale for r in rows], marker="o", label=name)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("triangles")
+        ax.set_ylabel(ylabel)
+        if len(series) > 1:
+            ax.legend()
+        ax.grid(True, which="both", alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(folder / file)
+        plt.close(fig)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--threads", default="2")
+    p.add_argument("--spp", type=int, default=4)
+    p.add_argument("--reps", type=int, default=3)
+    p.add_argument("--json", type=pathlib.Path)
+    p.add_argument("--plot", type=pathlib.Path)
+    a = p.parse_args()
+    subprocess.run(["cargo", "build", "--release"], cwd=ROOT, check=True, capture_output=True)
+    rows = []
+    with tempfile.TemporaryDirectory() as d:
+        tmp = pathlib.Path(d)
+        for label, scene in scenes(tmp):
+            rows.append(measure(label, scene, a, tmp))
+            r = rows[-1]
+            print(f"{label:>20} {r['triangles']:>8} tris: {r['samples_per_second'] * 1e-6:.3f} M samples/s, rays/s camera "
+                  f"{r['camera_rays_per_second'] * 1e-6:.2f} M, extension {r['extension_rays_per_second'] * 1e-6:.2f} M, "
+                  f"shadow {r['shadow_rays_per_second'] * 1e-6:.2f} M; peak {r['peak_rss_bytes'] / 2**20:.0f} MB; "
+                  f"build {r['build_seconds']:.3f} s, {r['bytes_per_triangle']:.1f} B/tri; traversal 1 thread "
+                  f"closest {r['trace_closest_mrays_1t']:.2f}, shadow {r['trace_shadow_mrays_1t']:.2f} Mrays/s", flush=True)
+    if a.json:
+        a.json.parent.mkdir(parents=True, exist_ok=True)
+        a.json.write_text(json.dumps(rows, indent=1))
+    if a.plot:
+        plot(rows, a.plot)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
