@@ -391,6 +391,7 @@ trait SingleQuery {
     fn test(&mut self, accel: &Accel, ray: &StreamRay, slot: usize) -> bool;
 }
 
+/// Keeps in the ray's `ClosestSoFar` what `closer_hit` keeps, so the answer is the stream's.
 struct ClosestSingle<'a>(&'a mut ClosestSoFar);
 
 impl SingleQuery for ClosestSingle<'_> {
@@ -464,7 +465,9 @@ impl StreamQuery for Occlusion<'_> {
     #[inline(always)]
     fn single(&mut self, accel: &Accel, node_index: usize, rays: &[StreamRay], r: usize) {
         if !self.occluded[r] {
-            self.occluded[r] = accel.occluded_below(node_index, &rays[r]);
+            let mut q = OccludedSingle(false, rays[r].tmax);
+            accel.walk_single(node_index, &rays[r], &mut q);
+            self.occluded[r] = q.0;
         }
     }
 }
@@ -502,7 +505,7 @@ impl StreamQuery for Closest<'_> {
 
     #[inline(always)]
     fn single(&mut self, accel: &Accel, node_index: usize, rays: &[StreamRay], r: usize) {
-        accel.closest_below(node_index, &rays[r], &mut self.best[r]);
+        accel.walk_single(node_index, &rays[r], &mut ClosestSingle(&mut self.best[r]));
     }
 }
 
@@ -755,22 +758,6 @@ impl Accel {
                 group = stack[depth];
             }
         }
-    }
-
-    /// Single-ray closest-hit traversal of the subtree under node `node_index`, keeping in
-    /// `so_far` what `closer_hit` keeps (so the answer is the stream's).
-    #[inline(always)]
-    fn closest_below(&self, node_index: usize, ray: &StreamRay, so_far: &mut ClosestSoFar) {
-        self.walk_single(node_index, ray, &mut ClosestSingle(so_far));
-    }
-
-    /// Single-ray any-hit traversal of the subtree under node `node_index`: true when one of
-    /// its primitives blocks `ray`.
-    #[inline(always)]
-    fn occluded_below(&self, node_index: usize, ray: &StreamRay) -> bool {
-        let mut q = OccludedSingle(false, ray.tmax);
-        self.walk_single(node_index, ray, &mut q);
-        q.0
     }
 
     /// Marks the rays `idx` (all reaching leaf child `c` of `node`) that a primitive of the leaf

@@ -275,16 +275,23 @@ pub fn trace(dir: &Path, threads: &[usize], reps: usize) -> Result<TraceReport, 
     let build_seconds = start.elapsed().as_secs_f64();
     let isa = Isa::active();
     let mut results = Vec::new();
+    let pools = threads
+        .iter()
+        .map(|&t| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .map(|pool| (t, pool))
+                .map_err(|e| format!("cannot start {t} threads: {e}"))
+        })
+        .collect::<Result<Vec<_>, String>>()?;
     for batch in &index.batches {
         let rays = read_f32s(&dir.join(&batch.file), RAY_FLOATS)?;
         let cols = columns(&rays);
         let n = rays.len() / RAY_FLOATS;
         let shadow = batch.kind == "shadow";
-        for &t in threads {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(t)
-                .build()
-                .map_err(|e| format!("cannot start {t} threads: {e}"))?;
+        for (t, pool) in &pools {
+            let t = *t;
             let (mut best, mut hits) = (f64::INFINITY, 0);
             for _ in 0..reps.max(1) {
                 let start = Instant::now();
