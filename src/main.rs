@@ -974,9 +974,20 @@ fn run_render(a: RenderArgs, trace: Option<Trace>) -> ExitCode {
     }
     let s = &scene.settings;
     tell!(
-        "{}: {} primitives, {} emitters{}, BVH {:.1} ms, loaded in {:.1} ms; {}x{} at {} spp, max_depth {}, {} sampler, wave {}, {threads} threads",
+        "{}: {} primitives{}, {} emitters{}, BVH {:.1} ms, loaded in {:.1} ms; {}x{} at {} spp, max_depth {}, {} sampler, wave {}, {threads} threads",
         a.scene.display(),
         scene.primitive_count(),
+        match scene.instance_count() {
+            0 => String::new(),
+            n => format!(
+                ", {n} instance(s) placing {} triangles ({} unique)",
+                scene.instanced_triangles(),
+                scene
+                    .accel
+                    .instances()
+                    .map_or(0, |i| i.prototype_triangles())
+            ),
+        },
         scene.lights.emitters.len(),
         match scene.lights.delta.len() {
             0 => String::new(),

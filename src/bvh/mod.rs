@@ -3,8 +3,10 @@
 //! closure an index into `primitive_indices`, not into our arrays). Reads the scene's primitives at
 //! build; closest-hit and occlusion queries read rays and write hits: one ray at a time here (obvhs's
 //! traversal; the megakernel's queries), a whole queue at a time in `stream` (the wavefront's), with
-//! the same answers.
+//! the same answers. A scene with instances adds a second level (`instances`): the scene's own
+//! primitives stay in this BVH, and each query goes on into the instances' top-level BVH.
 
+mod instances;
 mod lanes;
 mod stream;
 
@@ -12,6 +14,7 @@ use crate::geometry::{
     intersect_sphere, intersect_triangle, intersect_triangle_within, ShearedRay,
 };
 use glam::Vec3A;
+pub use instances::{Instance, Instances};
 use obvhs::{
     aabb::Aabb,
     cwbvh::{builder::build_cwbvh, CwBvh},
@@ -31,14 +34,18 @@ pub enum BvhPrimitive {
     Sphere { center: Vec3A, radius: f32 },
 }
 
-/// Closest hit: ray parameter, primitive id (the scene's), barycentrics (triangles only).
+/// Closest hit: ray parameter, primitive id (the scene's), barycentrics (triangles only), and
+/// the instance the primitive was hit in (`NO_INSTANCE`: the scene's own primitive).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hit {
     pub t: f32,
     pub prim: u32,
     pub b1: f32,
     pub b2: f32,
+    pub inst: u32,
 }
+
+pub const NO_INSTANCE: u32 = u32::MAX;
 
 /// A ray's closest hit so far.
 #[derive(Clone, Copy)]
@@ -68,20 +75,31 @@ pub struct Accel {
     /// Primitive ids below this are triangles, the rest spheres.
     first_sphere: u32,
     has_spheres: bool,
+    /// The second level, when the scene places instances.
+    instances: Option<Box<Instances>>,
     pub build_time: Duration,
 }
 
 impl Accel {
     /// Builds over `prims`; ids in hits are indices into `prims`. Triangles must come before spheres.
     pub fn build(prims: &[BvhPrimitive]) -> Accel {
+        let ids: Vec<u32> = (0..prims.len() as u32).collect();
+        Accel::build_with_ids(prims, &ids)
+    }
+
+    /// Builds over `prims`; hits report `ids[i]` for `prims[i]`. Triangles must come before
+    /// spheres, and every sphere's id must be above every triangle's.
+    pub fn build_with_ids(prims: &[BvhPrimitive], ids: &[u32]) -> Accel {
+        assert_eq!(prims.len(), ids.len());
         let start = std::time::Instant::now();
         let first_sphere = prims
             .iter()
             .position(|p| matches!(p, BvhPrimitive::Sphere { .. }))
-            .unwrap_or(prims.len()) as u32;
-        debug_assert!(prims[first_sphere as usize..]
+            .map_or(u32::MAX, |i| ids[i]);
+        debug_assert!(prims
             .iter()
-            .all(|p| matches!(p, BvhPrimitive::Sphere { .. })));
+            .zip(ids)
+            .all(|(p, &id)| matches!(p, BvhPrimitive::Sphere { .. }) == (id >= first_sphere)));
         // obvhs's slab tests are not conservative: a ray aimed exactly at a vertex or edge can
         // graze the boxes of all the triangles sharing it and miss them. Padding every primitive
         // box by a few ulps of its magnitude keeps such rays inside (see tests/robustness/ray_robustness.rs).
@@ -99,16 +117,16 @@ impl Accel {
                 Aabb::new(b.min - pad, b.max + pad)
             })
             .collect();
-        let mut core = Duration::ZERO;
-        let bvh = if aabbs.is_empty() {
-            CwBvh::default()
-        } else {
-            build_cwbvh(&aabbs, BvhBuildParams::medium_build(), &mut core)
-        };
-        let slot_prim: Vec<u32> = bvh.primitive_indices.clone();
-        let slot_data = slot_prim
+        let bvh = build_over(&aabbs);
+        let slot_prim: Vec<u32> = bvh
+            .primitive_indices
             .iter()
-            .map(|&id| match prims[id as usize] {
+            .map(|&i| ids[i as usize])
+            .collect();
+        let slot_data = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| match prims[i as usize] {
                 BvhPrimitive::Triangle(v) => v,
                 BvhPrimitive::Sphere { center, radius } => {
                     [center, Vec3A::new(radius, 0.0, 0.0), Vec3A::ZERO]
@@ -120,12 +138,46 @@ impl Accel {
             slot_data,
             slot_prim,
             first_sphere,
-            has_spheres: (first_sphere as usize) < prims.len(),
+            has_spheres: first_sphere != u32::MAX,
+            instances: None,
             build_time: start.elapsed(),
         }
     }
 
+    /// A BVH over boxes (the instances' top level): `slot_prim` holds the box index, and no
+    /// primitive test is defined on it.
+    fn build_boxes(boxes: &[Aabb]) -> Accel {
+        let bvh = build_over(boxes);
+        Accel {
+            slot_prim: bvh.primitive_indices.clone(),
+            bvh,
+            slot_data: Vec::new(),
+            first_sphere: u32::MAX,
+            has_spheres: false,
+            instances: None,
+            build_time: Duration::ZERO,
+        }
+    }
+
+    /// Adds the second level: `instances` are searched after this BVH's own primitives.
+    pub fn with_instances(mut self, instances: Instances) -> Accel {
+        self.build_time += instances.build_time();
+        self.instances = (!instances.is_empty()).then(|| Box::new(instances));
+        self
+    }
+
+    /// The scene's instances, if it has any.
+    pub fn instances(&self) -> Option<&Instances> {
+        self.instances.as_deref()
+    }
+
+    /// Neither own primitives nor instances.
     pub fn is_empty(&self) -> bool {
+        self.slot_prim.is_empty() && self.instances.is_none()
+    }
+
+    /// No own primitives (instances may still be there).
+    fn own_is_empty(&self) -> bool {
         self.slot_prim.is_empty()
     }
 
@@ -134,16 +186,17 @@ impl Accel {
     }
 
     /// The triangles the BVH holds (in the scene's normalised frame, BVH slot order), or None
-    /// when it holds spheres too.
+    /// when it holds spheres or instances too.
     pub fn triangles(&self) -> Option<&[[Vec3A; 3]]> {
-        (!self.has_spheres).then_some(&self.slot_data[..])
+        (!self.has_spheres && self.instances.is_none()).then_some(&self.slot_data[..])
     }
 
-    /// Bytes of the BVH nodes, the per-slot primitive data and ids.
+    /// Bytes of the BVH nodes, the per-slot primitive data and ids (and of the second level).
     pub fn bytes(&self) -> usize {
         self.bvh.nodes.len() * std::mem::size_of::<obvhs::cwbvh::node::CwBvhNode>()
             + self.slot_data.len() * std::mem::size_of::<[Vec3A; 3]>()
             + self.slot_prim.len() * 4
+            + self.instances.as_ref().map_or(0, |i| i.bytes())
     }
 
     /// Closest hit of the ray origin + t dir, t in (0, tmax). `dir` need not be unit length. Of
@@ -151,7 +204,17 @@ impl Accel {
     /// traversal (`closest_stream`), which visits leaves in another order, finds the same hit.
     #[inline]
     pub fn closest(&self, origin: Vec3A, dir: Vec3A, tmax: f32) -> Option<Hit> {
-        if self.is_empty() {
+        let mut hit = self.closest_own(origin, dir, tmax);
+        if let Some(set) = &self.instances {
+            set.closest(&StreamRay::new(origin, dir, tmax), &mut hit);
+        }
+        hit
+    }
+
+    /// [`Accel::closest`] among this BVH's own primitives.
+    #[inline]
+    fn closest_own(&self, origin: Vec3A, dir: Vec3A, tmax: f32) -> Option<Hit> {
+        if self.own_is_empty() {
             return None;
         }
         let sheared = ShearedRay::new(origin, dir);
@@ -196,13 +259,23 @@ impl Accel {
             prim: self.slot_prim[best_slot as usize],
             b1,
             b2,
+            inst: NO_INSTANCE,
         })
     }
 
     /// True when something lies on origin + t dir for t in (0, tmax).
     #[inline]
     pub fn occluded(&self, origin: Vec3A, dir: Vec3A, tmax: f32) -> bool {
-        if self.is_empty() {
+        self.occluded_own(origin, dir, tmax)
+            || self
+                .instances
+                .as_ref()
+                .is_some_and(|set| set.occluded(&StreamRay::new(origin, dir, tmax)))
+    }
+
+    #[inline]
+    fn occluded_own(&self, origin: Vec3A, dir: Vec3A, tmax: f32) -> bool {
+        if self.own_is_empty() {
             return false;
         }
         let sheared = ShearedRay::new(origin, dir);
@@ -283,6 +356,16 @@ impl Accel {
                 None => f32::INFINITY,
             }
         }
+    }
+}
+
+/// obvhs's compressed-wide BVH over `aabbs` (medium build quality).
+fn build_over(aabbs: &[Aabb]) -> CwBvh {
+    let mut core = Duration::ZERO;
+    if aabbs.is_empty() {
+        CwBvh::default()
+    } else {
+        build_cwbvh(aabbs, BvhBuildParams::medium_build(), &mut core)
     }
 }
 

@@ -16,7 +16,7 @@
 //! Reads `StreamRay`s and the BVH; writes one answer per ray.
 
 use super::lanes::{LaneHits, Lanes};
-use super::{Accel, ClosestSoFar, Hit};
+use super::{Accel, ClosestSoFar, Hit, NO_INSTANCE};
 use crate::geometry::{intersect_triangle, ShearedRay};
 use crate::simd::{F32s, Isa, Kernel, Mask};
 use bumpalo::collections::Vec as BumpVec;
@@ -384,7 +384,7 @@ trait StreamQuery {
 }
 
 /// What single-ray traversal (`Accel::walk_single`) does at each primitive slot it reaches.
-trait SingleQuery {
+pub(super) trait SingleQuery {
     /// The box tests' tmax now.
     fn tmax(&self) -> f32;
     /// Tests slot `slot`; true stops the traversal.
@@ -392,7 +392,7 @@ trait SingleQuery {
 }
 
 /// Keeps in the ray's `ClosestSoFar` what `closer_hit` keeps, so the answer is the stream's.
-struct ClosestSingle<'a>(&'a mut ClosestSoFar);
+pub(super) struct ClosestSingle<'a>(pub(super) &'a mut ClosestSoFar);
 
 impl SingleQuery for ClosestSingle<'_> {
     #[inline(always)]
@@ -408,7 +408,7 @@ impl SingleQuery for ClosestSingle<'_> {
 }
 
 /// (blocked, the ray's tmax)
-struct OccludedSingle(bool, f32);
+pub(super) struct OccludedSingle(pub(super) bool, pub(super) f32);
 
 impl SingleQuery for OccludedSingle {
     #[inline(always)]
@@ -545,9 +545,23 @@ impl Accel {
     ) {
         let occluded = &mut occluded[..rays.len()];
         occluded.fill(false);
-        if self.is_empty() || rays.is_empty() {
-            return;
+        if !self.own_is_empty() && !rays.is_empty() {
+            self.occluded_stream_own(isa, rays, occluded, scratch);
         }
+        if let Some(set) = &self.instances {
+            for (o, r) in occluded.iter_mut().zip(rays) {
+                *o = *o || set.occluded(r);
+            }
+        }
+    }
+
+    fn occluded_stream_own(
+        &self,
+        isa: Isa,
+        rays: &[StreamRay],
+        occluded: &mut [bool],
+        scratch: &Bump,
+    ) {
         isa.run_kernel(Traverse {
             accel: self,
             rays,
@@ -575,10 +589,24 @@ impl Accel {
         scratch: &Bump,
     ) {
         let hits = &mut hits[..rays.len()];
-        if self.is_empty() || rays.is_empty() {
-            hits.fill(None);
-            return;
+        hits.fill(None);
+        if !self.own_is_empty() && !rays.is_empty() {
+            self.closest_stream_own(isa, rays, hits, scratch);
         }
+        if let Some(set) = &self.instances {
+            for (h, r) in hits.iter_mut().zip(rays) {
+                set.closest(r, h);
+            }
+        }
+    }
+
+    fn closest_stream_own(
+        &self,
+        isa: Isa,
+        rays: &[StreamRay],
+        hits: &mut [Option<Hit>],
+        scratch: &Bump,
+    ) {
         // Per ray: the distance found so far (the box tests' tmax) and what was hit there.
         let best = scratch.alloc_slice_fill_iter(rays.iter().map(|r| ClosestSoFar {
             t: r.tmax,
@@ -598,6 +626,7 @@ impl Accel {
                 prim: self.slot_prim[b.slot as usize],
                 b1: b.b1,
                 b2: b.b2,
+                inst: NO_INSTANCE,
             });
         }
     }
@@ -685,7 +714,7 @@ impl Accel {
     /// when to stop. When a node is tested, the children and primitives it lets the ray into are
     /// prefetched together, so their cache misses overlap instead of following one another.
     #[inline(always)]
-    fn walk_single(&self, root: usize, ray: &StreamRay, query: &mut impl SingleQuery) {
+    pub(super) fn walk_single(&self, root: usize, ray: &StreamRay, query: &mut impl SingleQuery) {
         let nodes = &self.bvh.nodes;
         let mut box_ray = Ray {
             origin: ray.sheared.origin,
@@ -745,7 +774,10 @@ impl Accel {
                 while leaf != 0 {
                     let b = leaf.trailing_zeros();
                     leaf &= leaf - 1;
-                    crate::simd::prefetch(&self.slot_data[(prims.0 + b) as usize]);
+                    // (The instances' top level has no primitive data.)
+                    if let Some(d) = self.slot_data.get((prims.0 + b) as usize) {
+                        crate::simd::prefetch(d);
+                    }
                 }
             } else {
                 group.1 = 0;
@@ -1142,6 +1174,7 @@ mod tests {
             prim: 0,
             b1: 0.0,
             b2: 0.0,
+            inst: NO_INSTANCE,
         })];
         accel.closest_stream(&r, &mut hit, &Bump::new());
         assert_eq!(hit[0], None);

@@ -34,6 +34,93 @@ struct SceneFile {
     shapes: Vec<Spanned<ShapeSection>>,
     #[serde(default)]
     lights: Vec<Spanned<LightSection>>,
+    /// Named meshes that only `instances` place.
+    #[serde(default)]
+    meshes: BTreeMap<String, Spanned<ShapeSection>>,
+    #[serde(default)]
+    instances: Vec<Spanned<InstanceSection>>,
+}
+
+/// Copies of a named mesh (`[[instances]]`): each copy is placed by `transform` first, then by
+/// one entry of `transforms` or one cell of `grid` (neither: one copy).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct InstanceSection {
+    mesh: String,
+    #[serde(default)]
+    transform: Option<TransformSection>,
+    #[serde(default)]
+    transforms: Option<Vec<TransformSection>>,
+    #[serde(default)]
+    grid: Option<GridSection>,
+}
+
+/// count[0] x count[1] x count[2] copies, cell (i, j, k) at origin + (i, j, k) * spacing,
+/// copy n (in x-fastest order) turned by n * rotate_step_degrees about +y.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GridSection {
+    count: [u32; 3],
+    spacing: [f64; 3],
+    #[serde(default)]
+    origin: [f64; 3],
+    #[serde(default)]
+    rotate_step_degrees: f64,
+}
+
+/// Most copies one `[[instances]]` entry may make.
+const MAX_INSTANCES: u64 = 1 << 24;
+
+/// The world-from-object matrices of an `[[instances]]` entry's copies.
+fn instance_placements(inst: &InstanceSection, ctx: &str) -> Result<Vec<DMat4>, SceneError> {
+    let first = placement(&inst.transform, ctx)?;
+    match (&inst.transforms, &inst.grid) {
+        (Some(_), Some(_)) => Err(SceneError(format!(
+            "{ctx}: give either transforms or grid, not both"
+        ))),
+        (None, None) => Ok(vec![first]),
+        (Some(list), None) => {
+            if list.is_empty() {
+                return Err(SceneError(format!("{ctx}: transforms is empty")));
+            }
+            list.iter()
+                .enumerate()
+                .map(|(k, t)| Ok(transform_matrix(t, &format!("{ctx}: transforms[{k}]"))? * first))
+                .collect()
+        }
+        (None, Some(g)) => {
+            let n: u64 = g.count.iter().map(|&c| c as u64).product();
+            if n == 0 || n > MAX_INSTANCES {
+                return Err(SceneError(format!(
+                    "{ctx}: grid.count {:?} makes {n} copies; it must make 1 to {MAX_INSTANCES}",
+                    g.count
+                )));
+            }
+            let spacing = finite3(g.spacing, &format!("{ctx}: grid.spacing"))?;
+            let origin = finite3(g.origin, &format!("{ctx}: grid.origin"))?;
+            if !g.rotate_step_degrees.is_finite() {
+                return Err(SceneError(format!(
+                    "{ctx}: grid.rotate_step_degrees must be finite, got {}",
+                    g.rotate_step_degrees
+                )));
+            }
+            let mut out = Vec::with_capacity(n as usize);
+            for k in 0..g.count[2] {
+                for j in 0..g.count[1] {
+                    for i in 0..g.count[0] {
+                        let cell = DVec3::new(i as f64, j as f64, k as f64);
+                        let turn = (out.len() as f64 * g.rotate_step_degrees).to_radians();
+                        out.push(
+                            DMat4::from_translation(origin + cell * spacing)
+                                * DMat4::from_rotation_y(turn)
+                                * first,
+                        );
+                    }
+                }
+            }
+            Ok(out)
+        }
+    }
 }
 
 #[derive(Deserialize)]
@@ -788,7 +875,10 @@ pub fn parse_scene(
                 })
                 .transpose()
         };
-    for (i, shape) in file.shapes.iter().enumerate() {
+    let add_shape = |b: &mut SceneBuilder,
+                     shape: &Spanned<ShapeSection>,
+                     head: &str|
+     -> Result<(), SceneError> {
         let line = at(shape.span());
         match shape.get_ref() {
             ShapeSection::Obj {
@@ -799,9 +889,9 @@ pub fn parse_scene(
                 two_sided,
                 smooth_normals,
             } => {
-                let ctx = format!("{name}: shapes[{i}] (obj, {line})");
+                let ctx = format!("{head} (obj, {line})");
                 let world_from_object = placement(transform, &ctx)?;
-                let material = lookup(material, false, &ctx, &mut b)?;
+                let material = lookup(material, false, &ctx, b)?;
                 let emission = emission_of(*emission, *two_sided, &ctx)?;
                 let opts = ObjOptions {
                     context: &ctx,
@@ -814,7 +904,7 @@ pub fn parse_scene(
                     two_sided: *two_sided,
                     no_emission: no_area_lights,
                 };
-                load_obj(&mut b, &base.join(mesh_file), &opts)?;
+                load_obj(b, &base.join(mesh_file), &opts)?;
             }
             ShapeSection::Ply {
                 file: mesh_file,
@@ -824,11 +914,11 @@ pub fn parse_scene(
                 two_sided,
                 smooth_normals,
             } => {
-                let ctx = format!("{name}: shapes[{i}] (ply, {line})");
+                let ctx = format!("{head} (ply, {line})");
                 let world_from_object = placement(transform, &ctx)?;
                 let emission_declared = emission.is_some();
                 let emission = emission_of(*emission, *two_sided, &ctx)?;
-                let material = match lookup(material, emission_declared, &ctx, &mut b)? {
+                let material = match lookup(material, emission_declared, &ctx, b)? {
                     Some(m) => m,
                     None => b.add_material(Material::Diffuse {
                         albedo: Vec3A::splat(0.8),
@@ -836,7 +926,7 @@ pub fn parse_scene(
                     }),
                 };
                 load_placed_ply(
-                    &mut b,
+                    b,
                     &base.join(mesh_file),
                     &ctx,
                     &Placement {
@@ -855,13 +945,12 @@ pub fn parse_scene(
                 emission,
                 two_sided,
             } => {
-                let ctx = format!("{name}: shapes[{i}] (quad, {line})");
+                let ctx = format!("{head} (quad, {line})");
                 let emission_declared = emission.is_some();
                 let emission = emission_of(*emission, *two_sided, &ctx)?;
-                let material =
-                    lookup(material, emission_declared, &ctx, &mut b)?.ok_or_else(|| {
-                        SceneError(format!("{ctx}: needs a material (or an emission)"))
-                    })?;
+                let material = lookup(material, emission_declared, &ctx, b)?.ok_or_else(|| {
+                    SceneError(format!("{ctx}: needs a material (or an emission)"))
+                })?;
                 let (c, e1, e2) = (
                     finite3(*corner, &ctx)?,
                     finite3(*edge1, &ctx)?,
@@ -876,15 +965,48 @@ pub fn parse_scene(
                 emission,
                 two_sided,
             } => {
-                let ctx = format!("{name}: shapes[{i}] (sphere, {line})");
+                let ctx = format!("{head} (sphere, {line})");
                 let emission_declared = emission.is_some();
                 let emission = emission_of(*emission, *two_sided, &ctx)?;
-                let material =
-                    lookup(material, emission_declared, &ctx, &mut b)?.ok_or_else(|| {
-                        SceneError(format!("{ctx}: needs a material (or an emission)"))
-                    })?;
+                let material = lookup(material, emission_declared, &ctx, b)?.ok_or_else(|| {
+                    SceneError(format!("{ctx}: needs a material (or an emission)"))
+                })?;
                 b.add_sphere(&ctx, finite3(*center, &ctx)?, *radius, material, emission)?;
             }
+        }
+        Ok(())
+    };
+    for (i, shape) in file.shapes.iter().enumerate() {
+        add_shape(&mut b, shape, &format!("{name}: shapes[{i}]"))?;
+    }
+    let mut proto_ids = BTreeMap::new();
+    for (mname, mesh) in &file.meshes {
+        let head = format!("{name}: meshes.{mname}");
+        if !matches!(
+            mesh.get_ref(),
+            ShapeSection::Obj { .. } | ShapeSection::Ply { .. }
+        ) {
+            return Err(SceneError(format!(
+                "{head} ({}): an instanced mesh is an obj or ply file",
+                at(mesh.span())
+            )));
+        }
+        proto_ids.insert(mname.clone(), b.begin_prototype(mname));
+        add_shape(&mut b, mesh, &head)?;
+        b.end_prototype();
+    }
+    for (i, inst) in file.instances.iter().enumerate() {
+        let ctx = format!("{name}: instances[{i}] ({})", at(inst.span()));
+        let inst = inst.get_ref();
+        let proto = *proto_ids.get(&inst.mesh).ok_or_else(|| {
+            let known: Vec<&String> = proto_ids.keys().collect();
+            SceneError(format!(
+                "{ctx}: unknown mesh '{}' (defined under [meshes]: {known:?})",
+                inst.mesh
+            ))
+        })?;
+        for m in instance_placements(inst, &ctx)? {
+            b.add_instance(proto, m, &ctx)?;
         }
     }
     for (i, light) in file.lights.iter().enumerate() {

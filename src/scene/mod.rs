@@ -11,7 +11,7 @@ pub mod mesh;
 pub mod mitsuba;
 pub mod ply;
 
-use crate::bvh::{Accel, BvhPrimitive, Hit};
+use crate::bvh::{Accel, BvhPrimitive, Hit, Instance, Instances, NO_INSTANCE};
 use crate::geometry::{sphere_surface, triangle_double_area, triangle_surface, SurfacePoint};
 use crate::lights::{DeltaLightDesc, Light, LightRef};
 pub use crate::lights::{Emitter, EmitterShape, LightSet};
@@ -19,7 +19,7 @@ use crate::materials::texture::Texture;
 use crate::materials::{Material, MaterialKind};
 pub use camera::Camera;
 pub use environment::{EnvSampling, Environment};
-use glam::{DVec3, Vec2, Vec3A};
+use glam::{DMat4, DVec3, Vec2, Vec3A};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -199,9 +199,26 @@ pub struct SceneBuilder {
     textures: Vec<Texture>,
     environment: Option<Environment>,
     delta_lights: Vec<DeltaLightDesc>,
+    /// Per triangle: 0 for the scene's own, k + 1 for prototype k (a mesh only instances place).
+    tri_group: Vec<u32>,
+    /// The group `add_mesh` adds to now.
+    current_group: u32,
+    /// Prototype names, by prototype id.
+    protos: Vec<String>,
+    /// (prototype, world from object, where it was declared).
+    instances: Vec<(u32, DMat4, String)>,
     pub warnings: Vec<String>,
     /// Every file the scene was read from (scene file, includes, meshes, MTLs, textures, maps).
     pub inputs: Vec<std::path::PathBuf>,
+}
+
+/// The triangles of one prototype, split off the builder's lists at build.
+#[derive(Default)]
+struct ProtoTris {
+    tris: Vec<[DVec3; 3]>,
+    normals: Vec<Option<[Vec3A; 3]>>,
+    uvs: Vec<[Vec2; 3]>,
+    material: Vec<u32>,
 }
 
 impl SceneBuilder {
@@ -236,6 +253,41 @@ impl SceneBuilder {
         self.environment = Some(env);
     }
 
+    /// Starts prototype `name`: the meshes added until `end_prototype` belong to it and appear
+    /// only where `add_instance` places it. Returns its id.
+    pub fn begin_prototype(&mut self, name: &str) -> u32 {
+        self.protos.push(name.to_string());
+        self.current_group = self.protos.len() as u32;
+        self.current_group - 1
+    }
+
+    pub fn end_prototype(&mut self) {
+        self.current_group = 0;
+    }
+
+    /// Places prototype `proto` with `world_from_object` (finite and invertible; `ctx` names the
+    /// declaration in errors).
+    pub fn add_instance(
+        &mut self,
+        proto: u32,
+        world_from_object: DMat4,
+        ctx: &str,
+    ) -> Result<(), SceneError> {
+        if !(world_from_object.is_finite() && world_from_object.determinant().abs() > 1e-300) {
+            return Err(SceneError(format!(
+                "{ctx}: the instance's transform must be finite and invertible"
+            )));
+        }
+        self.instances
+            .push((proto, world_from_object, ctx.to_string()));
+        Ok(())
+    }
+
+    /// Instances placed so far.
+    pub fn instance_count(&self) -> usize {
+        self.instances.len()
+    }
+
     /// Adds a point, spot or directional light; the error says what is wrong with it.
     pub fn add_light(&mut self, light: DeltaLightDesc) -> Result<(), String> {
         light.check()?;
@@ -263,6 +315,12 @@ impl SceneBuilder {
             )));
         }
         let (mut non_finite, mut degenerate, mut kept) = (0usize, 0usize, 0usize);
+        if self.current_group != 0 && emission.is_some() {
+            return Err(SceneError(format!(
+                "{source}: an instanced mesh cannot emit light (area lights are sampled per \
+                 triangle of the scene): place the emitter as a shape of its own"
+            )));
+        }
         let source_id = match self.sources.last() {
             Some(s) if s == source => self.sources.len() as u32 - 1,
             _ => {
@@ -323,6 +381,7 @@ impl SceneBuilder {
             self.tri_material.push(material);
             self.tri_emission.push(emission);
             self.tri_source.push(source_id);
+            self.tri_group.push(self.current_group);
             kept += 1;
         }
         if non_finite > 0 {
@@ -396,6 +455,11 @@ impl SceneBuilder {
         material: u32,
         emission: Option<Emission>,
     ) -> Result<(), SceneError> {
+        if self.current_group != 0 {
+            return Err(SceneError(format!(
+                "{source}: instanced meshes hold triangles only, not spheres"
+            )));
+        }
         if !center.is_finite() {
             return Err(SceneError(format!("{source}: center must be finite")));
         }
@@ -415,7 +479,30 @@ impl SceneBuilder {
     ) -> Result<Scene, SceneError> {
         settings.validate().map_err(SceneError)?;
         validate_camera(&camera, "camera")?;
-        let (frame, scene_lo, scene_hi) = self.normalising_frame();
+        let protos = self.split_prototypes();
+        let proto_bounds: Vec<(DVec3, DVec3)> = protos
+            .iter()
+            .map(|p| {
+                let lo = p
+                    .tris
+                    .iter()
+                    .flatten()
+                    .fold(DVec3::INFINITY, |a, &b| a.min(b));
+                let hi = p
+                    .tris
+                    .iter()
+                    .flatten()
+                    .fold(DVec3::NEG_INFINITY, |a, &b| a.max(b));
+                (lo, hi)
+            })
+            .collect();
+        let instance_bounds: Vec<(DVec3, DVec3)> = self
+            .instances
+            .iter()
+            .filter(|(k, ..)| !protos[*k as usize].tris.is_empty())
+            .map(|(k, m, _)| transformed_box(proto_bounds[*k as usize], m))
+            .collect();
+        let (frame, scene_lo, scene_hi) = self.normalising_frame(&instance_bounds);
         let (center, scale) = (frame.center, frame.scale);
         let to_local = |p: DVec3| frame.to_local(p);
 
@@ -448,6 +535,78 @@ impl SceneBuilder {
                 self.tri_emission[i],
             ));
         }
+        let n_own = tri_verts.len();
+        let mut ids: Vec<u32> = (0..n_own as u32).collect();
+        let mut proto_accels = Vec::with_capacity(protos.len());
+        let mut proto_frames = Vec::with_capacity(protos.len());
+        let mut proto_boxes = Vec::with_capacity(protos.len());
+        for (k, p) in protos.iter().enumerate() {
+            let (lo, hi) = proto_bounds[k];
+            let f = Frame::fitting(lo, hi, (lo + hi) * 0.5);
+            let (mut proto_prims, mut proto_ids) = (Vec::new(), Vec::new());
+            let mut dropped = 0;
+            let mut bounds = obvhs::aabb::Aabb::empty();
+            for (i, t) in p.tris.iter().enumerate() {
+                let v = [f.to_local(t[0]), f.to_local(t[1]), f.to_local(t[2])];
+                if !representable(&v) {
+                    dropped += 1;
+                    continue;
+                }
+                let n_face = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
+                proto_ids.push(tri_verts.len() as u32);
+                tri_verts.push(v);
+                tri_normals.push(p.normals[i].unwrap_or([n_face; 3]));
+                tri_uvs.push(p.uvs[i]);
+                proto_prims.push(BvhPrimitive::Triangle(v));
+                prim_material.push(p.material[i]);
+                prim_emitter.push(NO_EMITTER);
+                for x in v {
+                    bounds.extend(x);
+                }
+            }
+            if dropped > 0 {
+                self.warnings.push(format!(
+                    "mesh '{}': skipped {dropped} triangle(s) too small to represent in f32",
+                    self.protos[k]
+                ));
+            }
+            let accel =
+                std::panic::catch_unwind(|| Accel::build_with_ids(&proto_prims, &proto_ids))
+                    .map_err(|_| {
+                        SceneError(format!(
+                            "the BVH builder failed on mesh '{}' ({} triangles)",
+                            self.protos[k],
+                            proto_prims.len()
+                        ))
+                    })?;
+            proto_accels.push(accel);
+            proto_frames.push(f);
+            proto_boxes.push(bounds);
+        }
+        let mut placed = Vec::with_capacity(self.instances.len());
+        let mut used = vec![false; protos.len()];
+        for (k, world_from_object, ctx) in &self.instances {
+            let k = *k as usize;
+            used[k] = true;
+            let scene_from_object =
+                frame.matrix() * *world_from_object * proto_frames[k].matrix().inverse();
+            match Instance::new(scene_from_object, k as u32) {
+                Some(i) => placed.push(i),
+                None => {
+                    return Err(SceneError(format!(
+                        "{ctx}: the instance's transform cannot be represented in f32 beside \
+                         the rest of the scene"
+                    )))
+                }
+            }
+        }
+        for (k, name) in self.protos.iter().enumerate() {
+            if !used[k] {
+                self.warnings.push(format!(
+                    "mesh '{name}' is defined but no instance places it"
+                ));
+            }
+        }
         for (source, &n) in self.sources.iter().zip(&dropped_after_rounding) {
             if n > 0 {
                 self.warnings.push(format!(
@@ -470,6 +629,7 @@ impl SceneBuilder {
                 continue;
             }
             spheres.push((c, r));
+            ids.push(tri_verts.len() as u32 + spheres.len() as u32 - 1);
             prims.push(BvhPrimitive::Sphere {
                 center: c,
                 radius: r,
@@ -556,19 +716,25 @@ impl SceneBuilder {
             transmission: used(MaterialKind::transmission),
             textures: textured,
         };
-        if prims.is_empty() {
+        if prims.is_empty() && self.instances.is_empty() {
             self.warnings.push("the scene has no geometry".into());
         }
         if !features.emitters && !features.environment && !features.delta_lights {
             self.warnings.push("the scene has no light (no emitter and a black background): the image will be black".into());
         }
         // obvhs indexes out of bounds on some extreme inputs; that is an error, not a crash.
-        let accel = std::panic::catch_unwind(|| Accel::build(&prims)).map_err(|_| {
-            SceneError(format!(
-                "the BVH builder failed on this scene's {} primitive(s) (extreme coordinates?)",
-                prims.len()
-            ))
-        })?;
+        let accel =
+            std::panic::catch_unwind(|| Accel::build_with_ids(&prims, &ids)).map_err(|_| {
+                SceneError(format!(
+                    "the BVH builder failed on this scene's {} primitive(s) (extreme coordinates?)",
+                    prims.len()
+                ))
+            })?;
+        let accel = if placed.is_empty() {
+            accel
+        } else {
+            accel.with_instances(Instances::build(placed, proto_accels, &proto_boxes))
+        };
         // A near clip plane beyond every primitive leaves only the background: say so.
         if camera.near_clip > 0.0 && !prims.is_empty() {
             let farthest = (0..8)
@@ -665,6 +831,26 @@ impl Frame {
         let q = (p - self.center) * self.scale;
         Vec3A::new(q.x as f32, q.y as f32, q.z as f32)
     }
+
+    /// `to_local` as a matrix (in f64).
+    fn matrix(self) -> DMat4 {
+        DMat4::from_scale(DVec3::splat(self.scale)) * DMat4::from_translation(-self.center)
+    }
+}
+
+/// The box around box `b` placed by `m`.
+fn transformed_box(b: (DVec3, DVec3), m: &DMat4) -> (DVec3, DVec3) {
+    let mut out = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+    for k in 0..8 {
+        let c = DVec3::new(
+            if k & 1 == 0 { b.0.x } else { b.1.x },
+            if k & 2 == 0 { b.0.y } else { b.1.y },
+            if k & 4 == 0 { b.0.z } else { b.1.z },
+        );
+        let p = m.transform_point3(c);
+        out = (out.0.min(p), out.1.max(p));
+    }
+    out
 }
 
 /// Smallest primitive size (longest edge, radius) the normalised frame should produce.
@@ -691,6 +877,43 @@ fn quantile(v: &mut [f64], q: f64) -> f64 {
 }
 
 impl SceneBuilder {
+    /// Moves the prototypes' triangles out of the builder's lists (which keep the scene's own).
+    fn split_prototypes(&mut self) -> Vec<ProtoTris> {
+        let mut protos: Vec<ProtoTris> = (0..self.protos.len())
+            .map(|_| ProtoTris::default())
+            .collect();
+        if self.protos.is_empty() {
+            return protos;
+        }
+        let mut w = 0;
+        for r in 0..self.tris.len() {
+            let g = self.tri_group[r];
+            if g == 0 {
+                self.tris.swap(w, r);
+                self.tri_normals.swap(w, r);
+                self.tri_uvs.swap(w, r);
+                self.tri_material.swap(w, r);
+                self.tri_emission.swap(w, r);
+                self.tri_source.swap(w, r);
+                w += 1;
+            } else {
+                let p = &mut protos[g as usize - 1];
+                p.tris.push(self.tris[r]);
+                p.normals.push(self.tri_normals[r]);
+                p.uvs.push(self.tri_uvs[r]);
+                p.material.push(self.tri_material[r]);
+            }
+        }
+        self.tris.truncate(w);
+        self.tri_normals.truncate(w);
+        self.tri_uvs.truncate(w);
+        self.tri_material.truncate(w);
+        self.tri_emission.truncate(w);
+        self.tri_source.truncate(w);
+        self.tri_group.clear();
+        protos
+    }
+
     /// How many primitives `frame` would lose to f32 rounding or represent poorly: with a
     /// rounding step (one ulp of the largest local coordinate) above 2^-13 of the longest edge
     /// or radius, so that hit points, normals and ray offsets are off by a visible fraction of
@@ -736,9 +959,13 @@ impl SceneBuilder {
     /// inter-quartile box, or twice the median absolute deviation around the median; centred or at
     /// the origin) are tried and the one that represents the most primitives well is kept.
     /// Returns the frame and the scene's bounding box (world units).
-    fn normalising_frame(&self) -> (Frame, DVec3, DVec3) {
+    fn normalising_frame(&self, instance_bounds: &[(DVec3, DVec3)]) -> (Frame, DVec3, DVec3) {
         let mut lo = DVec3::splat(f64::INFINITY);
         let mut hi = DVec3::splat(f64::NEG_INFINITY);
+        for (a, b) in instance_bounds {
+            lo = lo.min(*a);
+            hi = hi.max(*b);
+        }
         for t in &self.tris {
             for p in t {
                 lo = lo.min(*p);
@@ -928,12 +1155,16 @@ impl Scene {
     pub fn surface(&self, hit: &Hit, origin: Vec3A, dir: Vec3A) -> SurfacePoint {
         let prim = hit.prim as usize;
         if prim < self.tri_verts.len() {
-            triangle_surface(
+            let sp = triangle_surface(
                 &self.tri_verts[prim],
                 &self.tri_normals[prim],
                 hit.b1,
                 hit.b2,
-            )
+            );
+            match self.accel.instances() {
+                Some(set) if hit.inst != NO_INSTANCE => set.get(hit.inst).place(sp),
+                _ => sp,
+            }
         } else {
             let (c, r) = self.spheres[prim - self.tri_verts.len()];
             sphere_surface(c, r, origin + dir * hit.t)
@@ -973,7 +1204,18 @@ impl Scene {
         self.lights.get(i, self.environment.as_ref())
     }
 
+    /// Distinct primitives (each prototype triangle counted once).
     pub fn primitive_count(&self) -> usize {
         self.prim_material.len()
+    }
+
+    /// Triangles the instances place (0 without instances).
+    pub fn instanced_triangles(&self) -> u64 {
+        self.accel.instances().map_or(0, |i| i.instanced_triangles)
+    }
+
+    /// Instances in the scene.
+    pub fn instance_count(&self) -> usize {
+        self.accel.instances().map_or(0, |i| i.len())
     }
 }

@@ -2,7 +2,7 @@
 //! BVH as one stream (`Accel::closest_stream`: each node decoded once per stream, not once per
 //! ray), with the hits per-ray `Accel::closest` finds.
 //! Camera rays stop at the far-clip plane when the camera has one. Reads `PathQueue` origin/dir;
-//! writes `HitQueue` (t, prim, b1, b2), index-aligned.
+//! writes `HitQueue` (t, prim, b1, b2, inst), index-aligned.
 
 use super::queues::{HitQueue, PathQueue, NO_HIT};
 use crate::bvh::{build_rays_at, Accel};
@@ -39,11 +39,12 @@ pub fn intersect_closest(
     };
     let found = scratch.alloc_slice_fill_copy(n, None);
     accel.closest_stream_at(isa, rays, found, scratch);
-    let (t, prim, b1, b2) = (
+    let (t, prim, b1, b2, inst) = (
         &mut hits.t[..n],
         &mut hits.prim[..n],
         &mut hits.b1[..n],
         &mut hits.b2[..n],
+        &mut hits.inst[..n],
     );
     for (i, h) in found.iter().enumerate() {
         match h {
@@ -52,6 +53,7 @@ pub fn intersect_closest(
                 prim[i] = h.prim;
                 b1[i] = h.b1;
                 b2[i] = h.b2;
+                inst[i] = h.inst;
             }
             None => prim[i] = NO_HIT,
         }

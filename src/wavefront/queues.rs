@@ -156,6 +156,8 @@ soa_columns! {
         prim: u32 = NO_HIT,
         b1: f32 = 0.0,
         b2: f32 = 0.0,
+        /// The instance hit, or `NO_INSTANCE`.
+        inst: u32 = crate::bvh::NO_INSTANCE,
     }
 }
 
@@ -167,6 +169,7 @@ impl HitView<'_> {
             prim: self.prim[i],
             b1: self.b1[i],
             b2: self.b2[i],
+            inst: self.inst[i],
         }
     }
 }
