@@ -261,3 +261,229 @@ impl SingleQuery for OccludedInstance<'_> {
         self.blocked
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bvh::{test_numbers, BvhPrimitive, NO_INSTANCE};
+    use crate::geometry::triangle_surface;
+    use crate::math::offset_ray_origin;
+    use crate::simd::Isa;
+    use bumpalo::Bump;
+    use glam::{DQuat, DVec3};
+
+    /// A random triangle soup in [-1, 1]^3.
+    fn soup(n: usize, seed: u64) -> Vec<[Vec3A; 3]> {
+        let mut next = test_numbers(seed);
+        (0..n)
+            .map(|_| {
+                let c = Vec3A::new(next(), next(), next()) * 0.7;
+                [0, 1, 2].map(|_| c + Vec3A::new(next(), next(), next()) * 0.3)
+            })
+            .collect()
+    }
+
+    /// Random placements (rotation, non-uniform scale, translation on a 10-unit grid so that no
+    /// two copies overlap).
+    fn placements(n: usize, seed: u64) -> Vec<DMat4> {
+        let mut next = test_numbers(seed);
+        (0..n)
+            .map(|i| {
+                let axis = DVec3::new(next() as f64, next() as f64, next() as f64 + 1.5);
+                let scale = DVec3::new(
+                    1.25 + 0.75 * next() as f64,
+                    1.25 + 0.75 * next() as f64,
+                    1.25 + 0.75 * next() as f64,
+                );
+                let at = DVec3::new((i % 4) as f64, (i / 4 % 4) as f64, (i / 16) as f64) * 10.0;
+                DMat4::from_scale_rotation_translation(
+                    scale,
+                    DQuat::from_axis_angle(axis.normalize(), 3.0 * next() as f64),
+                    at,
+                )
+            })
+            .collect()
+    }
+
+    /// Prototype 0 = `tris` (ids from `first_id`), placed by each of `place`.
+    fn instanced(own: &[BvhPrimitive], tris: &[[Vec3A; 3]], place: &[DMat4]) -> Accel {
+        let first_id = own.len() as u32;
+        let prims: Vec<BvhPrimitive> = tris.iter().map(|&t| BvhPrimitive::Triangle(t)).collect();
+        let ids: Vec<u32> = (first_id..first_id + tris.len() as u32).collect();
+        let proto = Accel::build_with_ids(&prims, &ids);
+        let mut bounds = Aabb::empty();
+        tris.iter().flatten().for_each(|&v| {
+            bounds.extend(v);
+        });
+        let list = place
+            .iter()
+            .map(|&m| Instance::new(m, 0).unwrap())
+            .collect();
+        Accel::build(own).with_instances(Instances::build(list, vec![proto], &[bounds]))
+    }
+
+    fn rays_at_copies(n: usize, copies: usize, seed: u64) -> Vec<(Vec3A, Vec3A)> {
+        let mut next = test_numbers(seed);
+        (0..n)
+            .map(|k| {
+                let i = k % copies;
+                let at = Vec3A::new((i % 4) as f32, (i / 4 % 4) as f32, (i / 16) as f32) * 10.0;
+                let o = Vec3A::new(next(), next(), next()) * 30.0 + Vec3A::splat(15.0);
+                let target = at + Vec3A::new(next(), next(), next()) * 2.0;
+                (o, target - o)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn instances_hit_what_the_placed_triangles_hit() {
+        let tris = soup(300, 11);
+        let place = placements(24, 12);
+        let accel = instanced(&[], &tris, &place);
+        // The same triangles placed once and for all (in f64, then rounded).
+        let flat: Vec<BvhPrimitive> = place
+            .iter()
+            .flat_map(|m| {
+                tris.iter().map(move |t| {
+                    BvhPrimitive::Triangle(t.map(|v| {
+                        m.transform_point3(DVec3::from(v.to_array().map(f64::from)))
+                            .as_vec3()
+                            .into()
+                    }))
+                })
+            })
+            .collect();
+        let flat = Accel::build(&flat);
+        let (mut hits, mut mismatched) = (0, 0);
+        for (o, d) in rays_at_copies(4000, place.len(), 13) {
+            let (a, b) = (
+                accel.closest(o, d, f32::INFINITY),
+                flat.closest(o, d, f32::INFINITY),
+            );
+            assert_eq!(
+                accel.occluded(o, d, f32::INFINITY),
+                a.is_some(),
+                "occlusion and closest hit disagree"
+            );
+            match (a, b) {
+                (Some(a), Some(b)) => {
+                    hits += 1;
+                    assert!((a.t - b.t).abs() <= 1e-4 * b.t, "t {} against {}", a.t, b.t);
+                    let same = a.inst != NO_INSTANCE
+                        && a.inst as usize * tris.len() + a.prim as usize == b.prim as usize;
+                    mismatched += !same as usize;
+                }
+                (None, None) => {}
+                _ => mismatched += 1,
+            }
+        }
+        // Rounding decides only for rays within ~1e-6 of an edge: a few in 10^5.
+        assert!(hits > 1000, "{hits} hits: the rays miss the copies");
+        assert!(mismatched <= 2, "{mismatched} rays hit another triangle");
+    }
+
+    #[test]
+    fn stream_traversal_matches_single_ray_queries_with_instances() {
+        // Own primitives (ids 0..n) between the copies, and the copies.
+        let mut next = test_numbers(21);
+        let own: Vec<BvhPrimitive> = (0..60)
+            .map(|_| {
+                let c = Vec3A::new(next(), next(), next()) * 20.0 + Vec3A::splat(15.0);
+                BvhPrimitive::Triangle([0, 1, 2].map(|_| c + Vec3A::new(next(), next(), next())))
+            })
+            .collect();
+        let accel = instanced(&own, &soup(200, 22), &placements(20, 23));
+        let rays = rays_at_copies(3000, 20, 24);
+        let scratch = Bump::new();
+        for isa in Isa::ALL.into_iter().filter(|l| l.supported()) {
+            let stream: Vec<StreamRay> = rays
+                .iter()
+                .map(|&(o, d)| StreamRay::new(o, d, f32::INFINITY))
+                .collect();
+            let mut found = vec![None; rays.len()];
+            accel.closest_stream_at(isa, &stream, &mut found, &scratch);
+            let mut blocked = vec![false; rays.len()];
+            accel.occluded_stream_at(isa, &stream, &mut blocked, &scratch);
+            let (mut own_hits, mut inst_hits) = (0, 0);
+            for (i, &(o, d)) in rays.iter().enumerate() {
+                let single = accel.closest(o, d, f32::INFINITY);
+                assert_eq!(
+                    found[i].map(|h| h.t.to_bits()),
+                    single.map(|h| h.t.to_bits())
+                );
+                assert_eq!(found[i].map(|h| h.inst), single.map(|h| h.inst));
+                assert_eq!(blocked[i], accel.occluded(o, d, f32::INFINITY));
+                match single {
+                    Some(h) if h.inst == NO_INSTANCE => own_hits += 1,
+                    Some(_) => inst_hits += 1,
+                    None => {}
+                }
+            }
+            assert!(own_hits > 10 && inst_hits > 500, "{own_hits} / {inst_hits}");
+        }
+    }
+
+    #[test]
+    fn rays_leaving_an_instanced_convex_mesh_never_hit_it_again() {
+        // An octahedron wound outward, placed at extreme scales, far away, and rotated.
+        let tris: Vec<[Vec3A; 3]> = (0..8)
+            .map(|k| {
+                let s = |b: i32| if k & b == 0 { 1.0 } else { -1.0 };
+                let (a, b, c) = (Vec3A::X * s(1), Vec3A::Y * s(2), Vec3A::Z * s(4));
+                if s(1) * s(2) * s(4) > 0.0 {
+                    [a, b, c]
+                } else {
+                    [a, c, b]
+                }
+            })
+            .collect();
+        for t in &tris {
+            let n = (t[1] - t[0]).cross(t[2] - t[0]);
+            assert!(n.dot(t[0]) > 0.0, "inward face");
+        }
+        let mut next = test_numbers(31);
+        let mut spawned = 0;
+        for &scale in &[1.0e-3, 0.37, 1.0, 3.3e3] {
+            for &offset in &[0.0, 1.0, 1.0e3] {
+                let m = DMat4::from_scale_rotation_translation(
+                    DVec3::new(scale, scale * 0.6, scale * 1.7),
+                    DQuat::from_axis_angle(DVec3::new(1.0, 2.0, 3.0).normalize(), 0.7),
+                    DVec3::new(offset, -0.5 * offset, 0.25 * offset),
+                );
+                let accel = instanced(&[], &tris, &[m]);
+                let inst = *accel.instances().unwrap().get(0);
+                for _ in 0..400 {
+                    // A hit from outside, then a ray leaving outward from it.
+                    let center: Vec3A = m.transform_point3(DVec3::ZERO).as_vec3().into();
+                    let o: Vec3A = center
+                        + Vec3A::new(next(), next(), next()).normalize_or(Vec3A::X)
+                            * (5.0 * scale as f32 * 1.7);
+                    let hit = accel
+                        .closest(o, center - o, f32::INFINITY)
+                        .expect("aimed at it");
+                    let k = hit.prim as usize;
+                    let sp = inst.place(triangle_surface(
+                        &tris[k],
+                        &[(tris[k][1] - tris[k][0])
+                            .cross(tris[k][2] - tris[k][0])
+                            .normalize(); 3],
+                        hit.b1,
+                        hit.b2,
+                    ));
+                    let mut w = Vec3A::new(next(), next(), next()).normalize_or(Vec3A::Y);
+                    if w.dot(sp.n_geom) < 0.0 {
+                        w = -w;
+                    }
+                    let origin = offset_ray_origin(sp.p, sp.p_error, sp.n_geom, w);
+                    assert!(
+                        accel.closest(origin, w, f32::INFINITY).is_none(),
+                        "self-hit at scale {scale}, offset {offset}"
+                    );
+                    assert!(!accel.occluded(origin, w, f32::INFINITY));
+                    spawned += 1;
+                }
+            }
+        }
+        assert_eq!(spawned, 4800);
+    }
+}

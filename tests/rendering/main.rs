@@ -11,6 +11,7 @@ mod cornell_box;
 mod determinism;
 mod environment;
 mod filters;
+mod instancing;
 mod lights;
 mod material_scenes;
 mod materials;

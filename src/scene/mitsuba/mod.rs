@@ -39,6 +39,8 @@ struct Importer {
     /// Ids of the BSDFs being converted (a ref back to one of them is a cycle).
     in_progress: Vec<String>,
     materials: HashMap<String, u32>,
+    /// Prototype ids of the shapegroups converted so far, by id.
+    groups: HashMap<String, u32>,
     builder: SceneBuilder,
     overrides: Overrides,
     warned: HashSet<String>,
@@ -94,6 +96,7 @@ pub fn load_mitsuba(path: &Path, overrides: &Overrides) -> Result<Scene> {
         ids: HashMap::new(),
         in_progress: Vec::new(),
         materials: HashMap::new(),
+        groups: HashMap::new(),
         builder: SceneBuilder::new(),
         overrides: overrides.clone(),
         warned: HashSet::new(),

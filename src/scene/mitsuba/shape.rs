@@ -25,8 +25,56 @@ impl Importer {
         }))
     }
 
+    /// The prototype of `<shape type="shapegroup" id="...">` (converted on first use): its child
+    /// shapes, which appear only where `<shape type="instance">` places them.
+    fn shape_group(&mut self, e: &Elem) -> Result<u32> {
+        let id = e
+            .attr("id")
+            .ok_or_else(|| SceneError(format!("{}: a shapegroup needs an id", e.at())))?;
+        if let Some(&k) = self.groups.get(id) {
+            return Ok(k);
+        }
+        let k = self.builder.begin_prototype(id);
+        self.groups.insert(id.to_string(), k);
+        for c in &e.children {
+            let c = self.resolve(c)?;
+            match (c.tag.as_str(), c.attr("type")) {
+                ("shape", Some("shapegroup" | "instance")) => {
+                    return c.err("shapegroups and instances inside a shapegroup are not supported")
+                }
+                ("shape", _) => self.shape(&c)?,
+                (other, _) => return c.err(format!("<{other}> inside a shapegroup: only shapes")),
+            }
+        }
+        self.builder.end_prototype();
+        Ok(k)
+    }
+
+    /// `<shape type="instance">`: a ref to a shapegroup, placed by its to_world.
+    fn instance(&mut self, e: &Elem) -> Result<()> {
+        let mut p = Params::new(e)?;
+        let m = p.transform("to_world")?;
+        let nested: Vec<Rc<Elem>> = p.nested.iter().map(|&c| c.clone()).collect();
+        let [group] = nested.as_slice() else {
+            return e.err("an instance holds exactly one <ref> to a shapegroup");
+        };
+        let target = self.resolve(group)?;
+        if target.tag != "shape" || target.attr("type") != Some("shapegroup") {
+            return group.err("an instance's ref must name a <shape type=\"shapegroup\">");
+        }
+        let proto = self.shape_group(&target)?;
+        self.builder.add_instance(proto, m, &e.at())?;
+        p.finish(&mut self.builder.warnings);
+        Ok(())
+    }
+
     pub(super) fn shape(&mut self, e: &Elem) -> Result<()> {
         let ty = e.required("type")?;
+        match ty {
+            "shapegroup" => return self.shape_group(e).map(|_| ()),
+            "instance" => return self.instance(e),
+            _ => {}
+        }
         let mut p = Params::new(e)?;
         let ctx = e.at();
         let mut material = None;
@@ -186,7 +234,7 @@ impl Importer {
             other => {
                 return e.err(format!(
                     "shape type '{other}' is not supported (supported: obj, ply, \
-                        rectangle, cube, sphere, disk)"
+                        rectangle, cube, sphere, disk, shapegroup, instance)"
                 ))
             }
         }
