@@ -1,34 +1,66 @@
 #!/usr/bin/env python3
-"""How cost grows with scene size, kept outside CI: the Cornell box with the Stanford dragon at
-four resolutions (11K, 48K, 203K and 871K triangles, the same camera and lights) and the empty
-box (32 triangles), measured in one run.
+"""How cost grows with scene size, kept outside CI: the Cornell box (same camera and lights) empty
+(32 triangles), with the Stanford dragon at its four resolutions (11K, 48K, 203K, 871K
+triangles), the full dragon subdivided once and twice (3.5M, 13.9M unique triangles:
+`subdivide`, the same surface), and a crowd of 121 small dragons, instances of the one mesh
+(105M instanced triangles), measured in one run.
 
 Per point: the wavefront's samples/s and camera / extension / shadow rays/s (`wavepath bench`,
---threads, 512x512, --spp, median of --reps), its peak memory (the bench process's VmHWM), and
-from one dumped pass of rays (`bench --dump-rays`, `trace-rays --threads 1`) the BVH build time,
-bytes of BVH and triangles per triangle and the traversal's closest-hit and shadow Mrays/s.
-Prints a table, writes --json and, with matplotlib, a log-log SVG per quantity (--plot DIR).
+--threads, 512x512, --spp, median of --reps), its peak memory (the bench process's VmHWM), the
+BVH build time (both levels) and bytes of BVH and triangles per triangle (placed triangles for
+the crowd), and, for the single-level scenes, from one dumped pass of rays (`bench --dump-rays`,
+`trace-rays --threads 1`) the traversal's closest-hit and shadow Mrays/s. Prints a table,
+writes --json and, with matplotlib, a log-log SVG per quantity (--plot DIR). --skip-large leaves
+out the 13.9M point (about 8 GB and a few minutes).
 
-Usage:  profiling/scaling.py [--threads 2] [--spp 4] [--reps 3] [--json F] [--plot DIR]
+Usage:  profiling/scaling.py [--threads 2] [--spp 4] [--reps 3] [--json F] [--plot DIR] [--skip-large]
 """
-import argparse, json, pathlib, subprocess, sys, tempfile
+import argparse, json, pathlib, shutil, subprocess, sys, tempfile
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 EXE = ROOT / "target/release/wavepath"
 DRAGONS = ["dragon_vrip_res4.ply.gz", "dragon_vrip_res3.ply.gz", "dragon_vrip_res2.ply.gz", "dragon_vrip.ply.gz"]
 
 
-def scenes(tmp):
-    """(label, scene file): the empty box, then the dragon box with each resolution of the dragon."""
+DRAGON_SHAPE = """[[shapes]]
+type = "ply"
+file = "stanford/dragon_vrip.ply.gz"
+material = "white"
+smooth_normals = true
+transform = { scale = 2200.0, translate = [291, -116, 290] }
+"""
+
+CROWD = """[meshes.dragon]
+type = "ply"
+file = "stanford/dragon_vrip.ply.gz"
+material = "white"
+smooth_normals = true
+
+[[instances]]
+mesh = "dragon"
+transform = { scale = 220.0, translate = [0, -11.6, 0] }
+grid = { count = [11, 1, 11], spacing = [46, 0, 46], origin = [45, 0, 45], rotate_step_degrees = 33 }
+"""
+
+
+def scenes(tmp, skip_large):
+    """(label, scene file): the empty box, the dragon box with each resolution of the dragon, the
+    subdivided dragons, the crowd of instances."""
     base = (ROOT / "scenes/dragon-box.toml").read_text()
+    assert DRAGON_SHAPE in base, "scenes/dragon-box.toml's dragon changed: update DRAGON_SHAPE"
+    # Absolute mesh paths: the scene files live in the temporary folder.
+    base = base.replace('"cornell-box/walls.obj"', json.dumps(str(ROOT / "scenes/cornell-box/walls.obj")))
+    full = json.dumps(str(ROOT / "scenes/stanford/dragon_vrip.ply.gz"))
     out = [("cornell-box", ROOT / "scenes/cornell-box.toml")]
-    for name in DRAGONS:
-        # Absolute mesh paths: the scene file lives in the temporary folder.
-        text = base.replace('"stanford/dragon_vrip.ply.gz"', json.dumps(str(ROOT / "scenes/stanford" / name)))
-        text = text.replace('"cornell-box/walls.obj"', json.dumps(str(ROOT / "scenes/cornell-box/walls.obj")))
-        label = name.replace(".ply.gz", "")
+    variants = [(name.replace(".ply.gz", ""), DRAGON_SHAPE.replace('"stanford/dragon_vrip.ply.gz"',
+                json.dumps(str(ROOT / "scenes/stanford" / name)))) for name in DRAGONS]
+    for levels in [1] if skip_large else [1, 2]:
+        variants.append((f"dragon_vrip_subdivided{levels}",
+                         DRAGON_SHAPE.replace('"stanford/dragon_vrip.ply.gz"', full) + f"subdivide = {levels}\n"))
+    variants.append(("dragon_crowd_instanced", CROWD.replace('"stanford/dragon_vrip.ply.gz"', full)))
+    for label, shape in variants:
         path = tmp / f"{label}.toml"
-        path.write_text(text)
+        path.write_text(base.replace(DRAGON_SHAPE, shape))
         out.append((label, path))
     return out
 
@@ -43,21 +75,29 @@ def measure(label, scene, a, tmp):
          "--json", bench])
     b = json.loads(bench.read_text())
     r = b["results"][0]
+    placed = r["placed_primitives"]
+    row = {"scene": label, "triangles": placed, "unique_triangles": r["primitives"],
+           "instances": r["instances"], "samples_per_second": r["samples_per_second"]["median"],
+           "camera_rays_per_second": r["camera_rays_per_second"]["median"],
+           "extension_rays_per_second": r["extension_rays_per_second"]["median"],
+           "shadow_rays_per_second": r["shadow_rays_per_second"]["median"], "peak_rss_bytes": b["peak_rss_bytes"],
+           "build_seconds": r["bvh_build_seconds"], "bytes_per_triangle": r["bvh_bytes"] / placed,
+           "bytes_per_unique_triangle": r["bvh_bytes"] / r["primitives"],
+           "trace_closest_mrays_1t": None, "trace_shadow_mrays_1t": None, "isa": b["machine"]["isa"]}
+    if r["instances"] > 0:
+        return row  # ray dumps are for single-level scenes
     run(["bench", scene, "--dump-rays", tmp / "rays", "--spp", 1, "--resolution", "512x512"])
     trace = tmp / f"{label}-trace.json"
     run(["trace-rays", tmp / "rays" / scene.stem, "--threads", 1, "--reps", 3, "--json", trace])
+    shutil.rmtree(tmp / "rays" / scene.stem)
     t = json.loads(trace.read_text())
 
     def rate(kind):
         of = [x for x in t["results"] if x["kind"] == kind]
         return sum(x["rays"] for x in of) / sum(x["seconds"] for x in of) * 1e-6
 
-    return {"scene": label, "triangles": t["triangles"], "samples_per_second": r["samples_per_second"]["median"],
-            "camera_rays_per_second": r["camera_rays_per_second"]["median"],
-            "extension_rays_per_second": r["extension_rays_per_second"]["median"],
-            "shadow_rays_per_second": r["shadow_rays_per_second"]["median"], "peak_rss_bytes": b["peak_rss_bytes"],
-            "build_seconds": t["build_seconds"], "bytes_per_triangle": t["bytes_per_triangle"],
-            "trace_closest_mrays_1t": rate("closest"), "trace_shadow_mrays_1t": rate("shadow"), "isa": t["isa"]}
+    row.update(trace_closest_mrays_1t=rate("closest"), trace_shadow_mrays_1t=rate("shadow"))
+    return row
 
 
 def plot(rows, folder):
@@ -97,19 +137,24 @@ def main():
     p.add_argument("--reps", type=int, default=3)
     p.add_argument("--json", type=pathlib.Path)
     p.add_argument("--plot", type=pathlib.Path)
+    p.add_argument("--skip-large", action="store_true")
     a = p.parse_args()
     subprocess.run(["cargo", "build", "--release"], cwd=ROOT, check=True, capture_output=True)
     rows = []
     with tempfile.TemporaryDirectory() as d:
         tmp = pathlib.Path(d)
-        for label, scene in scenes(tmp):
+        for label, scene in scenes(tmp, a.skip_large):
             rows.append(measure(label, scene, a, tmp))
             r = rows[-1]
-            print(f"{label:>20} {r['triangles']:>8} tris: {r['samples_per_second'] * 1e-6:.3f} M samples/s, rays/s camera "
+            trace = ("instanced: no ray dump" if r["trace_closest_mrays_1t"] is None else
+                     f"traversal 1 thread closest {r['trace_closest_mrays_1t']:.2f}, shadow "
+                     f"{r['trace_shadow_mrays_1t']:.2f} Mrays/s")
+            print(f"{label:>24} {r['triangles']:>10} tris ({r['unique_triangles']} unique): "
+                  f"{r['samples_per_second'] * 1e-6:.3f} M samples/s, rays/s camera "
                   f"{r['camera_rays_per_second'] * 1e-6:.2f} M, extension {r['extension_rays_per_second'] * 1e-6:.2f} M, "
                   f"shadow {r['shadow_rays_per_second'] * 1e-6:.2f} M; peak {r['peak_rss_bytes'] / 2**20:.0f} MB; "
-                  f"build {r['build_seconds']:.3f} s, {r['bytes_per_triangle']:.1f} B/tri; traversal 1 thread "
-                  f"closest {r['trace_closest_mrays_1t']:.2f}, shadow {r['trace_shadow_mrays_1t']:.2f} Mrays/s", flush=True)
+                  f"build {r['build_seconds']:.3f} s, {r['bytes_per_triangle']:.1f} B/tri "
+                  f"({r['bytes_per_unique_triangle']:.1f} per unique); {trace}", flush=True)
     if a.json:
         a.json.parent.mkdir(parents=True, exist_ok=True)
         a.json.write_text(json.dumps(rows, indent=1))

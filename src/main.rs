@@ -43,6 +43,10 @@ enum Command {
         /// Also write the report as JSON.
         #[arg(long)]
         json: Option<PathBuf>,
+        /// obvhs's BVH build preset: fastest, very_fast, fast, medium (the renderer's), slow,
+        /// very_slow.
+        #[arg(long, default_value = "medium")]
+        bvh_quality: String,
     },
     /// Error against a reference as spp doubles (MSE, relMSE, efficiency per step).
     Converge(ConvergeArgs),
@@ -396,7 +400,8 @@ fn main() -> ExitCode {
             threads,
             reps,
             json,
-        } => run_trace_rays(&dir, &threads, reps, json.as_deref()),
+            bvh_quality,
+        } => run_trace_rays(&dir, &threads, reps, json.as_deref(), &bvh_quality),
         Command::Diff {
             image,
             reference,
@@ -689,16 +694,21 @@ fn run_trace_rays(
     threads: &[usize],
     reps: usize,
     json: Option<&std::path::Path>,
+    bvh_quality: &str,
 ) -> ExitCode {
     if threads.is_empty() || threads.contains(&0) || reps == 0 {
         return fail("--threads needs counts >= 1 and --reps must be >= 1");
     }
+    let quality = match wavepath::bvh::BuildQuality::parse(bvh_quality) {
+        Ok(q) => q,
+        Err(e) => return fail(format!("--bvh-quality: {e}")),
+    };
     if let Some(p) = json {
         if let Err(e) = wavepath::output::check_output(p, "--json", &["json"]) {
             return fail(e);
         }
     }
-    let report = match wavepath::tools::rays::trace(dir, threads, reps) {
+    let report = match wavepath::tools::rays::trace(dir, threads, reps, quality) {
         Ok(r) => r,
         Err(e) => return fail(e),
     };

@@ -27,6 +27,66 @@ pub use stream::{build_rays, build_rays_at, StreamRay};
 /// Relative padding of primitive bounds (about 32 ulps).
 const BOX_PADDING: f32 = 4.0e-6;
 
+/// obvhs's build presets: slower builds make trees that are cheaper to traverse.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum BuildQuality {
+    Fastest,
+    VeryFast,
+    Fast,
+    /// The renderer's (chosen by measurement: docs/performance.md, "BVH presets").
+    #[default]
+    Medium,
+    Slow,
+    VerySlow,
+}
+
+impl BuildQuality {
+    pub const ALL: [BuildQuality; 6] = [
+        BuildQuality::Fastest,
+        BuildQuality::VeryFast,
+        BuildQuality::Fast,
+        BuildQuality::Medium,
+        BuildQuality::Slow,
+        BuildQuality::VerySlow,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            BuildQuality::Fastest => "fastest",
+            BuildQuality::VeryFast => "very_fast",
+            BuildQuality::Fast => "fast",
+            BuildQuality::Medium => "medium",
+            BuildQuality::Slow => "slow",
+            BuildQuality::VerySlow => "very_slow",
+        }
+    }
+
+    /// The preset named `name`; the error lists the names.
+    pub fn parse(name: &str) -> Result<BuildQuality, String> {
+        BuildQuality::ALL
+            .into_iter()
+            .find(|q| q.name() == name)
+            .ok_or_else(|| {
+                let names: Vec<&str> = BuildQuality::ALL.iter().map(|q| q.name()).collect();
+                format!(
+                    "unknown BVH build quality '{name}' (one of {})",
+                    names.join(", ")
+                )
+            })
+    }
+
+    fn params(self) -> BvhBuildParams {
+        match self {
+            BuildQuality::Fastest => BvhBuildParams::fastest_build(),
+            BuildQuality::VeryFast => BvhBuildParams::very_fast_build(),
+            BuildQuality::Fast => BvhBuildParams::fast_build(),
+            BuildQuality::Medium => BvhBuildParams::medium_build(),
+            BuildQuality::Slow => BvhBuildParams::slow_build(),
+            BuildQuality::VerySlow => BvhBuildParams::very_slow_build(),
+        }
+    }
+}
+
 /// A primitive as the BVH sees it.
 #[derive(Clone, Copy, Debug)]
 pub enum BvhPrimitive {
@@ -90,6 +150,11 @@ impl Accel {
     /// Builds over `prims`; hits report `ids[i]` for `prims[i]`. Triangles must come before
     /// spheres, and every sphere's id must be above every triangle's.
     pub fn build_with_ids(prims: &[BvhPrimitive], ids: &[u32]) -> Accel {
+        Accel::build_with(prims, ids, BuildQuality::default())
+    }
+
+    /// [`Accel::build_with_ids`] with obvhs's build preset `quality`.
+    pub fn build_with(prims: &[BvhPrimitive], ids: &[u32], quality: BuildQuality) -> Accel {
         assert_eq!(prims.len(), ids.len());
         let start = std::time::Instant::now();
         let first_sphere = prims
@@ -117,7 +182,7 @@ impl Accel {
                 Aabb::new(b.min - pad, b.max + pad)
             })
             .collect();
-        let bvh = build_over(&aabbs);
+        let bvh = build_over(&aabbs, quality);
         let slot_prim: Vec<u32> = bvh
             .primitive_indices
             .iter()
@@ -147,7 +212,7 @@ impl Accel {
     /// A BVH over boxes (the instances' top level): `slot_prim` holds the box index, and no
     /// primitive test is defined on it.
     fn build_boxes(boxes: &[Aabb]) -> Accel {
-        let bvh = build_over(boxes);
+        let bvh = build_over(boxes, BuildQuality::default());
         Accel {
             slot_prim: bvh.primitive_indices.clone(),
             bvh,
@@ -359,13 +424,13 @@ impl Accel {
     }
 }
 
-/// obvhs's compressed-wide BVH over `aabbs` (medium build quality).
-fn build_over(aabbs: &[Aabb]) -> CwBvh {
+/// obvhs's compressed-wide BVH over `aabbs`.
+fn build_over(aabbs: &[Aabb], quality: BuildQuality) -> CwBvh {
     let mut core = Duration::ZERO;
     if aabbs.is_empty() {
         CwBvh::default()
     } else {
-        build_cwbvh(aabbs, BvhBuildParams::medium_build(), &mut core)
+        build_cwbvh(aabbs, quality.params(), &mut core)
     }
 }
 

@@ -336,6 +336,9 @@ enum ShapeSection {
         /// instead of shading flat.
         #[serde(default)]
         smooth_normals: bool,
+        /// Levels of midpoint subdivision (each makes 4 triangles of one).
+        #[serde(default)]
+        subdivide: u32,
     },
     Ply {
         file: String,
@@ -347,6 +350,8 @@ enum ShapeSection {
         two_sided: bool,
         #[serde(default)]
         smooth_normals: bool,
+        #[serde(default)]
+        subdivide: u32,
     },
     Quad {
         corner: [f64; 3],
@@ -888,6 +893,7 @@ pub fn parse_scene(
                 emission,
                 two_sided,
                 smooth_normals,
+                subdivide,
             } => {
                 let ctx = format!("{head} (obj, {line})");
                 let world_from_object = placement(transform, &ctx)?;
@@ -897,6 +903,7 @@ pub fn parse_scene(
                     context: &ctx,
                     place: Placement {
                         smooth_missing_normals: *smooth_normals,
+                        subdivide: *subdivide,
                         ..Placement::at(world_from_object)
                     },
                     material,
@@ -913,6 +920,7 @@ pub fn parse_scene(
                 emission,
                 two_sided,
                 smooth_normals,
+                subdivide,
             } => {
                 let ctx = format!("{head} (ply, {line})");
                 let world_from_object = placement(transform, &ctx)?;
@@ -931,6 +939,7 @@ pub fn parse_scene(
                     &ctx,
                     &Placement {
                         smooth_missing_normals: *smooth_normals,
+                        subdivide: *subdivide,
                         ..Placement::at(world_from_object)
                     },
                     material,

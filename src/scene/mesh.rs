@@ -29,7 +29,14 @@ pub struct Placement {
     /// A mesh without vertex normals gets angle-weighted ones computed from its faces (Mitsuba
     /// does this for OBJ and PLY unless `face_normals` is set); otherwise it is shaded flat.
     pub smooth_missing_normals: bool,
+    /// Splits every triangle into 4^subdivide (edge midpoints, shared between neighbours): the
+    /// same surface with more triangles, for scaling benchmarks.
+    pub subdivide: u32,
 }
+
+/// Most subdivision levels a mesh may ask for, and most triangles the result may have.
+pub const MAX_SUBDIVIDE: u32 = 6;
+const MAX_SUBDIVIDED_TRIANGLES: usize = 1 << 28;
 
 impl Placement {
     pub fn at(world_from_object: DMat4) -> Placement {
@@ -38,8 +45,48 @@ impl Placement {
             face_normals: false,
             flip_winding: false,
             smooth_missing_normals: false,
+            subdivide: 0,
         }
     }
+}
+
+/// One level of midpoint subdivision of an indexed mesh: each triangle becomes four, the new
+/// vertex of an edge is shared by the triangles on both sides (so the mesh stays watertight),
+/// and normals and texture coordinates are interpolated at it.
+fn subdivide_once(
+    positions: &mut Vec<DVec3>,
+    normals: &mut Option<Vec<Vec3A>>,
+    uvs: &mut Option<Vec<Vec2>>,
+    indices: &[u32],
+) -> Vec<u32> {
+    let mut midpoints = std::collections::HashMap::with_capacity(indices.len());
+    let mut mid = |a: u32, b: u32, positions: &mut Vec<DVec3>| -> u32 {
+        let key = (a.min(b), a.max(b));
+        *midpoints.entry(key).or_insert_with(|| {
+            let (a, b) = (key.0 as usize, key.1 as usize);
+            positions.push((positions[a] + positions[b]) * 0.5);
+            if let Some(n) = normals.as_mut() {
+                let m = (n[a] + n[b]).normalize_or_zero();
+                n.push(m);
+            }
+            if let Some(t) = uvs.as_mut() {
+                let m = (t[a] + t[b]) * 0.5;
+                t.push(m);
+            }
+            (positions.len() - 1) as u32
+        })
+    };
+    let mut out = Vec::with_capacity(indices.len() * 4);
+    for t in indices.chunks_exact(3) {
+        let (a, b, c) = (t[0], t[1], t[2]);
+        let (ab, bc, ca) = (
+            mid(a, b, positions),
+            mid(b, c, positions),
+            mid(c, a, positions),
+        );
+        out.extend([a, ab, ca, ab, b, bc, ca, bc, c, ab, bc, ca]);
+    }
+    out
 }
 
 /// Moves `mesh` to the world (positions by the transform, normals by its inverse transpose),
@@ -84,18 +131,59 @@ pub fn add_placed_mesh(
     } else {
         &mesh.indices
     };
-    let normals = match normals {
+    let mut normals = match normals {
         None if place.smooth_missing_normals && !place.face_normals => {
             Some(angle_weighted_normals(&positions, indices))
         }
         n => n,
     };
+    if place.subdivide == 0 {
+        return builder.add_mesh(
+            source,
+            &positions,
+            indices,
+            normals.as_deref(),
+            mesh.uvs.as_deref(),
+            material,
+            emission,
+        );
+    }
+    let triangles =
+        (indices.len() / 3).saturating_mul(1 << (2 * place.subdivide.min(MAX_SUBDIVIDE)));
+    if place.subdivide > MAX_SUBDIVIDE || triangles > MAX_SUBDIVIDED_TRIANGLES {
+        return Err(SceneError(format!(
+            "{source}: subdivide = {} would make {} triangles; at most {MAX_SUBDIVIDE} levels and \
+             {MAX_SUBDIVIDED_TRIANGLES} triangles",
+            place.subdivide,
+            if place.subdivide > MAX_SUBDIVIDE {
+                "too many".to_string()
+            } else {
+                triangles.to_string()
+            }
+        )));
+    }
+    // Refer to vertices that exist only: a bad index is reported by add_mesh on the original.
+    if let Some(&bad) = indices.iter().find(|&&i| i as usize >= positions.len()) {
+        return Err(SceneError(format!(
+            "{source}: a triangle refers to vertex {bad}, but the mesh has {} vertices",
+            positions.len()
+        )));
+    }
+    let mut positions = positions;
+    let mut uvs = mesh.uvs.clone().filter(|t| t.len() >= positions.len());
+    if normals.as_ref().is_some_and(|n| n.len() < positions.len()) {
+        normals = None;
+    }
+    let mut indices = indices.to_vec();
+    for _ in 0..place.subdivide {
+        indices = subdivide_once(&mut positions, &mut normals, &mut uvs, &indices);
+    }
     builder.add_mesh(
         source,
         &positions,
-        indices,
+        &indices,
         normals.as_deref(),
-        mesh.uvs.as_deref(),
+        uvs.as_deref(),
         material,
         emission,
     )

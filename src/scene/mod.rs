@@ -1214,6 +1214,15 @@ impl Scene {
         self.accel.instances().map_or(0, |i| i.instanced_triangles)
     }
 
+    /// Primitives in the image: the scene's own and every instance's triangles.
+    pub fn placed_primitives(&self) -> u64 {
+        let prototypes = self
+            .accel
+            .instances()
+            .map_or(0, |i| i.prototype_triangles());
+        (self.primitive_count() - prototypes) as u64 + self.instanced_triangles()
+    }
+
     /// Instances in the scene.
     pub fn instance_count(&self) -> usize {
         self.accel.instances().map_or(0, |i| i.len())

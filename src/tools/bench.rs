@@ -89,6 +89,16 @@ pub struct BenchResult {
     pub paths_per_bounce: Vec<f64>,
     pub queue_bytes_per_worker: usize,
     pub nonfinite_samples: u64,
+    /// Distinct primitives (each instanced mesh's triangles once).
+    pub primitives: usize,
+    /// Triangles the instances place (0 without instances).
+    pub instanced_triangles: u64,
+    pub instances: usize,
+    /// Primitives in the image: the scene's own ones and every instance's triangles.
+    pub placed_primitives: u64,
+    /// The BVH build (both levels), and its bytes with the triangles it holds.
+    pub bvh_build_seconds: f64,
+    pub bvh_bytes: usize,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -364,6 +374,12 @@ fn summarise(
             .collect(),
         queue_bytes_per_worker: first.queue_bytes_per_worker,
         nonfinite_samples: runs.iter().map(|r| r.film.nonfinite()).sum(),
+        primitives: scene.primitive_count(),
+        instanced_triangles: scene.instanced_triangles(),
+        instances: scene.instance_count(),
+        placed_primitives: scene.placed_primitives(),
+        bvh_build_seconds: scene.accel.build_time.as_secs_f64(),
+        bvh_bytes: scene.accel.bytes(),
     }
 }
 

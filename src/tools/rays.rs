@@ -10,7 +10,7 @@
 //!   (0 = camera rays and the shadow rays of their hits);
 //! - `rays.json`: the counts (`{"triangles": n, "batches": [{"file", "kind", "depth", "rays"}]}`).
 
-use crate::bvh::{build_rays_at, Accel, BvhPrimitive};
+use crate::bvh::{build_rays_at, Accel, BuildQuality, BvhPrimitive};
 use crate::film::Film;
 use crate::scene::Scene;
 use crate::simd::Isa;
@@ -129,10 +129,15 @@ fn read_f32s(path: &Path, per: usize) -> Result<Vec<f32>, String> {
 }
 
 /// Renders `scene` (its resolution and spp) on one thread and writes every ray batch and the
-/// triangles into `dir`. Scenes with spheres are refused (the dump is for triangle tracers).
+/// triangles into `dir`. Scenes with spheres or instances are refused (the dump is for
+/// single-level triangle tracers).
 pub fn dump(scene: &Scene, dir: &Path) -> Result<DumpIndex, String> {
     let triangles = scene.accel.triangles().ok_or_else(|| {
-        "the scene has spheres: ray dumps are for triangle-only scenes".to_string()
+        if scene.instance_count() > 0 {
+            "the scene has instances: ray dumps are for scenes of plain triangles".to_string()
+        } else {
+            "the scene has spheres: ray dumps are for triangle-only scenes".to_string()
+        }
     })?;
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create '{}': {e}", dir.display()))?;
     let plan = RenderPlan::new(scene);
@@ -200,6 +205,8 @@ pub struct TraceResult {
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct TraceReport {
     pub triangles: usize,
+    /// obvhs's build preset the BVH was built with.
+    pub bvh_quality: String,
     pub build_seconds: f64,
     /// BVH nodes plus per-slot triangles and ids, over the triangle count.
     pub bytes_per_triangle: f64,
@@ -244,7 +251,14 @@ fn trace_range(
 
 /// Builds a BVH over the dump's triangles and traces each batch at every thread count, the
 /// fastest of `reps` runs each.
-pub fn trace(dir: &Path, threads: &[usize], reps: usize) -> Result<TraceReport, String> {
+/// Builds a BVH (obvhs preset `quality`) over a dump's triangles and times its rays on each
+/// thread count (the fastest of `reps`).
+pub fn trace(
+    dir: &Path,
+    threads: &[usize],
+    reps: usize,
+    quality: BuildQuality,
+) -> Result<TraceReport, String> {
     let index_path = dir.join("rays.json");
     let index: DumpIndex = serde_json::from_str(
         &std::fs::read_to_string(&index_path)
@@ -271,7 +285,8 @@ pub fn trace(dir: &Path, threads: &[usize], reps: usize) -> Result<TraceReport, 
         ));
     }
     let start = Instant::now();
-    let accel = Accel::build(&prims);
+    let ids: Vec<u32> = (0..prims.len() as u32).collect();
+    let accel = Accel::build_with(&prims, &ids, quality);
     let build_seconds = start.elapsed().as_secs_f64();
     let isa = Isa::active();
     let mut results = Vec::new();
@@ -320,6 +335,7 @@ pub fn trace(dir: &Path, threads: &[usize], reps: usize) -> Result<TraceReport, 
     }
     Ok(TraceReport {
         triangles: prims.len(),
+        bvh_quality: quality.name().to_string(),
         build_seconds,
         bytes_per_triangle: accel.bytes() as f64 / prims.len().max(1) as f64,
         isa: isa.to_string(),
@@ -330,8 +346,8 @@ pub fn trace(dir: &Path, threads: &[usize], reps: usize) -> Result<TraceReport, 
 /// The report as a table: one row per batch and thread count, then totals per kind.
 pub fn to_table(r: &TraceReport) -> String {
     let mut s = format!(
-        "{} triangles, BVH build {:.3} s, {:.1} bytes per triangle, {}\n",
-        r.triangles, r.build_seconds, r.bytes_per_triangle, r.isa
+        "{} triangles, BVH ({}) build {:.3} s, {:.1} bytes per triangle, {}\n",
+        r.triangles, r.bvh_quality, r.build_seconds, r.bytes_per_triangle, r.isa
     );
     s += "batch            rays  threads   Mrays/s   hit or blocked\n";
     for x in &r.results {
@@ -395,8 +411,18 @@ mod tests {
             .batches
             .iter()
             .any(|b| b.kind == "closest" && b.depth >= 2));
-        let report = trace(&dir, &[1, 2], 1).unwrap();
+        let report = trace(&dir, &[1, 2], 1, BuildQuality::default()).unwrap();
         assert_eq!(report.results.len(), index.batches.len() * 2);
+        // Another build preset: another tree, the same answers.
+        let fastest = trace(&dir, &[1], 1, BuildQuality::Fastest).unwrap();
+        assert_eq!(
+            (report.bvh_quality.as_str(), fastest.bvh_quality.as_str()),
+            ("medium", "fastest")
+        );
+        for f in &fastest.results {
+            let medium = report.results.iter().find(|r| r.file == f.file).unwrap();
+            assert_eq!(f.hits, medium.hits, "{}", f.file);
+        }
         for r in &report.results {
             // The scene's own BVH, one ray at a time, over the rays read back from the file.
             let rays = read_f32s(&dir.join(&r.file), RAY_FLOATS).unwrap();
@@ -433,7 +459,7 @@ mod tests {
         let mut bytes = std::fs::read(&f).unwrap();
         bytes.pop();
         std::fs::write(&f, bytes).unwrap();
-        let e = trace(&dir, &[1], 1).unwrap_err();
+        let e = trace(&dir, &[1], 1, BuildQuality::default()).unwrap_err();
         assert!(
             e.contains("closest-0.f32") && e.contains("whole number"),
             "{e}"

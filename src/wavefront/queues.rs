@@ -346,7 +346,7 @@ mod tests {
     #[test]
     fn byte_counts_follow_the_declared_columns() {
         assert_eq!(PathQueue::BYTES_PER_ENTRY, 4 + 8 + 11 * 4 + 1);
-        assert_eq!(HitQueue::BYTES_PER_ENTRY, 16);
+        assert_eq!(HitQueue::BYTES_PER_ENTRY, 20);
         assert_eq!(ShadowRays::BYTES_PER_ENTRY, 44);
         let q = PathQueue::with_capacity(1000);
         assert!(q.bytes() >= 1000 * PathQueue::BYTES_PER_ENTRY);

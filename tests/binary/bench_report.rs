@@ -100,9 +100,27 @@ fn tiny_bench_writes_the_documented_json_and_csv() {
             "reps",
             "queue_bytes_per_worker",
             "nonfinite_samples",
+            "primitives",
+            "instanced_triangles",
+            "instances",
+            "placed_primitives",
+            "bvh_build_seconds",
+            "bvh_bytes",
         ] {
             assert!(r.get(key).is_some(), "missing results[].{key}");
         }
+        // The Cornell box's 32 triangles, or the room's 12 and two spheres; no instances; at
+        // least the primitives' 48 bytes each, and not much more.
+        let prims = r["primitives"].as_u64().unwrap();
+        assert!(prims == 32 || prims == 14, "{prims} primitives");
+        assert_eq!(r["instanced_triangles"].as_u64(), Some(0));
+        assert_eq!(r["instances"].as_u64(), Some(0));
+        assert_eq!(r["placed_primitives"].as_u64(), Some(prims));
+        let bytes = r["bvh_bytes"].as_u64().unwrap();
+        assert!(
+            bytes > prims * 48 && bytes < prims * 200,
+            "{bytes} BVH bytes"
+        );
         for key in [
             "wall_seconds",
             "samples_per_second",

@@ -132,11 +132,10 @@ fn lists_and_grids_make_the_copies_they_declare() {
     assert_eq!(s.instance_count(), 2 + 3 * 2 * 4);
     let per_copy = load(&write("instanced.toml", &cornell(true)), 1).instanced_triangles();
     assert_eq!(s.instanced_triangles(), 26 * per_copy);
-    // Unique geometry is stored once.
-    assert_eq!(
-        s.primitive_count() as u64,
-        load(&write("flat.toml", &cornell(false)), 1).primitive_count() as u64
-    );
+    // Unique geometry is stored once; the image holds the walls and 26 copies.
+    let flat = load(&write("flat.toml", &cornell(false)), 1).primitive_count() as u64;
+    assert_eq!(s.primitive_count() as u64, flat);
+    assert_eq!(s.placed_primitives(), flat - per_copy + 26 * per_copy);
     let img = image(&s);
     assert!(img.iter().all(|p| p.iter().all(|c| c.is_finite())));
 }

@@ -313,8 +313,8 @@ fn malformed_files_and_unsupported_elements_are_errors_with_file_and_line() {
         ),
         (
             "shape.xml",
-            r#"<shape type="instance"/>"#,
-            "shape type 'instance' is not supported",
+            r#"<shape type="heightfield"/>"#,
+            "shape type 'heightfield' is not supported",
         ),
         (
             "param.xml",

@@ -16,3 +16,4 @@ mod robust_hostile_input;
 mod robust_sampler_edges;
 mod robust_scale;
 mod robust_shading_normals;
+mod subdivision;
