@@ -14,6 +14,7 @@ writes --json and, with matplotlib, a log-log SVG per quantity (--plot DIR). --s
 out the 13.9M point (about 8 GB and a few minutes).
 
 Usage:  profiling/scaling.py [--threads 2] [--spp 4] [--reps 3] [--json F] [--plot DIR] [--skip-large]
+        profiling/scaling.py --replot F --plot DIR
 """
 import argparse, json, pathlib, shutil, subprocess, sys, tempfile
 
@@ -110,7 +111,8 @@ def plot(rows, folder):
                                                               ("extension", "extension_rays_per_second", 1e-6),
                                                               ("shadow", "shadow_rays_per_second", 1e-6)]),
         ("bvh-build.svg", "BVH build (s)", [("build", "build_seconds", 1)]),
-        ("bytes-per-triangle.svg", "BVH + triangles, bytes per triangle", [("bytes", "bytes_per_triangle", 1)]),
+        ("bytes-per-triangle.svg", "BVH + triangles, bytes per triangle", [("per triangle in the image", "bytes_per_triangle", 1),
+                                                                          ("per unique triangle", "bytes_per_unique_triangle", 1)]),
         ("peak-memory.svg", "peak memory (MB)", [("peak RSS", "peak_rss_bytes", 1e-6)]),
     ]
     folder.mkdir(parents=True, exist_ok=True)
@@ -138,7 +140,11 @@ def main():
     p.add_argument("--json", type=pathlib.Path)
     p.add_argument("--plot", type=pathlib.Path)
     p.add_argument("--skip-large", action="store_true")
+    p.add_argument("--replot", type=pathlib.Path, help="only redraw the plots of a --json file")
     a = p.parse_args()
+    if a.replot:
+        plot(json.loads(a.replot.read_text()), a.plot or pathlib.Path("."))
+        return
     subprocess.run(["cargo", "build", "--release"], cwd=ROOT, check=True, capture_output=True)
     rows = []
     with tempfile.TemporaryDirectory() as d:

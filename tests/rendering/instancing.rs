@@ -341,3 +341,43 @@ fn bad_xml_instances_are_errors_with_file_and_line() {
         assert!(e.contains(name), "{name}: {e:?} does not name the file");
     }
 }
+
+#[test]
+fn the_shipped_field_places_over_10_to_the_8_triangles_in_little_memory() {
+    let o = Overrides {
+        spp: Some(1),
+        width: Some(32),
+        height: Some(18),
+        ..Default::default()
+    };
+    let s = load_scene(Path::new("scenes/dragon-field.toml"), &o).unwrap();
+    assert!(
+        s.placed_primitives() >= 100_000_000,
+        "{}",
+        s.placed_primitives()
+    );
+    assert_eq!(s.instance_count(), 121);
+    // The BVH and triangles of both levels: one dragon's worth (60 bytes per unique triangle).
+    let bytes = s.accel.bytes() as f64;
+    assert!(
+        bytes < 64.0 * s.primitive_count() as f64 + 1e5,
+        "{bytes} bytes"
+    );
+    let out = render(&s, &RenderOptions::default());
+    assert_eq!(out.film.nonfinite(), 0);
+    let img: Vec<[f64; 3]> = out.film.pixels.iter().map(|p| p.mean()).collect();
+    // The dragons are in the picture: some camera rays end on an instance.
+    let mut on_dragons = 0;
+    for k in 0..32 * 18 {
+        let film = glam::Vec2::new((k % 32) as f32 + 0.5, (k / 32) as f32 + 0.5);
+        let (o, d) = s.camera.ray(film, glam::Vec2::ZERO);
+        on_dragons += s
+            .accel
+            .closest(o, d, f32::INFINITY)
+            .is_some_and(|h| h.inst != NO_INSTANCE) as usize;
+    }
+    assert!(on_dragons > 50, "{on_dragons} of 576 pixels see a dragon");
+    assert!(img
+        .iter()
+        .all(|p| p.iter().all(|c| c.is_finite() && *c >= 0.0)));
+}
