@@ -1,7 +1,9 @@
 //! Instancing: the second level of a two-level BVH. Each instance places a prototype mesh (its own
 //! `Accel`, built once in the prototype's frame) with an affine transform; a top-level BVH over
 //! the instances' boxes finds the instances a ray may hit, and the ray, carried into each one's
-//! frame, walks the prototype's BVH. Reads rays in the scene frame; writes hits whose `inst` names
+//! frame, walks the prototype's BVH: one ray at a time near-first (`closest`, `occluded`), or a
+//! stream at a time grouped by instance (`closest_stream`, `occluded_stream`), with the same
+//! answers (ties go to the lower instance). Reads rays in the scene frame; writes hits whose `inst` names
 //! the instance (`NO_INSTANCE` for the scene's own primitives) and whose `prim` is the prototype
 //! triangle's scene-wide id.
 //!
@@ -165,8 +167,10 @@ impl Instances {
             + self.protos.iter().map(Accel::bytes).sum::<usize>()
     }
 
-    /// Replaces `hit` by a strictly closer instance hit of the ray, if there is one (so of
-    /// equal distances the scene's own primitives win, then the instance the walk met first).
+    /// Replaces `hit` by a closer instance hit of the ray, if there is one. Of hits at equal
+    /// distances the lowest instance wins (the scene's own primitives count as instance
+    /// `NO_INSTANCE`, the highest), so the answer does not depend on the order instances are
+    /// visited in, and `closest_stream` gives the same.
     #[inline]
     pub fn closest(&self, ray: &StreamRay, hit: &mut Option<Hit>) {
         if self.list.is_empty() {
@@ -175,11 +179,141 @@ impl Instances {
         let mut q = ClosestInstance {
             set: self,
             t: hit.map_or(ray.tmax, |h| h.t),
+            inst: hit.map_or(None, |h| Some(h.inst)),
             hit: None,
         };
         self.top.walk_single(0, ray, &mut q);
         if q.hit.is_some() {
             *hit = q.hit;
+        }
+    }
+
+    /// The rays' candidate instances (those whose box a ray enters before its distance so far),
+    /// grouped by instance: returns per instance its range in the second slice of ray indices.
+    fn candidates<'b>(
+        &self,
+        rays: &[StreamRay],
+        tmax: impl Fn(usize) -> f32,
+        skip: impl Fn(usize) -> bool,
+        scratch: &'b bumpalo::Bump,
+    ) -> (&'b [u32], &'b [u32]) {
+        let mut pairs = bumpalo::collections::Vec::new_in(scratch);
+        for (r, ray) in rays.iter().enumerate() {
+            if skip(r) {
+                continue;
+            }
+            let mut q = Collect {
+                tmax: tmax(r),
+                ray: r as u32,
+                out: &mut pairs,
+            };
+            self.top.walk_single(0, ray, &mut q);
+        }
+        let n = self.list.len();
+        let start = scratch.alloc_slice_fill_copy(n + 1, 0u32);
+        for &(i, _) in pairs.iter() {
+            start[i as usize + 1] += 1;
+        }
+        for i in 0..n {
+            start[i + 1] += start[i];
+        }
+        let mut next = bumpalo::collections::Vec::from_iter_in(start[..n].iter().copied(), scratch);
+        let order = scratch.alloc_slice_fill_copy(pairs.len(), 0u32);
+        for &(i, r) in pairs.iter() {
+            order[next[i as usize] as usize] = r;
+            next[i as usize] += 1;
+        }
+        (start, order)
+    }
+
+    /// [`Instances::closest`] for a stream of rays: the candidate instances of every ray are
+    /// collected, and each instance's rays go through its prototype's BVH together (stream
+    /// traversal), instance after instance.
+    pub fn closest_stream(
+        &self,
+        isa: crate::simd::Isa,
+        rays: &[StreamRay],
+        hits: &mut [Option<Hit>],
+        scratch: &bumpalo::Bump,
+    ) {
+        if self.list.is_empty() || rays.is_empty() {
+            return;
+        }
+        let (start, order) = self.candidates(
+            rays,
+            |r| hits[r].map_or(rays[r].tmax, |h| h.t),
+            |_| false,
+            scratch,
+        );
+        for k in 0..self.list.len() {
+            let list = &order[start[k] as usize..start[k + 1] as usize];
+            if list.is_empty() {
+                continue;
+            }
+            let inst = &self.list[k];
+            let proto = &self.protos[inst.proto as usize];
+            let local = scratch.alloc_slice_fill_iter(list.iter().map(|&r| {
+                let ray = &rays[r as usize];
+                let t = hits[r as usize].map_or(ray.tmax, |h| h.t);
+                inst.carry(ray.sheared.origin, ray.sheared.dir, t)
+            }));
+            let best = scratch.alloc_slice_fill_iter(list.iter().map(|&r| {
+                let h = hits[r as usize];
+                ClosestSoFar {
+                    t: h.map_or(rays[r as usize].tmax, |h| h.t),
+                    slot: tie_rule(k as u32, h.map(|h| h.inst)),
+                    b1: 0.0,
+                    b2: 0.0,
+                }
+            }));
+            proto.closest_stream_from(isa, local, best, scratch);
+            for (b, &r) in best.iter().zip(list) {
+                if b.slot < TIES_WIN {
+                    hits[r as usize] = Some(Hit {
+                        t: b.t,
+                        prim: proto.slot_prim[b.slot as usize],
+                        b1: b.b1,
+                        b2: b.b2,
+                        inst: k as u32,
+                    });
+                }
+            }
+        }
+    }
+
+    /// [`Instances::occluded`] for a stream of rays (those not `occluded` already), each
+    /// instance's rays through its prototype together.
+    pub fn occluded_stream(
+        &self,
+        isa: crate::simd::Isa,
+        rays: &[StreamRay],
+        occluded: &mut [bool],
+        scratch: &bumpalo::Bump,
+    ) {
+        if self.list.is_empty() || rays.is_empty() {
+            return;
+        }
+        let (start, order) = self.candidates(rays, |r| rays[r].tmax, |r| occluded[r], scratch);
+        for k in 0..self.list.len() {
+            let list: &[u32] = &order[start[k] as usize..start[k + 1] as usize];
+            let list = bumpalo::collections::Vec::from_iter_in(
+                list.iter().copied().filter(|&r| !occluded[r as usize]),
+                scratch,
+            );
+            if list.is_empty() {
+                continue;
+            }
+            let inst = &self.list[k];
+            let proto = &self.protos[inst.proto as usize];
+            let local = scratch.alloc_slice_fill_iter(list.iter().map(|&r| {
+                let ray = &rays[r as usize];
+                inst.carry(ray.sheared.origin, ray.sheared.dir, ray.tmax)
+            }));
+            let blocked = scratch.alloc_slice_fill_copy(list.len(), false);
+            proto.occluded_stream_own(isa, local, blocked, scratch);
+            for (&b, &r) in blocked.iter().zip(list.iter()) {
+                occluded[r as usize] |= b;
+            }
         }
     }
 
@@ -199,9 +333,47 @@ impl Instances {
     }
 }
 
+/// `ClosestSoFar::slot` values for a ray entering an instance: below `TIES_WIN` a slot of the
+/// prototype holds the hit; `TIES_WIN` lets a hit at exactly the distance so far win (the
+/// instance is lower than the one holding the ray's hit); `u32::MAX` wants a strictly closer one.
+const TIES_WIN: u32 = u32::MAX - 1;
+
+/// The starting `ClosestSoFar::slot` for instance `k` when the ray's hit so far is in `holder`
+/// (None: no hit yet, so only hits strictly inside its tmax count).
+#[inline(always)]
+fn tie_rule(k: u32, holder: Option<u32>) -> u32 {
+    match holder {
+        Some(i) if k < i => TIES_WIN,
+        _ => u32::MAX,
+    }
+}
+
+/// Collects (instance, ray) for every instance box the ray enters within `tmax`.
+struct Collect<'a, 'b> {
+    tmax: f32,
+    ray: u32,
+    out: &'a mut bumpalo::collections::Vec<'b, (u32, u32)>,
+}
+
+impl SingleQuery for Collect<'_, '_> {
+    #[inline(always)]
+    fn tmax(&self) -> f32 {
+        self.tmax
+    }
+
+    #[inline(always)]
+    fn test(&mut self, top: &Accel, _ray: &StreamRay, slot: usize) -> bool {
+        self.out.push((top.slot_prim[slot], self.ray));
+        false
+    }
+}
+
 struct ClosestInstance<'a> {
     set: &'a Instances,
     t: f32,
+    /// The instance holding the hit so far (`NO_INSTANCE`: the scene's own primitive; None:
+    /// no hit).
+    inst: Option<u32>,
     hit: Option<Hit>,
 }
 
@@ -219,13 +391,14 @@ impl SingleQuery for ClosestInstance<'_> {
         let local = inst.carry(ray.sheared.origin, ray.sheared.dir, self.t);
         let mut so_far = ClosestSoFar {
             t: self.t,
-            slot: u32::MAX,
+            slot: tie_rule(inst_id, self.inst),
             b1: 0.0,
             b2: 0.0,
         };
         proto.walk_single(0, &local, &mut ClosestSingle(&mut so_far));
-        if so_far.slot != u32::MAX {
+        if so_far.slot < TIES_WIN {
             self.t = so_far.t;
+            self.inst = Some(inst_id);
             self.hit = Some(Hit {
                 t: so_far.t,
                 prim: proto.slot_prim[so_far.slot as usize],
@@ -421,6 +594,36 @@ mod tests {
             }
             assert!(own_hits > 10 && inst_hits > 500, "{own_hits} / {inst_hits}");
         }
+    }
+
+    #[test]
+    fn ties_between_coincident_instances_go_to_the_lower_instance_in_both_traversals() {
+        // Copies 1 and 2 coincide exactly (the same transform), and so do 0 and 3 (first and
+        // last): every hit on them is a tie, which the lower instance must win whether the
+        // walk meets it first or not.
+        let p = placements(2, 41);
+        let accel = instanced(&[], &soup(100, 42), &[p[0], p[1], p[1], p[0]]);
+        let rays = rays_at_copies(2000, 2, 43);
+        let stream: Vec<StreamRay> = rays
+            .iter()
+            .map(|&(o, d)| StreamRay::new(o, d, f32::INFINITY))
+            .collect();
+        let mut found = vec![None; rays.len()];
+        accel.closest_stream_at(Isa::active(), &stream, &mut found, &Bump::new());
+        let mut seen = [0; 4];
+        for (i, &(o, d)) in rays.iter().enumerate() {
+            let single = accel.closest(o, d, f32::INFINITY);
+            assert_eq!(found[i], single, "ray {i}");
+            if let Some(h) = single {
+                seen[h.inst as usize] += 1;
+            }
+        }
+        assert_eq!(
+            (seen[2], seen[3]),
+            (0, 0),
+            "a tie went to the higher copy: {seen:?}"
+        );
+        assert!(seen[0] > 100 && seen[1] > 100, "{seen:?}");
     }
 
     #[test]

@@ -549,13 +549,11 @@ impl Accel {
             self.occluded_stream_own(isa, rays, occluded, scratch);
         }
         if let Some(set) = &self.instances {
-            for (o, r) in occluded.iter_mut().zip(rays) {
-                *o = *o || set.occluded(r);
-            }
+            set.occluded_stream(isa, rays, occluded, scratch);
         }
     }
 
-    fn occluded_stream_own(
+    pub(super) fn occluded_stream_own(
         &self,
         isa: Isa,
         rays: &[StreamRay],
@@ -594,10 +592,25 @@ impl Accel {
             self.closest_stream_own(isa, rays, hits, scratch);
         }
         if let Some(set) = &self.instances {
-            for (h, r) in hits.iter_mut().zip(rays) {
-                set.closest(r, h);
-            }
+            set.closest_stream(isa, rays, hits, scratch);
         }
+    }
+
+    /// Stream traversal of this BVH's own primitives from the closest hits found so far in
+    /// `best` (whose `t` is each ray's tmax), updating them.
+    pub(super) fn closest_stream_from(
+        &self,
+        isa: Isa,
+        rays: &[StreamRay],
+        best: &mut [ClosestSoFar],
+        scratch: &Bump,
+    ) {
+        isa.run_kernel(Traverse {
+            accel: self,
+            rays,
+            query: Closest { best },
+            scratch,
+        });
     }
 
     fn closest_stream_own(
