@@ -188,15 +188,17 @@ impl Instances {
         }
     }
 
-    /// The rays' candidate instances (those whose box a ray enters before its distance so far),
-    /// grouped by instance: returns per instance its range in the second slice of ray indices.
+    /// The rays' candidate instances (those whose box a ray enters before its distance so far)
+    /// as (instance, ray) pairs sorted by instance, then ray: by counting when there are no
+    /// more instances than pairs, else by comparison (so the work follows the pairs, never the
+    /// instance count alone).
     fn candidates<'b>(
         &self,
         rays: &[StreamRay],
         tmax: impl Fn(usize) -> f32,
         skip: impl Fn(usize) -> bool,
         scratch: &'b bumpalo::Bump,
-    ) -> (&'b [u32], &'b [u32]) {
+    ) -> &'b [(u32, u32)] {
         let mut pairs = bumpalo::collections::Vec::new_in(scratch);
         for (r, ray) in rays.iter().enumerate() {
             if skip(r) {
@@ -210,6 +212,12 @@ impl Instances {
             self.top.walk_single(0, ray, &mut q);
         }
         let n = self.list.len();
+        if n > pairs.len() {
+            pairs.sort_unstable();
+            return pairs.into_bump_slice();
+        }
+        // Pairs come in ray order and each (instance, ray) once, so the counting sort's stable
+        // order is the comparison sort's.
         let start = scratch.alloc_slice_fill_copy(n + 1, 0u32);
         for &(i, _) in pairs.iter() {
             start[i as usize + 1] += 1;
@@ -217,13 +225,12 @@ impl Instances {
         for i in 0..n {
             start[i + 1] += start[i];
         }
-        let mut next = bumpalo::collections::Vec::from_iter_in(start[..n].iter().copied(), scratch);
-        let order = scratch.alloc_slice_fill_copy(pairs.len(), 0u32);
+        let sorted = scratch.alloc_slice_fill_copy(pairs.len(), (0u32, 0u32));
         for &(i, r) in pairs.iter() {
-            order[next[i as usize] as usize] = r;
-            next[i as usize] += 1;
+            sorted[start[i as usize] as usize] = (i, r);
+            start[i as usize] += 1;
         }
-        (start, order)
+        sorted
     }
 
     /// [`Instances::closest`] for a stream of rays: the candidate instances of every ray are
@@ -239,25 +246,22 @@ impl Instances {
         if self.list.is_empty() || rays.is_empty() {
             return;
         }
-        let (start, order) = self.candidates(
+        let pairs = self.candidates(
             rays,
             |r| hits[r].map_or(rays[r].tmax, |h| h.t),
             |_| false,
             scratch,
         );
-        for k in 0..self.list.len() {
-            let list = &order[start[k] as usize..start[k + 1] as usize];
-            if list.is_empty() {
-                continue;
-            }
+        for group in pairs.chunk_by(|a, b| a.0 == b.0) {
+            let k = group[0].0 as usize;
             let inst = &self.list[k];
             let proto = &self.protos[inst.proto as usize];
-            let local = scratch.alloc_slice_fill_iter(list.iter().map(|&r| {
+            let local = scratch.alloc_slice_fill_iter(group.iter().map(|&(_, r)| {
                 let ray = &rays[r as usize];
                 let t = hits[r as usize].map_or(ray.tmax, |h| h.t);
                 inst.carry(ray.sheared.origin, ray.sheared.dir, t)
             }));
-            let best = scratch.alloc_slice_fill_iter(list.iter().map(|&r| {
+            let best = scratch.alloc_slice_fill_iter(group.iter().map(|&(_, r)| {
                 let h = hits[r as usize];
                 ClosestSoFar {
                     t: h.map_or(rays[r as usize].tmax, |h| h.t),
@@ -267,7 +271,7 @@ impl Instances {
                 }
             }));
             proto.closest_stream_from(isa, local, best, scratch);
-            for (b, &r) in best.iter().zip(list) {
+            for (b, &(_, r)) in best.iter().zip(group) {
                 if b.slot < TIES_WIN {
                     hits[r as usize] = Some(Hit {
                         t: b.t,
@@ -293,11 +297,11 @@ impl Instances {
         if self.list.is_empty() || rays.is_empty() {
             return;
         }
-        let (start, order) = self.candidates(rays, |r| rays[r].tmax, |r| occluded[r], scratch);
-        for k in 0..self.list.len() {
-            let list: &[u32] = &order[start[k] as usize..start[k + 1] as usize];
+        let pairs = self.candidates(rays, |r| rays[r].tmax, |r| occluded[r], scratch);
+        for group in pairs.chunk_by(|a, b| a.0 == b.0) {
+            let k = group[0].0 as usize;
             let list = bumpalo::collections::Vec::from_iter_in(
-                list.iter().copied().filter(|&r| !occluded[r as usize]),
+                group.iter().map(|p| p.1).filter(|&r| !occluded[r as usize]),
                 scratch,
             );
             if list.is_empty() {
@@ -594,6 +598,74 @@ mod tests {
             }
             assert!(own_hits > 10 && inst_hits > 500, "{own_hits} / {inst_hits}");
         }
+        // Here the candidates outnumber the 20 instances (the counting sort), sorted alike.
+        let stream: Vec<StreamRay> = rays
+            .iter()
+            .map(|&(o, d)| StreamRay::new(o, d, f32::INFINITY))
+            .collect();
+        let c =
+            accel
+                .instances()
+                .unwrap()
+                .candidates(&stream, |_| f32::INFINITY, |_| false, &scratch);
+        assert!(
+            c.len() > 20 && c.windows(2).all(|w| w[0] < w[1]),
+            "{}",
+            c.len()
+        );
+    }
+
+    #[test]
+    fn many_instances_few_rays_stream_as_the_per_ray_queries_answer() {
+        // 5000 copies in a 20 x 25 x 10 block and 60 rays through it: most copies see no ray,
+        // and there are fewer (instance, ray) candidates than instances (the comparison sort).
+        let mut next = test_numbers(51);
+        let place: Vec<DMat4> = (0..5000)
+            .map(|i| {
+                let at = DVec3::new((i % 20) as f64, (i / 20 % 25) as f64, (i / 500) as f64) * 3.0;
+                DMat4::from_scale_rotation_translation(
+                    DVec3::splat(0.8 + 0.4 * next().abs() as f64),
+                    DQuat::from_rotation_y(3.0 * next() as f64),
+                    at,
+                )
+            })
+            .collect();
+        let accel = instanced(&[], &soup(40, 52), &place);
+        let rays: Vec<(Vec3A, Vec3A)> = (0..60)
+            .map(|_| {
+                let o = Vec3A::new(next() * 40.0 + 30.0, next() * 40.0 + 36.0, -20.0);
+                let target = Vec3A::new(
+                    next().abs() * 57.0,
+                    next().abs() * 72.0,
+                    next().abs() * 27.0,
+                );
+                (o, target - o)
+            })
+            .collect();
+        let stream: Vec<StreamRay> = rays
+            .iter()
+            .map(|&(o, d)| StreamRay::new(o, d, f32::INFINITY))
+            .collect();
+        let scratch = Bump::new();
+        let mut found = vec![None; rays.len()];
+        accel.closest_stream_at(Isa::active(), &stream, &mut found, &scratch);
+        let mut blocked = vec![false; rays.len()];
+        accel.occluded_stream_at(Isa::active(), &stream, &mut blocked, &scratch);
+        let mut hits = 0;
+        for (i, &(o, d)) in rays.iter().enumerate() {
+            let single = accel.closest(o, d, f32::INFINITY);
+            assert_eq!(found[i], single, "ray {i}");
+            assert_eq!(blocked[i], single.is_some(), "ray {i}");
+            hits += single.is_some() as usize;
+        }
+        assert!(hits > 30, "{hits} of 60 rays hit a copy");
+        let candidates =
+            accel
+                .instances()
+                .unwrap()
+                .candidates(&stream, |_| f32::INFINITY, |_| false, &scratch);
+        assert!(candidates.len() < 5000, "{} candidates", candidates.len());
+        assert!(candidates.windows(2).all(|w| w[0] < w[1]));
     }
 
     #[test]
