@@ -283,11 +283,6 @@ impl SceneBuilder {
         Ok(())
     }
 
-    /// Instances placed so far.
-    pub fn instance_count(&self) -> usize {
-        self.instances.len()
-    }
-
     /// Adds a point, spot or directional light; the error says what is wrong with it.
     pub fn add_light(&mut self, light: DeltaLightDesc) -> Result<(), String> {
         light.check()?;
