@@ -40,12 +40,8 @@ impl Instance {
         if !(ok(&fwd) && ok(&inv)) {
             return None;
         }
-        let normal = Mat3A::from(
-            glam::DMat3::from_mat4(scene_from_object)
-                .inverse()
-                .transpose()
-                .as_mat3(),
-        );
+        // The inverse transpose of the linear part is the inverse's linear part, transposed.
+        let normal = Mat3A::from(glam::DMat3::from_mat4(inverse).transpose().as_mat3());
         let m = fwd.matrix3;
         Some(Instance {
             scene_from_object: fwd,
@@ -256,11 +252,6 @@ impl Instances {
             let k = group[0].0 as usize;
             let inst = &self.list[k];
             let proto = &self.protos[inst.proto as usize];
-            let local = scratch.alloc_slice_fill_iter(group.iter().map(|&(_, r)| {
-                let ray = &rays[r as usize];
-                let t = hits[r as usize].map_or(ray.tmax, |h| h.t);
-                inst.carry(ray.sheared.origin, ray.sheared.dir, t)
-            }));
             let best = scratch.alloc_slice_fill_iter(group.iter().map(|&(_, r)| {
                 let h = hits[r as usize];
                 ClosestSoFar {
@@ -270,6 +261,11 @@ impl Instances {
                     b2: 0.0,
                 }
             }));
+            let local =
+                scratch.alloc_slice_fill_iter(group.iter().zip(best.iter()).map(|(&(_, r), b)| {
+                    let ray = &rays[r as usize];
+                    inst.carry(ray.sheared.origin, ray.sheared.dir, b.t)
+                }));
             proto.closest_stream_from(isa, local, best, scratch);
             for (b, &(_, r)) in best.iter().zip(group) {
                 if b.slot < TIES_WIN {

@@ -587,8 +587,10 @@ impl Accel {
         scratch: &Bump,
     ) {
         let hits = &mut hits[..rays.len()];
-        hits.fill(None);
-        if !self.own_is_empty() && !rays.is_empty() {
+        if self.own_is_empty() {
+            hits.fill(None);
+        } else if !rays.is_empty() {
+            // Writes every entry.
             self.closest_stream_own(isa, rays, hits, scratch);
         }
         if let Some(set) = &self.instances {
