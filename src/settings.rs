@@ -30,7 +30,8 @@ pub struct RenderSettings {
     pub sampler: crate::sampling::SamplerKind,
     /// Group hits by material kind in the shade stage (the default; off for measuring what it buys).
     pub split_by_material: bool,
-    /// Shade the diffuse group in SIMD lanes (the default; off for measuring what they buy).
+    /// Shade the diffuse and metallic-roughness groups in SIMD lanes (the default; off for
+    /// measuring what they buy).
     pub lane_shading: bool,
 }
 
@@ -169,8 +170,8 @@ pub struct Overrides {
         )
     )]
     pub split_by_material: Option<bool>,
-    /// Shade the diffuse group in SIMD lanes (`--scalar-shading` turns it off, to measure what
-    /// the lanes buy; the image is the same).
+    /// Shade the diffuse and metallic-roughness groups in SIMD lanes (`--scalar-shading` turns
+    /// them off, to measure what the lanes buy; the image is the same).
     #[cfg_attr(
         feature = "tools",
         arg(long = "scalar-shading", num_args = 0, default_missing_value = "false")

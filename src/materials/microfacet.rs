@@ -168,10 +168,10 @@ impl Microfacet {
         match self.distribution {
             Distribution::Ggx => {
                 // Sample the spherical cap (-wo_std.z, 1] and offset by wo_std.
-                let phi = 2.0 * PI * u.x;
+                // (sin, cos) of the azimuth 2 pi u.x without libm, so the lanes can repeat it.
+                let (s, c) = crate::sampling::warps::sin_cos_turn(u.x);
                 let z = (1.0 - u.y) * (1.0 + wo_std.z) - wo_std.z;
                 let sin_theta = (1.0 - z * z).clamp(0.0, 1.0).sqrt();
-                let (s, c) = phi.sin_cos();
                 let h_std = Vec3A::new(sin_theta * c, sin_theta * s, z) + wo_std;
                 Vec3A::new(
                     h_std.x * self.alpha_x,

@@ -40,6 +40,26 @@ pub fn sin_cos_quarter(x: f32) -> (f32, f32) {
     (s, c)
 }
 
+/// 1.5 * 2^23: adding it to |x| < 2^22 rounds x to an integer, ties to even, with one addition
+/// (the lanes' version has no rounding instruction at the SSE2 level).
+pub const ROUND_MAGIC: f32 = 12_582_912.0;
+
+/// sin and cos of 2 pi u for u in [0, 1]: the turn split exactly into quarter turns q and a
+/// remainder f in [-1/2, 1/2] (u * 4 - q, both steps exact), `sin_cos_quarter` of f pi / 2, and
+/// the quadrant's swap and signs. Within 3e-7 of the exact values (tested), where libm's sinf of
+/// a rounded 2 pi u is off by up to half an ulp of 2 pi (2.4e-7) in the angle alone; written with
+/// additions, products and comparisons only, so `shade_lanes` computes the same bits in lanes.
+#[inline(always)]
+pub fn sin_cos_turn(u: f32) -> (f32, f32) {
+    let x = u * 4.0;
+    let q = (x + ROUND_MAGIC) - ROUND_MAGIC;
+    let (s, c) = sin_cos_quarter((x - q) * std::f32::consts::FRAC_PI_2);
+    let (s, c) = if q == 1.0 || q == 3.0 { (c, s) } else { (s, c) };
+    let s = if q == 2.0 || q == 3.0 { -s } else { s };
+    let c = if q == 1.0 || q == 2.0 { -c } else { c };
+    (s, c)
+}
+
 /// Cosine-weighted direction on the +z hemisphere; z >= 0.
 #[inline(always)]
 pub fn sample_cosine_hemisphere(u: Vec2) -> Vec3A {
@@ -127,6 +147,33 @@ mod tests {
             let d = sample_concentric_disk(u);
             assert!((d.length() - 1.0).abs() < 3e-7, "{u} -> {d}");
         }
+    }
+
+    #[test]
+    fn sin_cos_turn_is_within_3e7_of_f64() {
+        let mut worst = 0.0f64;
+        let edges = [
+            0.0,
+            0.125,
+            0.25,
+            0.375,
+            0.5,
+            0.625,
+            0.75,
+            0.875,
+            1.0,
+            1.0 - f32::EPSILON / 2.0,
+        ];
+        let grid = (0..=400_000).map(|i| i as f32 / 400_000.0);
+        for u in grid.chain(edges) {
+            let (s, c) = sin_cos_turn(u);
+            let (es, ec) = (2.0 * std::f64::consts::PI * u as f64).sin_cos();
+            worst = worst.max((s as f64 - es).abs()).max((c as f64 - ec).abs());
+            assert!(s * s + c * c <= 1.0 + 1e-6, "{u}: ({s}, {c})");
+        }
+        assert!(worst < 3e-7, "worst error {worst:e}");
+        assert_eq!(sin_cos_turn(0.0), (0.0, 1.0));
+        assert_eq!(sin_cos_turn(0.25), (1.0, -0.0));
     }
 
     /// Both sources the renderer draws from: independent numbers and its padded (0,2)-sequence.

@@ -26,7 +26,8 @@ pub struct RenderPlan {
     pub light_strategy: LightStrategy,
     /// Shade grouped by material kind (one kernel per kind) rather than per path in queue order.
     pub split_by_material: bool,
-    /// The diffuse group is shaded in SIMD lanes (`wavefront::shade_lanes`).
+    /// The diffuse and metallic-roughness groups are shaded in SIMD lanes
+    /// (`wavefront::shade_lanes`).
     pub lane_shading: bool,
     /// The vector level the wavefront's hot stages run at.
     pub isa: crate::simd::Isa,
@@ -34,10 +35,11 @@ pub struct RenderPlan {
 
 impl RenderPlan {
     pub fn new(scene: &Scene) -> RenderPlan {
-        let lanes_for_diffuse = scene.settings.lane_shading
-            && scene
-                .material_kinds()
-                .contains(&crate::materials::MaterialKind::Diffuse);
+        use crate::materials::MaterialKind;
+        let kinds = scene.material_kinds();
+        let lane_kinds = scene.settings.lane_shading
+            && (kinds.contains(&MaterialKind::Diffuse)
+                || kinds.contains(&MaterialKind::MetallicRoughness));
         RenderPlan {
             nee: !scene.lights.is_empty(),
             delta_lights: scene.features.delta_lights,
@@ -51,9 +53,8 @@ impl RenderPlan {
             sampler: scene.settings.sampler,
             light_strategy: scene.settings.light_strategy,
             // A scene with one material kind gains nothing from grouping, unless grouping is what
-            // hands its diffuse hits to the lanes.
-            split_by_material: scene.settings.split_by_material
-                && (scene.material_kinds().len() > 1 || lanes_for_diffuse),
+            // hands its hits to the lanes.
+            split_by_material: scene.settings.split_by_material && (kinds.len() > 1 || lane_kinds),
             lane_shading: scene.settings.lane_shading,
             isa: crate::simd::Isa::active(),
         }

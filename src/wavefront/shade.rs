@@ -10,8 +10,8 @@
 use super::queues::{
     HitQueue, HitView, PathColumns, PathQueue, ShadowItem, ShadowQueue, ShadowWriter, NO_HIT,
 };
-use super::shade_lanes::DiffuseLanes;
-use crate::materials::{with_bsdf, MaterialKind};
+use super::shade_lanes::{LaneBsdf, SurfaceLanes};
+use crate::materials::{with_bsdf, DiffuseBsdf, MaterialKind, MetallicRoughness};
 use crate::sampling::{rng::bounce_stream, samples, Dim};
 use crate::scene::environment::{EnvMap, MapPoint};
 use crate::scene::{EnvSampling, Environment, LightStrategy, Scene};
@@ -266,6 +266,36 @@ pub fn prefetch_env_samples(
     }
 }
 
+/// The group `idx` of kind `B` shaded by `SurfaceLanes`; true (it always shades them).
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn shade_in_lanes<B: LaneBsdf>(
+    scene: &Scene,
+    plan: &RenderPlan,
+    depth: u32,
+    idx: &[u32],
+    paths: &mut PathQueue,
+    hits: &HitQueue,
+    radiance: &mut [[f32; 3]],
+    shadows: &mut ShadowWriter,
+    failed: &mut u64,
+) -> bool {
+    let n = paths.len();
+    plan.isa.run_kernel(SurfaceLanes::<B> {
+        scene,
+        plan,
+        depth,
+        idx,
+        paths: paths.columns(),
+        hits: hits.view(n),
+        radiance,
+        shadows,
+        failed,
+        kind: PhantomData,
+    });
+    true
+}
+
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 pub fn shade_hits(
@@ -353,19 +383,37 @@ pub fn shade_hits(
         if idx.is_empty() {
             continue;
         }
-        if kind == MaterialKind::Diffuse && plan.lane_shading && depth < plan.max_depth {
-            plan.isa.run_kernel(DiffuseLanes {
-                scene,
-                plan,
-                depth,
-                idx,
-                paths: paths.columns(),
-                hits: hits.view(n),
-                radiance,
-                shadows,
-                failed: failed_samples,
-            });
-            continue;
+        if plan.lane_shading && depth < plan.max_depth {
+            let in_lanes = match kind {
+                MaterialKind::Diffuse => shade_in_lanes::<DiffuseBsdf>(
+                    scene,
+                    plan,
+                    depth,
+                    idx,
+                    paths,
+                    hits,
+                    radiance,
+                    shadows,
+                    failed_samples,
+                ),
+                MaterialKind::MetallicRoughness if MetallicRoughness::in_lanes(scene) => {
+                    shade_in_lanes::<MetallicRoughness>(
+                        scene,
+                        plan,
+                        depth,
+                        idx,
+                        paths,
+                        hits,
+                        radiance,
+                        shadows,
+                        failed_samples,
+                    )
+                }
+                _ => false,
+            };
+            if in_lanes {
+                continue;
+            }
         }
         with_bsdf!(kind, B => shade_group::<B>(
             scene,

@@ -1,25 +1,28 @@
-//! Stage `shade_hits`, the diffuse group W paths at a time: the same arithmetic as
-//! `transport::shade_surface::<DiffuseBsdf>`, operation for operation, in `simd::F32s` lanes, so
-//! every path leaves with the bits the scalar shading would give it. Reads the group's entries of
-//! `PathQueue` and `HitQueue` and the scene; writes the wave radiance buffer (emission), each
-//! path's next ray, beta, prev_pdf and alive flag, and appends light samples to `ShadowQueue`
-//! in the group's order.
+//! Stage `shade_hits`, the diffuse and the metallic-roughness groups W paths at a time: the
+//! same arithmetic as `transport::shade_surface::<B>`, operation for operation, in `simd::F32s`
+//! lanes, so every path leaves with the bits the scalar shading would give it. Reads the group's
+//! entries of `PathQueue` and `HitQueue` and the scene; writes the wave radiance buffer
+//! (emission), each path's next ray, beta, prev_pdf and alive flag, and appends light samples to
+//! `ShadowQueue` in the group's order.
 //!
 //! Per chunk of W paths, three passes:
-//! 1. one path at a time: the surface point, emission seen (`add_emission`), the albedo, the
-//!    sampler's numbers and the light pick; a picked triangle emitter's vertices and radiance are
-//!    gathered into lanes, every other light (spheres, delta lights, the environment) is sampled
-//!    on the spot by the scalar code;
+//! 1. one path at a time: the surface point, emission seen (`add_emission`), the material's
+//!    parameters (`LaneBsdf::set`), the sampler's numbers and the light pick; a picked triangle
+//!    emitter's vertices and radiance are gathered into lanes, every other light (spheres, delta
+//!    lights, the environment) is sampled on the spot by the scalar code;
 //! 2. in lanes: the shading frame, the point on a triangle emitter and its solid-angle density,
-//!    both rays' offset origins, the BSDF value and density, the MIS weight, the cosine-weighted
-//!    next direction;
+//!    both rays' offset origins, the BSDF's value and density toward the light, the MIS weight,
+//!    the BSDF sample (`LaneBsdf`: for metallic-roughness both lobes are computed, each lane
+//!    keeping the one its number picks);
 //! 3. one path at a time: stores and shadow-queue appends.
 
 use super::queues::{HitView, PathColumns, ShadowItem, ShadowWriter};
 use super::shade::prefetch_env_samples;
 use crate::lights::{EmitterShape, LightRef, Receiver};
-use crate::materials::{DiffuseBsdf, Material};
+use crate::materials::microfacet::Distribution;
+use crate::materials::{DiffuseBsdf, Material, MetallicRoughness};
 use crate::math::gamma;
+use crate::sampling::warps::ROUND_MAGIC;
 use crate::sampling::{rng::bounce_stream, samples, Dim};
 use crate::scene::{LightStrategy, Scene};
 use crate::simd::{F32s, Kernel, Mask};
@@ -27,12 +30,13 @@ use crate::transport::{
     add_emission, sample_picked_light, FromHit, PathState, RenderPlan, SHADOW_TMAX,
 };
 use glam::{Vec2, Vec3A};
-use std::f32::consts::{FRAC_1_PI, FRAC_PI_4};
+use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, PI};
+use std::marker::PhantomData;
 
 /// Three lanes of coordinates: W vectors. Each operation is glam's `Vec3A` operation with the
 /// same rounding (dot products sum x, y, then z).
 #[derive(Clone, Copy)]
-struct V3<const W: usize> {
+pub struct V3<const W: usize> {
     x: F32s<W>,
     y: F32s<W>,
     z: F32s<W>,
@@ -134,10 +138,25 @@ impl<const W: usize> V3<W> {
         }
     }
 
+    #[inline(always)]
+    fn splat(v: f32) -> Self {
+        let v = F32s::splat(v);
+        V3 { x: v, y: v, z: v }
+    }
+
     /// `Vec3A::normalize`: each coordinate divided by the length.
     #[inline(always)]
     fn normalize(self) -> Self {
         self.div(self.dot(self).sqrt())
+    }
+
+    /// `Vec3A::normalize_or_zero`: times the reciprocal length where that is finite and
+    /// positive, else zero.
+    #[inline(always)]
+    fn normalize_or_zero(self) -> Self {
+        let rcp = F32s::splat(1.0) / self.dot(self).sqrt();
+        let ok = rcp.finite() & rcp.gt(F32s::splat(0.0));
+        V3::select(ok, self.scale(rcp), V3::zero())
     }
 
     #[inline(always)]
@@ -209,6 +228,42 @@ fn sin_cos_quarter<const W: usize>(x: F32s<W>) -> (F32s<W>, F32s<W>) {
             + x2 * (c(1.0 / 24.0)
                 + x2 * (c(-1.0 / 720.0) + x2 * (c(1.0 / 40320.0) + x2 * c(-1.0 / 3628800.0)))));
     (s, co)
+}
+
+/// `warps::sin_cos_turn` in lanes.
+#[inline(always)]
+fn sin_cos_turn<const W: usize>(u: F32s<W>) -> (F32s<W>, F32s<W>) {
+    let c = F32s::<W>::splat;
+    let x = u * c(4.0);
+    let q = (x + c(ROUND_MAGIC)) - c(ROUND_MAGIC);
+    let (s, co) = sin_cos_quarter((x - q) * c(FRAC_PI_2));
+    let swap = q.eq(c(1.0)) | q.eq(c(3.0));
+    let (s, co) = (swap.select(co, s), swap.select(s, co));
+    let s = (q.eq(c(2.0)) | q.eq(c(3.0))).select(-s, s);
+    let co = (q.eq(c(1.0)) | q.eq(c(2.0))).select(-co, co);
+    (s, co)
+}
+
+/// `x.clamp(0.0, 1.0)`, NaN kept as `f32::clamp` keeps it.
+#[inline(always)]
+fn clamp01<const W: usize>(x: F32s<W>) -> F32s<W> {
+    let (zero, one) = (F32s::splat(0.0), F32s::splat(1.0));
+    let x = x.lt(zero).select(zero, x);
+    x.gt(one).select(one, x)
+}
+
+/// `math::luminance` in lanes.
+#[inline(always)]
+fn luminance<const W: usize>(c: V3<W>) -> F32s<W> {
+    F32s::splat(0.2126) * c.x + F32s::splat(0.7152) * c.y + F32s::splat(0.0722) * c.z
+}
+
+/// `microfacet::schlick` in lanes.
+#[inline(always)]
+fn schlick<const W: usize>(f0: V3<W>, cos_theta: F32s<W>) -> V3<W> {
+    let m = clamp01(F32s::splat(1.0) - cos_theta);
+    let m5 = m * m * m * m * m;
+    f0.add(V3::splat(1.0).sub(f0).scale(m5))
 }
 
 /// `warps::sample_cosine_hemisphere` in lanes (the concentric disk's two sectors both computed,
@@ -309,8 +364,240 @@ fn sample_triangles<const W: usize>(
     }
 }
 
-/// The diffuse group's kernel (see the module header).
-pub struct DiffuseLanes<'a, 'w> {
+/// The material parameters of W lanes: `albedo` for both lane BSDFs, the rest for
+/// metallic-roughness (alphas already clamped, as `Microfacet` stores them).
+#[derive(Clone, Copy)]
+pub struct MaterialLanes<const W: usize> {
+    albedo: V3<W>,
+    metalness: F32s<W>,
+    alpha_x: F32s<W>,
+    alpha_y: F32s<W>,
+}
+
+/// A BSDF sample of each lane, as `BsdfSample` holds it; `ok`: the scalar `sample` gave one.
+pub struct SampleLanes<const W: usize> {
+    wi: V3<W>,
+    weight: V3<W>,
+    pdf: F32s<W>,
+    ok: Mask<W>,
+}
+
+/// A material kind the lanes can shade: its scalar BSDF's `eval`, `pdf` and `sample` written in
+/// lanes with the same operations (reflection only, no delta lobes, eta 1).
+pub trait LaneBsdf: FromHit {
+    /// Whether every material of this kind in `scene` can be shaded in lanes.
+    fn in_lanes(scene: &Scene) -> bool;
+    /// Lane `l` takes the parameters of `bsdf`.
+    fn set<const W: usize>(m: &mut MaterialLanes<W>, l: usize, bsdf: &Self);
+    /// `Bsdf::eval` (without the cosine).
+    fn eval_lanes<const W: usize>(m: &MaterialLanes<W>, wo: V3<W>, wi: V3<W>) -> V3<W>;
+    /// `Bsdf::pdf`.
+    fn pdf_lanes<const W: usize>(m: &MaterialLanes<W>, wo: V3<W>, wi: V3<W>) -> F32s<W>;
+    /// `Bsdf::sample`, numbers `u_lobe`, (u, v).
+    fn sample_lanes<const W: usize>(
+        m: &MaterialLanes<W>,
+        wo: V3<W>,
+        u_lobe: F32s<W>,
+        u: F32s<W>,
+        v: F32s<W>,
+    ) -> SampleLanes<W>;
+}
+
+impl LaneBsdf for DiffuseBsdf {
+    fn in_lanes(_: &Scene) -> bool {
+        true
+    }
+
+    #[inline(always)]
+    fn set<const W: usize>(m: &mut MaterialLanes<W>, l: usize, bsdf: &Self) {
+        m.albedo.set(l, bsdf.albedo);
+    }
+
+    #[inline(always)]
+    fn eval_lanes<const W: usize>(m: &MaterialLanes<W>, wo: V3<W>, wi: V3<W>) -> V3<W> {
+        let zero = F32s::splat(0.0);
+        let lit_side = wo.z.gt(zero) & wi.z.gt(zero);
+        V3::select(lit_side, m.albedo.scale(F32s::splat(FRAC_1_PI)), V3::zero())
+    }
+
+    #[inline(always)]
+    fn pdf_lanes<const W: usize>(_: &MaterialLanes<W>, wo: V3<W>, wi: V3<W>) -> F32s<W> {
+        let zero = F32s::splat(0.0);
+        wo.z.gt(zero)
+            .select(wi.z.max(zero) * F32s::splat(FRAC_1_PI), zero)
+    }
+
+    #[inline(always)]
+    fn sample_lanes<const W: usize>(
+        m: &MaterialLanes<W>,
+        wo: V3<W>,
+        _: F32s<W>,
+        u: F32s<W>,
+        v: F32s<W>,
+    ) -> SampleLanes<W> {
+        let zero = F32s::splat(0.0);
+        let wi = sample_cosine_hemisphere(u, v);
+        let pdf = wi.z.max(zero) * F32s::splat(FRAC_1_PI);
+        SampleLanes {
+            wi,
+            weight: m.albedo,
+            pdf,
+            ok: !wo.z.le(zero) & pdf.gt(zero),
+        }
+    }
+}
+
+/// The GGX half of `Microfacet` in lanes.
+impl<const W: usize> MaterialLanes<W> {
+    /// `Microfacet::d` (GGX).
+    #[inline(always)]
+    fn d(&self, h: V3<W>) -> F32s<W> {
+        let (zero, one) = (F32s::splat(0.0), F32s::splat(1.0));
+        let (sx, sy) = (h.x / self.alpha_x, h.y / self.alpha_y);
+        let norm = F32s::splat(PI) * self.alpha_x * self.alpha_y;
+        let d = sx * sx + sy * sy + h.z * h.z;
+        h.z.le(zero).select(zero, one / (norm * d * d))
+    }
+
+    /// `Microfacet::lambda` (GGX).
+    #[inline(always)]
+    fn lambda(&self, w: V3<W>) -> F32s<W> {
+        let one = F32s::splat(1.0);
+        let c2 = w.z * w.z;
+        let (x, y) = (w.x * self.alpha_x, w.y * self.alpha_y);
+        let t2 = (x * x + y * y) / c2;
+        let l = ((one + t2).sqrt() - one) * F32s::splat(0.5);
+        c2.le(F32s::splat(0.0))
+            .select(F32s::splat(f32::INFINITY), l)
+    }
+
+    /// `MetallicRoughness::f0`.
+    #[inline(always)]
+    fn f0(&self) -> V3<W> {
+        let s = self.metalness;
+        V3::splat(0.04)
+            .scale(F32s::splat(1.0) - s)
+            .add(self.albedo.scale(s))
+    }
+
+    /// `MetallicRoughness::specular_probability`.
+    #[inline(always)]
+    fn specular_probability(&self, wo: V3<W>) -> F32s<W> {
+        let one = F32s::splat(1.0);
+        let f = schlick(self.f0(), wo.z);
+        let ws = luminance(f);
+        let wd = luminance(V3::splat(1.0).sub(f).mul(self.albedo)) * (one - self.metalness);
+        let sum = ws + wd;
+        sum.gt(F32s::splat(0.0)).select(ws / sum, one)
+    }
+
+    /// `Microfacet::reflection_half_vector`, and where it is Some.
+    #[inline(always)]
+    fn half_vector(wo: V3<W>, wi: V3<W>) -> (V3<W>, Mask<W>) {
+        let zero = F32s::splat(0.0);
+        let below = wo.z.le(zero) | wi.z.le(zero);
+        let h = wo.add(wi).normalize_or_zero();
+        (h, !below & h.nonzero())
+    }
+}
+
+impl LaneBsdf for MetallicRoughness {
+    /// GGX only: the Beckmann alternative stays with the scalar code.
+    fn in_lanes(scene: &Scene) -> bool {
+        scene.materials.iter().all(|m| match m {
+            Material::MetallicRoughness(mr) => mr.microfacet.distribution == Distribution::Ggx,
+            _ => true,
+        })
+    }
+
+    #[inline(always)]
+    fn set<const W: usize>(m: &mut MaterialLanes<W>, l: usize, bsdf: &Self) {
+        m.albedo.set(l, bsdf.albedo);
+        m.metalness.0[l] = bsdf.metalness;
+        m.alpha_x.0[l] = bsdf.microfacet.alpha_x;
+        m.alpha_y.0[l] = bsdf.microfacet.alpha_y;
+    }
+
+    #[inline(always)]
+    fn eval_lanes<const W: usize>(m: &MaterialLanes<W>, wo: V3<W>, wi: V3<W>) -> V3<W> {
+        let one = F32s::splat(1.0);
+        let (h, valid) = MaterialLanes::half_vector(wo, wi);
+        let f0 = m.f0();
+        let f = schlick(f0, wo.dot(h));
+        // `Microfacet::reflection`.
+        let g2 = one / (one + m.lambda(wo) + m.lambda(wi));
+        let lobe = m.d(h) * g2 / (F32s::splat(4.0) * wo.z * wi.z);
+        let spec = f.scale(lobe);
+        let diffuse_fresnel = V3::splat(1.0)
+            .sub(schlick(f0, wo.z))
+            .mul(V3::splat(1.0).sub(schlick(f0, wi.z)));
+        let diff = diffuse_fresnel
+            .mul(m.albedo)
+            .scale((one - m.metalness) * F32s::splat(FRAC_1_PI));
+        V3::select(valid, spec.add(diff), V3::zero())
+    }
+
+    #[inline(always)]
+    fn pdf_lanes<const W: usize>(m: &MaterialLanes<W>, wo: V3<W>, wi: V3<W>) -> F32s<W> {
+        let (zero, one) = (F32s::splat(0.0), F32s::splat(1.0));
+        let (h, valid) = MaterialLanes::half_vector(wo, wi);
+        let p_spec = m.specular_probability(wo);
+        // `Microfacet::reflection_pdf`.
+        let g1 = one / (one + m.lambda(wo));
+        let spec = g1 * m.d(h) / (F32s::splat(4.0) * wo.z);
+        let cosine = wi.z.max(zero) * F32s::splat(FRAC_1_PI);
+        valid.select(p_spec * spec + (one - p_spec) * cosine, zero)
+    }
+
+    #[inline(always)]
+    fn sample_lanes<const W: usize>(
+        m: &MaterialLanes<W>,
+        wo: V3<W>,
+        u_lobe: F32s<W>,
+        u: F32s<W>,
+        v: F32s<W>,
+    ) -> SampleLanes<W> {
+        let (zero, one) = (F32s::splat(0.0), F32s::splat(1.0));
+        let specular = u_lobe.lt(m.specular_probability(wo));
+        // `Microfacet::sample_visible_normal` (GGX), then `reflect`.
+        let wo_std = V3 {
+            x: wo.x * m.alpha_x,
+            y: wo.y * m.alpha_y,
+            z: wo.z,
+        }
+        .normalize();
+        let (s, c) = sin_cos_turn(u);
+        let z = (one - v) * (one + wo_std.z) - wo_std.z;
+        let sin_theta = clamp01(one - z * z).sqrt();
+        let h_std = V3 {
+            x: sin_theta * c,
+            y: sin_theta * s,
+            z,
+        }
+        .add(wo_std);
+        let h = V3 {
+            x: h_std.x * m.alpha_x,
+            y: h_std.y * m.alpha_y,
+            z: h_std.z.max(zero),
+        }
+        .normalize_or_zero();
+        let reflected = h.scale(F32s::splat(2.0) * wo.dot(h)).sub(wo);
+        let wi = V3::select(specular, reflected, sample_cosine_hemisphere(u, v));
+        let sampled = !wo.z.le(zero) & (!specular | h.nonzero());
+        // `materials::reflection_sample`.
+        let pdf = Self::pdf_lanes(m, wo, wi);
+        let weight = Self::eval_lanes(m, wo, wi).scale(wi.z / pdf);
+        SampleLanes {
+            wi,
+            weight,
+            pdf,
+            ok: sampled & !wi.z.le(zero) & pdf.gt(zero) & pdf.finite(),
+        }
+    }
+}
+
+/// The kernel of the group of kind `B` (see the module header).
+pub struct SurfaceLanes<'a, 'w, B> {
     pub scene: &'a Scene,
     pub plan: &'a RenderPlan,
     pub depth: u32,
@@ -320,9 +607,10 @@ pub struct DiffuseLanes<'a, 'w> {
     pub radiance: &'a mut [[f32; 3]],
     pub shadows: &'a mut ShadowWriter<'w>,
     pub failed: &'a mut u64,
+    pub kind: PhantomData<B>,
 }
 
-impl Kernel for DiffuseLanes<'_, '_> {
+impl<B: LaneBsdf> Kernel for SurfaceLanes<'_, '_, B> {
     type Output = ();
 
     #[inline(always)]
@@ -335,7 +623,7 @@ impl Kernel for DiffuseLanes<'_, '_> {
     }
 }
 
-impl DiffuseLanes<'_, '_> {
+impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
     #[inline(always)]
     fn chunk<const W: usize>(&mut self, chunk: &[u32]) {
         let (scene, plan) = (self.scene, self.plan);
@@ -343,8 +631,15 @@ impl DiffuseLanes<'_, '_> {
         let nee = plan.nee && (plan.light_strategy != LightStrategy::BsdfOnly || plan.delta_lights);
         let zero3 = V3::<W>::zero();
         let (mut p, mut p_error, mut n_geom, mut n_shading) = (zero3, zero3, zero3, zero3);
-        let (mut wo, mut beta, mut albedo) = (zero3, zero3, zero3);
-        let (mut bu, mut bv) = (F32s::<W>::splat(0.0), F32s::<W>::splat(0.0));
+        let (mut wo, mut beta) = (zero3, zero3);
+        let zero = F32s::<W>::splat(0.0);
+        let mut material = MaterialLanes {
+            albedo: zero3,
+            metalness: zero,
+            alpha_x: zero,
+            alpha_y: zero,
+        };
+        let (mut u_lobe, mut bu, mut bv) = (zero, zero, zero);
         let mut tri = TriangleLights {
             v: [zero3; 3],
             radiance: zero3,
@@ -405,12 +700,8 @@ impl DiffuseLanes<'_, '_> {
             n_shading.set(l, sp.n_shading * flip);
             wo.set(l, w);
             beta.set(l, path.beta);
-            let material = &scene.materials[scene.prim_material[hit.prim as usize] as usize];
-            debug_assert!(matches!(material, Material::Diffuse { .. }));
-            albedo.set(
-                l,
-                DiffuseBsdf::from_hit(scene, material, &hit, front).albedo,
-            );
+            let m = &scene.materials[scene.prim_material[hit.prim as usize] as usize];
+            B::set(&mut material, l, &B::from_hit(scene, m, &hit, front));
             let key = path.key;
             if nee {
                 let [u_pick, u_keep, lu, lv] = samples::<4>(key, stream, Dim::LIGHT_PICK);
@@ -458,7 +749,8 @@ impl DiffuseLanes<'_, '_> {
                     }
                 }
             }
-            let [_, u, v] = samples::<3>(key, stream, Dim::BSDF_LOBE);
+            let [lobe, u, v] = samples::<3>(key, stream, Dim::BSDF_LOBE);
+            u_lobe.0[l] = lobe;
             bu.0[l] = u;
             bv.0[l] = v;
         }
@@ -500,16 +792,9 @@ impl DiffuseLanes<'_, '_> {
         let wi_local = to_local(light.wi, fs, ft, n);
         let above = light.wi.dot(n_geom).gt(zero);
         let receivable = above & above.same_as(wi_local.z.gt(zero));
-        // `diffuse::eval` x |cos|.
-        let lit_side = wo_local.z.gt(zero) & wi_local.z.gt(zero);
-        let f = V3::select(lit_side, albedo.scale(F32s::splat(FRAC_1_PI)), zero3)
-            .scale(wi_local.z.abs());
+        let f = B::eval_lanes(&material, wo_local, wi_local).scale(wi_local.z.abs());
         let weight = if plan.light_strategy == LightStrategy::Mis {
-            // `diffuse::pdf`.
-            let bsdf_pdf = wo_local
-                .z
-                .gt(zero)
-                .select(wi_local.z.max(zero) * F32s::splat(FRAC_1_PI), zero);
+            let bsdf_pdf = B::pdf_lanes(&material, wo_local, wi_local);
             (!light.delta).select(power_heuristic(light.pdf, bsdf_pdf), one)
         } else {
             one
@@ -518,18 +803,15 @@ impl DiffuseLanes<'_, '_> {
         let shadow =
             light.has & light.radiance.nonzero() & receivable & light.pdf.gt(zero) & f.nonzero();
 
-        // `diffuse::sample`, then `shade_surface`'s checks on the sampled direction.
-        let wl = sample_cosine_hemisphere(bu, bv);
-        let pdf = wl.z.max(zero) * F32s::splat(FRAC_1_PI);
+        // `Bsdf::sample`, then `shade_surface`'s checks on the sampled direction.
+        let s = B::sample_lanes(&material, wo_local, u_lobe, bu, bv);
+        let wl = s.wi;
         let wi = fs.scale(wl.x).add(ft.scale(wl.y)).add(n.scale(wl.z));
         let same_side = wi.dot(n_geom).gt(zero).same_as(wl.z.gt(zero));
-        let next = !wo_local.z.le(zero)
-            & pdf.gt(zero)
-            & same_side
-            & wl.z.ne(zero)
-            & albedo.finite()
-            & wi.finite();
-        let new_beta = beta.mul(albedo);
+        let next =
+            s.ok & same_side & wl.z.ne(zero) & s.weight.finite() & s.pdf.gt(zero) & wi.finite();
+        let new_beta = beta.mul(s.weight);
+        let pdf = s.pdf;
         let origin = offset_ray_origin(p, p_error, n_geom, wi);
         let alive = next & new_beta.x.max(new_beta.y).max(new_beta.z).gt(zero);
 
@@ -559,7 +841,7 @@ impl DiffuseLanes<'_, '_> {
                 paths.beta_r[i] = new_beta.x.0[l];
                 paths.beta_g[i] = new_beta.y.0[l];
                 paths.beta_b[i] = new_beta.z.0[l];
-                // A diffuse bounce's eta is 1 (`shade_surface` multiplies by eta^2).
+                // A reflection's eta is 1 (`shade_surface` multiplies by eta^2).
                 paths.eta_scale[i] *= 1.0;
                 paths.prev_pdf[i] = pdf.0[l];
             }
@@ -635,6 +917,94 @@ mod tests {
         }
         assert!(power_heuristic(F32s::<W>::splat(f32::INFINITY), F32s::splat(1.0)).0[0] == 1.0);
         assert!(power_heuristic(F32s::<W>::splat(0.0), F32s::splat(0.0)).0[0] == 0.0);
+    }
+
+    /// A lane BSDF's value, density and sample are the scalar one's bits, on directions above,
+    /// below and along the surface, and on materials from black dielectric to white metal at
+    /// alphas from the smallest to 1.
+    fn lane_bsdf_matches_scalar<const W: usize>() {
+        use crate::materials::microfacet::Microfacet;
+        use crate::materials::Bsdf;
+        let mut k = 11u64;
+        let dir = |k: &mut u64| {
+            let w = Vec3A::new(unit(k) - 0.5, unit(k) - 0.5, unit(k) - 0.3);
+            match unit(k) {
+                x if x < 0.05 => Vec3A::new(w.x, w.y, 0.0).normalize(),
+                x if x < 0.1 => Vec3A::Z,
+                _ => w.normalize(),
+            }
+        };
+        for round in 0..2000 {
+            let mr: [MetallicRoughness; W] = std::array::from_fn(|l| {
+                let alpha = [1e-3, 0.01, 0.2, 0.5, 1.0][(round + l) % 5] * (0.5 + unit(&mut k));
+                let mut m = MetallicRoughness::new(
+                    Vec3A::new(unit(&mut k), unit(&mut k), unit(&mut k)),
+                    0.0,
+                    [0.0, 1.0, unit(&mut k)][(round / 5 + l) % 3],
+                );
+                m.microfacet = Microfacet::ggx(alpha);
+                m.microfacet.alpha_y = (alpha * (0.5 + unit(&mut k))).max(1e-3);
+                m
+            });
+            let zero3 = V3::<W>::zero();
+            let zero = F32s::<W>::splat(0.0);
+            let mut m = MaterialLanes {
+                albedo: zero3,
+                metalness: zero,
+                alpha_x: zero,
+                alpha_y: zero,
+            };
+            for (l, b) in mr.iter().enumerate() {
+                <MetallicRoughness as LaneBsdf>::set(&mut m, l, b);
+            }
+            let wo_s: [Vec3A; W] = std::array::from_fn(|_| dir(&mut k));
+            let wi_s: [Vec3A; W] = std::array::from_fn(|_| dir(&mut k));
+            let (wo, wi) = (v3::<W>(|l| wo_s[l]), v3::<W>(|l| wi_s[l]));
+            let u = F32s::<W>::from_fn(|_| unit(&mut k));
+            let (uu, uv) = (
+                F32s::<W>::from_fn(|_| unit(&mut k)),
+                F32s::<W>::from_fn(|_| unit(&mut k)),
+            );
+            let f = MetallicRoughness::eval_lanes(&m, wo, wi);
+            let pdf = MetallicRoughness::pdf_lanes(&m, wo, wi);
+            let s = MetallicRoughness::sample_lanes(&m, wo, u, uu, uv);
+            for l in 0..W {
+                let b = &mr[l];
+                let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
+                assert_eq!(
+                    bits(f.get(l)),
+                    bits(b.eval(wo_s[l], wi_s[l])),
+                    "eval, {b:?}"
+                );
+                assert_eq!(pdf.0[l].to_bits(), b.pdf(wo_s[l], wi_s[l]).to_bits(), "pdf");
+                let want = Bsdf::sample(b, wo_s[l], u.0[l], Vec2::new(uu.0[l], uv.0[l]));
+                assert_eq!(s.ok.lane(l), want.is_some(), "sampled, {b:?} {}", wo_s[l]);
+                if let Some(w) = want {
+                    assert_eq!(bits(s.wi.get(l)), bits(w.wi), "wi");
+                    assert_eq!(bits(s.weight.get(l)), bits(w.weight), "weight");
+                    assert_eq!(s.pdf.0[l].to_bits(), w.pdf.to_bits(), "sample pdf");
+                }
+            }
+            let t = F32s::<W>::from_fn(|_| unit(&mut k));
+            let (ls, lc) = sin_cos_turn(t);
+            for l in 0..W {
+                let (ss, sc) = crate::sampling::warps::sin_cos_turn(t.0[l]);
+                assert_eq!(
+                    (ls.0[l].to_bits(), lc.0[l].to_bits()),
+                    (ss.to_bits(), sc.to_bits())
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn lane_metallic_roughness_matches_the_scalar_one() {
+        lane_bsdf_matches_scalar::<4>();
+        lane_bsdf_matches_scalar::<5>();
+        if crate::simd::Isa::Avx2.supported() {
+            lane_bsdf_matches_scalar::<8>();
+            lane_bsdf_matches_scalar::<16>();
+        }
     }
 
     #[test]

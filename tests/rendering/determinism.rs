@@ -102,11 +102,13 @@ fn identical_for_every_vector_level() {
     }
 }
 
-/// The diffuse group shaded in SIMD lanes (`wavefront::shade_lanes`) leaves every path with the
-/// bits the scalar shading gives it: the same image, at every vector level, for every light
-/// strategy and two samplers, on scenes whose lights take each of the lanes' routes (triangle
-/// emitters in lanes; sphere emitters, point, spot and directional lights and the sky sampled by
-/// the scalar code), textured and constant albedo, and both of the sky's sides.
+/// The diffuse and metallic-roughness groups shaded in SIMD lanes (`wavefront::shade_lanes`)
+/// leave every path with the bits the scalar shading gives it: the same image, at every vector
+/// level, for every light strategy and two samplers, on scenes whose lights take each of the
+/// lanes' routes (triangle emitters in lanes; sphere emitters, point, spot and directional lights
+/// and the sky sampled by the scalar code), textured and constant albedo, metallic-roughness
+/// from rough dielectric to polished metal (material-showcase, sun-sky), and both of the sky's
+/// sides.
 #[test]
 fn lane_shading_gives_the_scalar_image() {
     use wavepath::scene::LightStrategy;
@@ -138,7 +140,11 @@ fn lane_shading_gives_the_scalar_image() {
                     };
                     let scene = load_scene(Path::new(scene_file), &o).unwrap();
                     let kinds = scene.material_kinds();
-                    assert!(kinds.contains(&wavepath::materials::MaterialKind::Diffuse));
+                    use wavepath::materials::MaterialKind;
+                    assert!(kinds.contains(&MaterialKind::Diffuse));
+                    if scene_file.contains("showcase") || scene_file.contains("sun-sky") {
+                        assert!(kinds.contains(&MaterialKind::MetallicRoughness));
+                    }
                     let opts = RenderOptions {
                         isa: Some(isa),
                         wave_size: 300,
