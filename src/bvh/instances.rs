@@ -178,7 +178,7 @@ impl Instances {
             inst: hit.map_or(None, |h| Some(h.inst)),
             hit: None,
         };
-        self.top.walk_single(0, ray, &mut q);
+        self.top.walk_single::<4>(0, ray, &mut q);
         if q.hit.is_some() {
             *hit = q.hit;
         }
@@ -205,7 +205,7 @@ impl Instances {
                 ray: r as u32,
                 out: &mut pairs,
             };
-            self.top.walk_single(0, ray, &mut q);
+            self.top.walk_single::<4>(0, ray, &mut q);
         }
         let n = self.list.len();
         if n > pairs.len() {
@@ -328,7 +328,7 @@ impl Instances {
             tmax: ray.tmax,
             blocked: false,
         };
-        self.top.walk_single(0, ray, &mut q);
+        self.top.walk_single::<4>(0, ray, &mut q);
         q.blocked
     }
 }
@@ -395,7 +395,7 @@ impl SingleQuery for ClosestInstance<'_> {
             b1: 0.0,
             b2: 0.0,
         };
-        proto.walk_single(0, &local, &mut ClosestSingle(&mut so_far));
+        proto.walk_single::<4>(0, &local, &mut ClosestSingle(&mut so_far));
         if so_far.slot < TIES_WIN {
             self.t = so_far.t;
             self.inst = Some(inst_id);
@@ -429,7 +429,7 @@ impl SingleQuery for OccludedInstance<'_> {
         let proto = &self.set.protos[inst.proto as usize];
         let local = inst.carry(ray.sheared.origin, ray.sheared.dir, ray.tmax);
         let mut q = OccludedSingle(false, ray.tmax);
-        proto.walk_single(0, &local, &mut q);
+        proto.walk_single::<4>(0, &local, &mut q);
         self.blocked = q.0;
         self.blocked
     }

@@ -23,7 +23,6 @@ use bumpalo::collections::Vec as BumpVec;
 use bumpalo::Bump;
 use glam::{Mat3A, Vec3A};
 use obvhs::cwbvh::node::CwBvhNode;
-use obvhs::ray::Ray;
 
 /// obvhs's lower bound on a box's entry distance (`cwbvh::node::EPSILON`, crate-private there).
 const BOX_TMIN: f32 = 0.0001;
@@ -307,6 +306,22 @@ fn inner_child(node: &CwBvhNode, c: usize) -> usize {
     (node.child_base_idx + (node.imask as u32 & ((1u32 << slot) - 1)).count_ones()) as usize
 }
 
+/// obvhs's `CwBvhNode::intersect_ray` answer (Ylitie et al.'s hit mask: internal children's
+/// traversal-order bits in 24..32, leaf primitives' unary counts in 0..24) from the same box test
+/// in lanes of the kernel's width (`DecodedNode::child_hits`: the planes widened to f32 eight at a
+/// time, where obvhs builds them four scalars at a time), so the same children are entered.
+#[inline(always)]
+fn node_hits<const W: usize>(node: &CwBvhNode, ray: &StreamRay, tmax: f32, oct_inv4: u32) -> u32 {
+    let entered = DecodedNode::of(node).child_hits::<W>(ray, tmax);
+    let (child_bits8, bit_index8) = node.get_child_and_index_bits(oct_inv4);
+    let mut hit_mask = 0;
+    for c in bits(entered) {
+        let child_bits = (child_bits8 >> (8 * c)) as u32 & 0xff;
+        hit_mask |= child_bits << ((bit_index8 >> (8 * c)) as u32 & 0xff);
+    }
+    hit_mask
+}
+
 /// The rays of `list` entering each child whose bit is set in `hits` (index-aligned with
 /// `list`), in list order, child after child in `out`: one counting pass per child entered (a sum
 /// of bits the compiler vectorises) and one scatter pass over the list for all children, where a
@@ -380,7 +395,13 @@ trait StreamQuery {
     fn finished(&self, r: usize) -> bool;
     /// Traverses the subtree under node `node_index` with ray `r` alone (obvhs's single-ray
     /// traversal, the same box and primitive tests), answering it as the stream would.
-    fn single(&mut self, accel: &Accel, node_index: usize, rays: &[StreamRay], r: usize);
+    fn single<const W: usize>(
+        &mut self,
+        accel: &Accel,
+        node_index: usize,
+        rays: &[StreamRay],
+        r: usize,
+    );
 }
 
 /// What single-ray traversal (`Accel::walk_single`) does at each primitive slot it reaches.
@@ -463,10 +484,16 @@ impl StreamQuery for Occlusion<'_> {
     }
 
     #[inline(always)]
-    fn single(&mut self, accel: &Accel, node_index: usize, rays: &[StreamRay], r: usize) {
+    fn single<const W: usize>(
+        &mut self,
+        accel: &Accel,
+        node_index: usize,
+        rays: &[StreamRay],
+        r: usize,
+    ) {
         if !self.occluded[r] {
             let mut q = OccludedSingle(false, rays[r].tmax);
-            accel.walk_single(node_index, &rays[r], &mut q);
+            accel.walk_single::<W>(node_index, &rays[r], &mut q);
             self.occluded[r] = q.0;
         }
     }
@@ -504,8 +531,14 @@ impl StreamQuery for Closest<'_> {
     }
 
     #[inline(always)]
-    fn single(&mut self, accel: &Accel, node_index: usize, rays: &[StreamRay], r: usize) {
-        accel.walk_single(node_index, &rays[r], &mut ClosestSingle(&mut self.best[r]));
+    fn single<const W: usize>(
+        &mut self,
+        accel: &Accel,
+        node_index: usize,
+        rays: &[StreamRay],
+        r: usize,
+    ) {
+        accel.walk_single::<W>(node_index, &rays[r], &mut ClosestSingle(&mut self.best[r]));
     }
 }
 
@@ -671,7 +704,7 @@ impl Accel {
                 // Too few rays left to share a node's decoding or fill the leaf lanes: each
                 // goes on alone, without the list bookkeeping.
                 for &r in list {
-                    query.single(self, node_index, rays, r as usize);
+                    query.single::<W>(self, node_index, rays, r as usize);
                 }
                 continue;
             }
@@ -729,15 +762,14 @@ impl Accel {
     /// when to stop. When a node is tested, the children and primitives it lets the ray into are
     /// prefetched together, so their cache misses overlap instead of following one another.
     #[inline(always)]
-    pub(super) fn walk_single(&self, root: usize, ray: &StreamRay, query: &mut impl SingleQuery) {
+    pub(super) fn walk_single<const W: usize>(
+        &self,
+        root: usize,
+        ray: &StreamRay,
+        query: &mut impl SingleQuery,
+    ) {
         let nodes = &self.bvh.nodes;
-        let mut box_ray = Ray {
-            origin: ray.sheared.origin,
-            direction: ray.sheared.dir + Vec3A::ZERO,
-            inv_direction: ray.inv_dir,
-            tmin: 0.0,
-            tmax: query.tmax(),
-        };
+        let mut tmax = query.tmax();
         // obvhs's octant code: per byte, 7 - (the octant's bits) (x = 4, y = 2, z = 1).
         let octant =
             7 - (((ray.negative & 1) << 2) | (ray.negative & 2) | ((ray.negative >> 2) & 1));
@@ -755,7 +787,7 @@ impl Accel {
                 if query.test(self, ray, (prims.0 + b) as usize) {
                     return;
                 }
-                box_ray.tmax = query.tmax();
+                tmax = query.tmax();
             }
             if group.1 & 0xff00_0000 != 0 {
                 let bits = group.1;
@@ -768,7 +800,7 @@ impl Accel {
                 let slot = (offset - 24) ^ (oct_inv4 & 0xff);
                 let index = group.0 + (bits & !(u32::MAX << slot)).count_ones();
                 let node = &nodes[index as usize];
-                let hits = node.intersect_ray(&box_ray, oct_inv4);
+                let hits = node_hits::<W>(node, ray, tmax, oct_inv4);
                 group = (
                     node.child_base_idx,
                     (hits & 0xff00_0000) | node.imask as u32,
