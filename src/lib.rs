@@ -11,6 +11,7 @@ pub mod lights;
 pub mod materials;
 pub mod math;
 pub mod megakernel;
+pub mod memory;
 pub mod output;
 pub mod render;
 pub mod sampling;

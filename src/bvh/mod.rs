@@ -182,7 +182,8 @@ impl Accel {
                 Aabb::new(b.min - pad, b.max + pad)
             })
             .collect();
-        let bvh = build_over(&aabbs, quality);
+        let mut bvh = build_over(&aabbs, quality);
+        bvh.nodes = crate::memory::on_huge_pages(std::mem::take(&mut bvh.nodes));
         let slot_prim: Vec<u32> = bvh
             .primitive_indices
             .iter()
@@ -200,7 +201,7 @@ impl Accel {
             .collect();
         Accel {
             bvh,
-            slot_data,
+            slot_data: crate::memory::on_huge_pages(slot_data),
             slot_prim,
             first_sphere,
             has_spheres: first_sphere != u32::MAX,

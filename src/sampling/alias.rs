@@ -105,7 +105,9 @@ impl AliasTable {
                 alias_pmf: pmf[alias[i] as usize],
             })
             .collect();
-        Ok(AliasTable { bins })
+        Ok(AliasTable {
+            bins: crate::memory::on_huge_pages(bins),
+        })
     }
 
     pub fn len(&self) -> usize {

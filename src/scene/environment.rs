@@ -172,7 +172,7 @@ impl EnvMap {
             height,
             filter: EnvFilter::default(),
             layout: RowLayout::default(),
-            texels,
+            texels: crate::memory::on_huge_pages(texels),
             table: AliasTable::new(&[1.0]).expect("a one-entry table"),
             map_from_world,
             world_from_map: map_from_world.transpose(),
