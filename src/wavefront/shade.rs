@@ -71,47 +71,41 @@ fn store(
     }
 }
 
-/// One kind's kernel over its index list, compiled per vector level (`simd::Isa`): the shading
-/// is scalar, one path at a time, and gains from the wider levels' encodings only.
+/// One kind's group of paths and what its kernel reads and writes.
+pub struct Group<'a, 'w> {
+    pub scene: &'a Scene,
+    pub plan: &'a RenderPlan,
+    pub depth: u32,
+    /// The group's paths: indices into the queues.
+    pub idx: &'a [u32],
+    pub paths: PathColumns<'a>,
+    pub hits: HitView<'a>,
+    pub radiance: &'a mut [[f32; 3]],
+    pub shadows: &'a mut ShadowWriter<'w>,
+    pub failed: &'a mut u64,
+}
+
+/// One kind's kernel over its group, compiled per vector level (`simd::Isa`): the shading is
+/// scalar, one path at a time, and gains from the wider levels' encodings only.
 #[inline(never)]
-#[allow(clippy::too_many_arguments)]
-fn shade_group<B: FromHit>(
-    scene: &Scene,
-    plan: &RenderPlan,
-    depth: u32,
-    idx: &[u32],
-    paths: &mut PathQueue,
-    hits: &HitQueue,
-    radiance: &mut [[f32; 3]],
-    shadows: &mut ShadowWriter,
-    failed: &mut u64,
-) {
-    let paths = paths.columns();
-    let hits = hits.view(paths.slot.len());
-    plan.isa.run_kernel(ShadeGroup::<B> {
-        scene,
-        plan,
-        depth,
-        idx,
-        paths,
-        hits,
-        radiance,
-        shadows,
-        failed,
+fn shade_group<B: FromHit>(g: Group) {
+    g.plan.isa.run_kernel(ShadeGroup::<B> {
+        g,
+        kind: PhantomData,
+    });
+}
+
+/// The group of a kind the lanes can shade, by `SurfaceLanes`.
+#[inline(never)]
+fn shade_in_lanes<B: LaneBsdf>(g: Group) {
+    g.plan.isa.run_kernel(SurfaceLanes::<B> {
+        g,
         kind: PhantomData,
     });
 }
 
 struct ShadeGroup<'a, 'w, B> {
-    scene: &'a Scene,
-    plan: &'a RenderPlan,
-    depth: u32,
-    idx: &'a [u32],
-    paths: PathColumns<'a>,
-    hits: HitView<'a>,
-    radiance: &'a mut [[f32; 3]],
-    shadows: &'a mut ShadowWriter<'w>,
-    failed: &'a mut u64,
+    g: Group<'a, 'w>,
     kind: PhantomData<B>,
 }
 
@@ -157,24 +151,25 @@ impl<B: FromHit> Kernel for ShadeGroup<'_, '_, B> {
     type Output = ();
 
     #[inline(always)]
-    fn run<const W: usize>(mut self) {
-        let stream = bounce_stream(self.depth);
-        for (k, &i) in self.idx.iter().enumerate() {
+    fn run<const W: usize>(self) {
+        let mut g = self.g;
+        let stream = bounce_stream(g.depth);
+        for (k, &i) in g.idx.iter().enumerate() {
             if !B::DELTA && k % 16 == 0 {
-                let batch = &self.idx[k..(k + 16).min(self.idx.len())];
-                prefetch_env_samples(self.scene, self.plan, stream, batch, self.paths.key);
+                let batch = &g.idx[k..(k + 16).min(g.idx.len())];
+                prefetch_env_samples(g.scene, g.plan, stream, batch, g.paths.key);
             }
             let i = i as usize;
-            let mut path = load(&self.paths, i);
+            let mut path = load(&g.paths, i);
             let r = shade_surface::<B>(
-                self.scene,
-                self.plan,
-                self.depth,
+                g.scene,
+                g.plan,
+                g.depth,
                 &mut path,
-                self.hits.at(i),
-                &mut self.radiance[self.paths.slot[i] as usize],
+                g.hits.at(i),
+                &mut g.radiance[g.paths.slot[i] as usize],
             );
-            store(&mut self.paths, i, &path, &r, self.shadows, self.failed);
+            store(&mut g.paths, i, &path, &r, g.shadows, g.failed);
         }
     }
 }
@@ -266,36 +261,6 @@ pub fn prefetch_env_samples(
     }
 }
 
-/// The group `idx` of kind `B` shaded by `SurfaceLanes`; true (it always shades them).
-#[inline(never)]
-#[allow(clippy::too_many_arguments)]
-fn shade_in_lanes<B: LaneBsdf>(
-    scene: &Scene,
-    plan: &RenderPlan,
-    depth: u32,
-    idx: &[u32],
-    paths: &mut PathQueue,
-    hits: &HitQueue,
-    radiance: &mut [[f32; 3]],
-    shadows: &mut ShadowWriter,
-    failed: &mut u64,
-) -> bool {
-    let n = paths.len();
-    plan.isa.run_kernel(SurfaceLanes::<B> {
-        scene,
-        plan,
-        depth,
-        idx,
-        paths: paths.columns(),
-        hits: hits.view(n),
-        radiance,
-        shadows,
-        failed,
-        kind: PhantomData,
-    });
-    true
-}
-
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 pub fn shade_hits(
@@ -383,48 +348,24 @@ pub fn shade_hits(
         if idx.is_empty() {
             continue;
         }
-        if plan.lane_shading && depth < plan.max_depth {
-            let in_lanes = match kind {
-                MaterialKind::Diffuse => shade_in_lanes::<DiffuseBsdf>(
-                    scene,
-                    plan,
-                    depth,
-                    idx,
-                    paths,
-                    hits,
-                    radiance,
-                    shadows,
-                    failed_samples,
-                ),
-                MaterialKind::MetallicRoughness if MetallicRoughness::in_lanes(scene) => {
-                    shade_in_lanes::<MetallicRoughness>(
-                        scene,
-                        plan,
-                        depth,
-                        idx,
-                        paths,
-                        hits,
-                        radiance,
-                        shadows,
-                        failed_samples,
-                    )
-                }
-                _ => false,
-            };
-            if in_lanes {
-                continue;
-            }
-        }
-        with_bsdf!(kind, B => shade_group::<B>(
+        let g = Group {
             scene,
             plan,
             depth,
             idx,
-            paths,
-            hits,
+            paths: paths.columns(),
+            hits: hits.view(n),
             radiance,
             shadows,
-            failed_samples,
-        ));
+            failed: failed_samples,
+        };
+        let lanes = plan.lane_shading && depth < plan.max_depth;
+        match kind {
+            MaterialKind::Diffuse if lanes => shade_in_lanes::<DiffuseBsdf>(g),
+            MaterialKind::MetallicRoughness if lanes && MetallicRoughness::in_lanes(scene) => {
+                shade_in_lanes::<MetallicRoughness>(g)
+            }
+            _ => with_bsdf!(kind, B => shade_group::<B>(g)),
+        }
     }
 }

@@ -16,8 +16,8 @@
 //!    keeping the one its number picks);
 //! 3. one path at a time: stores and shadow-queue appends.
 
-use super::queues::{HitView, PathColumns, ShadowItem, ShadowWriter};
-use super::shade::prefetch_env_samples;
+use super::queues::ShadowItem;
+use super::shade::{prefetch_env_samples, Group};
 use crate::lights::{EmitterShape, LightRef, Receiver};
 use crate::materials::microfacet::Distribution;
 use crate::materials::{DiffuseBsdf, Material, MetallicRoughness};
@@ -26,9 +26,7 @@ use crate::sampling::warps::ROUND_MAGIC;
 use crate::sampling::{rng::bounce_stream, samples, Dim};
 use crate::scene::{LightStrategy, Scene};
 use crate::simd::{F32s, Kernel, Mask};
-use crate::transport::{
-    add_emission, sample_picked_light, FromHit, PathState, RenderPlan, SHADOW_TMAX,
-};
+use crate::transport::{add_emission, sample_picked_light, FromHit, PathState, SHADOW_TMAX};
 use glam::{Vec2, Vec3A};
 use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, PI};
 use std::marker::PhantomData;
@@ -598,15 +596,7 @@ impl LaneBsdf for MetallicRoughness {
 
 /// The kernel of the group of kind `B` (see the module header).
 pub struct SurfaceLanes<'a, 'w, B> {
-    pub scene: &'a Scene,
-    pub plan: &'a RenderPlan,
-    pub depth: u32,
-    pub idx: &'a [u32],
-    pub paths: PathColumns<'a>,
-    pub hits: HitView<'a>,
-    pub radiance: &'a mut [[f32; 3]],
-    pub shadows: &'a mut ShadowWriter<'w>,
-    pub failed: &'a mut u64,
+    pub g: Group<'a, 'w>,
     pub kind: PhantomData<B>,
 }
 
@@ -615,8 +605,8 @@ impl<B: LaneBsdf> Kernel for SurfaceLanes<'_, '_, B> {
 
     #[inline(always)]
     fn run<const W: usize>(mut self) {
-        debug_assert!(self.depth < self.plan.max_depth);
-        let idx = self.idx;
+        debug_assert!(self.g.depth < self.g.plan.max_depth);
+        let idx = self.g.idx;
         for chunk in idx.chunks(W) {
             self.chunk::<W>(chunk);
         }
@@ -626,8 +616,8 @@ impl<B: LaneBsdf> Kernel for SurfaceLanes<'_, '_, B> {
 impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
     #[inline(always)]
     fn chunk<const W: usize>(&mut self, chunk: &[u32]) {
-        let (scene, plan) = (self.scene, self.plan);
-        let stream = bounce_stream(self.depth);
+        let (scene, plan) = (self.g.scene, self.g.plan);
+        let stream = bounce_stream(self.g.depth);
         let nee = plan.nee && (plan.light_strategy != LightStrategy::BsdfOnly || plan.delta_lights);
         let zero3 = V3::<W>::zero();
         let (mut p, mut p_error, mut n_geom, mut n_shading) = (zero3, zero3, zero3, zero3);
@@ -654,41 +644,41 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
         let mut other = [None; W];
         let mut other_lanes = 0u32;
 
-        prefetch_env_samples(scene, plan, stream, chunk, self.paths.key);
+        prefetch_env_samples(scene, plan, stream, chunk, self.g.paths.key);
 
         // Pass 1, one path at a time.
         for (l, &i) in chunk.iter().enumerate() {
             let i = i as usize;
             let path = PathState {
-                key: self.paths.key[i],
+                key: self.g.paths.key[i],
                 origin: Vec3A::new(
-                    self.paths.origin_x[i],
-                    self.paths.origin_y[i],
-                    self.paths.origin_z[i],
+                    self.g.paths.origin_x[i],
+                    self.g.paths.origin_y[i],
+                    self.g.paths.origin_z[i],
                 ),
                 dir: Vec3A::new(
-                    self.paths.dir_x[i],
-                    self.paths.dir_y[i],
-                    self.paths.dir_z[i],
+                    self.g.paths.dir_x[i],
+                    self.g.paths.dir_y[i],
+                    self.g.paths.dir_z[i],
                 ),
                 beta: Vec3A::new(
-                    self.paths.beta_r[i],
-                    self.paths.beta_g[i],
-                    self.paths.beta_b[i],
+                    self.g.paths.beta_r[i],
+                    self.g.paths.beta_g[i],
+                    self.g.paths.beta_b[i],
                 ),
-                eta_scale: self.paths.eta_scale[i],
-                prev_pdf: self.paths.prev_pdf[i],
+                eta_scale: self.g.paths.eta_scale[i],
+                prev_pdf: self.g.paths.prev_pdf[i],
             };
-            let hit = self.hits.at(i);
+            let hit = self.g.hits.at(i);
             let sp = scene.surface(&hit, path.origin, path.dir);
-            let slot = self.paths.slot[i] as usize;
+            let slot = self.g.paths.slot[i] as usize;
             add_emission(
                 scene,
                 plan,
                 &path,
                 &hit,
                 sp.n_geom,
-                &mut self.radiance[slot],
+                &mut self.g.radiance[slot],
             );
             let w = -path.dir;
             let front = sp.n_geom.dot(w) >= 0.0;
@@ -816,11 +806,11 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
         let alive = next & new_beta.x.max(new_beta.y).max(new_beta.z).gt(zero);
 
         // Pass 3, one path at a time.
-        let paths = &mut self.paths;
+        let paths = &mut self.g.paths;
         for (l, &i) in chunk.iter().enumerate() {
             let i = i as usize;
             if shadow.lane(l) {
-                self.shadows.push(ShadowItem {
+                self.g.shadows.push(ShadowItem {
                     origin: light.origin.get(l).into(),
                     dir: light.dir.get(l).into(),
                     contribution: contribution.get(l).into(),
@@ -828,7 +818,7 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
                     slot: paths.slot[i],
                 });
             }
-            *self.failed += !next.lane(l) as u64;
+            *self.g.failed += !next.lane(l) as u64;
             let alive = alive.lane(l);
             paths.alive[i] = alive;
             if alive {
