@@ -154,10 +154,19 @@ impl<B: FromHit> Kernel for ShadeGroup<'_, '_, B> {
     fn run<const W: usize>(self) {
         let mut g = self.g;
         let stream = bounce_stream(g.depth);
+        // As in `SurfaceLanes`: bins two batches ahead, texels one ahead.
+        let mut next = EnvAhead::NONE;
         for (k, &i) in g.idx.iter().enumerate() {
-            if !B::DELTA && k % 16 == 0 {
-                let batch = &g.idx[k..(k + 16).min(g.idx.len())];
-                prefetch_env_samples(g.scene, g.plan, stream, batch, g.paths.key);
+            if !B::DELTA && k % AHEAD == 0 {
+                let (scene, plan, idx) = (g.scene, g.plan, g.idx);
+                if k == 0 {
+                    prefetch_env_bins(scene, plan, stream, span(idx, 0), g.paths.key).texels();
+                    next = prefetch_env_bins(scene, plan, stream, span(idx, AHEAD), g.paths.key);
+                }
+                let after =
+                    prefetch_env_bins(scene, plan, stream, span(idx, k + 2 * AHEAD), g.paths.key);
+                next.texels();
+                next = after;
             }
             let i = i as usize;
             let mut path = load(&g.paths, i);
@@ -200,15 +209,26 @@ impl Kernel for ShadeMapMisses<'_> {
             paths,
             radiance,
         } = self;
-        for batch in idx.chunks(BATCH) {
-            let mut points = [MapPoint::default(); BATCH];
-            for (point, &i) in points.iter_mut().zip(batch) {
-                let i = i as usize;
-                let dir = Vec3A::new(paths.dir_x[i], paths.dir_y[i], paths.dir_z[i]);
-                *point = map.point_of(dir);
-                map.prefetch_point(point);
+        // Batch b + 1 is located and its texels requested before batch b is looked up, so
+        // the fetches have a batch's time to arrive.
+        let mut points = [[MapPoint::default(); BATCH]; 2];
+        let batches = idx.len().div_ceil(BATCH);
+        for b in 0..=batches {
+            if b < batches {
+                let batch = &idx[b * BATCH..((b + 1) * BATCH).min(idx.len())];
+                for (point, &i) in points[b % 2].iter_mut().zip(batch) {
+                    let i = i as usize;
+                    let dir = Vec3A::new(paths.dir_x[i], paths.dir_y[i], paths.dir_z[i]);
+                    *point = map.point_of(dir);
+                    map.prefetch_point(point);
+                }
             }
-            for (point, &i) in points.iter().zip(batch) {
+            if b == 0 {
+                continue;
+            }
+            let b = b - 1;
+            let batch = &idx[b * BATCH..((b + 1) * BATCH).min(idx.len())];
+            for (point, &i) in points[b % 2].iter().zip(batch) {
                 let i = i as usize;
                 let path = load(&paths, i);
                 // `Light::eval_and_pdf` at pick probability 1, as `shade_miss` asks.
@@ -221,44 +241,76 @@ impl Kernel for ShadeMapMisses<'_> {
     }
 }
 
-/// For the paths `batch` (indices into `keys`) about to sample a light at `stream`: those that
-/// will pick an environment map have its alias bin, then the texels of the cell the bin chooses,
-/// fetched ahead, all of the batch's fetches in flight together. The same numbers as the
-/// shading draws; changes nothing but the caches.
+/// At most this many paths of a batch have their environment samples fetched ahead.
+const AHEAD: usize = 16;
+
+/// The environment samples a batch of paths will draw, their alias bins requested
+/// (`prefetch_env_bins`); `texels` then requests the texels of the cells those bins choose.
+pub struct EnvAhead<'a> {
+    map: Option<&'a EnvMap>,
+    picked: [(f32, f32); AHEAD],
+    n: usize,
+}
+
+impl EnvAhead<'_> {
+    pub const NONE: EnvAhead<'static> = EnvAhead {
+        map: None,
+        picked: [(0.0, 0.0); AHEAD],
+        n: 0,
+    };
+
+    /// Requests the texels the located samples will read. It reads their bins: call it once the
+    /// bins have had time to arrive.
+    #[inline(always)]
+    pub fn texels(&self) {
+        if let Some(map) = self.map {
+            for &(u_bin, u_keep) in &self.picked[..self.n] {
+                map.prefetch_sample_texels(u_bin, u_keep);
+            }
+        }
+    }
+}
+
+/// The `AHEAD` entries of `idx` from `from` on (fewer at the end, none past it).
 #[inline(always)]
-pub fn prefetch_env_samples(
-    scene: &Scene,
+fn span(idx: &[u32], from: usize) -> &[u32] {
+    &idx[from.min(idx.len())..(from + AHEAD).min(idx.len())]
+}
+
+/// For the paths `batch` (indices into `keys`) about to sample a light at `stream`: which will
+/// pick an environment map, with the alias bins their samples will read requested (the same
+/// numbers as the shading draws; changes nothing but the caches). Then `EnvAhead::texels`.
+#[inline(always)]
+pub fn prefetch_env_bins<'a>(
+    scene: &'a Scene,
     plan: &RenderPlan,
     stream: u32,
     batch: &[u32],
     keys: &[u64],
-) {
+) -> EnvAhead<'a> {
+    let mut ahead = EnvAhead::NONE;
     let (Some(Environment::Map(map)), EnvSampling::Alias, Some(env)) = (
         &scene.environment,
         plan.env_sampling,
         scene.lights.environment_index(),
     ) else {
-        return;
+        return ahead;
     };
     if !plan.nee || plan.light_strategy == LightStrategy::BsdfOnly {
-        return;
+        return ahead;
     }
-    const MAX: usize = 16;
-    let mut picked = [(0.0f32, 0.0f32); MAX];
-    let mut n = 0;
-    for &i in batch.iter().take(MAX) {
+    ahead.map = Some(map);
+    for &i in batch.iter().take(AHEAD) {
         let key = keys[i as usize];
         let [u_pick, u_keep] = samples::<2>(key, stream, Dim::LIGHT_PICK);
         if matches!(scene.lights.pick(u_pick, u_keep), Some((li, _)) if li == env) {
             let [u_bin, u_keep] = samples::<2>(key, stream, Dim::ENV_BIN);
             map.prefetch_sample(u_bin);
-            picked[n] = (u_bin, u_keep);
-            n += 1;
+            ahead.picked[ahead.n] = (u_bin, u_keep);
+            ahead.n += 1;
         }
     }
-    for &(u_bin, u_keep) in &picked[..n] {
-        map.prefetch_sample_texels(u_bin, u_keep);
-    }
+    ahead
 }
 
 #[inline(never)]

@@ -17,7 +17,7 @@
 //! 3. one path at a time: stores and shadow-queue appends.
 
 use super::queues::ShadowItem;
-use super::shade::{prefetch_env_samples, Group};
+use super::shade::{prefetch_env_bins, Group};
 use crate::lights::{EmitterShape, LightRef, Receiver};
 use crate::materials::microfacet::Distribution;
 use crate::materials::{DiffuseBsdf, Material, MetallicRoughness};
@@ -594,6 +594,12 @@ impl LaneBsdf for MetallicRoughness {
     }
 }
 
+/// Chunk `k` of W entries of `idx` (empty past the end).
+#[inline(always)]
+fn chunk_at<const W: usize>(idx: &[u32], k: usize) -> &[u32] {
+    &idx[(k * W).min(idx.len())..((k + 1) * W).min(idx.len())]
+}
+
 /// The kernel of the group of kind `B` (see the module header).
 pub struct SurfaceLanes<'a, 'w, B> {
     pub g: Group<'a, 'w>,
@@ -606,16 +612,28 @@ impl<B: LaneBsdf> Kernel for SurfaceLanes<'_, '_, B> {
     #[inline(always)]
     fn run<const W: usize>(mut self) {
         debug_assert!(self.g.depth < self.g.plan.max_depth);
-        let idx = self.g.idx;
-        for chunk in idx.chunks(W) {
-            self.chunk::<W>(chunk);
+        let (scene, plan, idx) = (self.g.scene, self.g.plan, self.g.idx);
+        let stream = bounce_stream(self.g.depth);
+        // Shading reads the keys and never writes them.
+        let keys: &[u64] = std::mem::take::<&mut [u64]>(&mut self.g.paths.key);
+        // The environment samples of chunk k + 2 are located (their alias bins requested) and
+        // the texels of chunk k + 1's (whose bins have had a chunk's time to arrive) requested
+        // while chunk k is shaded, so no chunk waits for its own misses.
+        let chunks = idx.len().div_ceil(W);
+        prefetch_env_bins(scene, plan, stream, chunk_at::<W>(idx, 0), keys).texels();
+        let mut next = prefetch_env_bins(scene, plan, stream, chunk_at::<W>(idx, 1), keys);
+        for k in 0..chunks {
+            let after = prefetch_env_bins(scene, plan, stream, chunk_at::<W>(idx, k + 2), keys);
+            next.texels();
+            self.chunk::<W>(chunk_at::<W>(idx, k), keys);
+            next = after;
         }
     }
 }
 
 impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
     #[inline(always)]
-    fn chunk<const W: usize>(&mut self, chunk: &[u32]) {
+    fn chunk<const W: usize>(&mut self, chunk: &[u32], keys: &[u64]) {
         let (scene, plan) = (self.g.scene, self.g.plan);
         let stream = bounce_stream(self.g.depth);
         let nee = plan.nee && (plan.light_strategy != LightStrategy::BsdfOnly || plan.delta_lights);
@@ -644,13 +662,11 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
         let mut other = [None; W];
         let mut other_lanes = 0u32;
 
-        prefetch_env_samples(scene, plan, stream, chunk, self.g.paths.key);
-
         // Pass 1, one path at a time.
         for (l, &i) in chunk.iter().enumerate() {
             let i = i as usize;
             let path = PathState {
-                key: self.g.paths.key[i],
+                key: keys[i],
                 origin: Vec3A::new(
                     self.g.paths.origin_x[i],
                     self.g.paths.origin_y[i],
