@@ -154,19 +154,24 @@ impl<B: FromHit> Kernel for ShadeGroup<'_, '_, B> {
     fn run<const W: usize>(self) {
         let mut g = self.g;
         let stream = bounce_stream(g.depth);
-        // As in `SurfaceLanes`: bins two batches ahead, texels one ahead.
-        let mut next = EnvAhead::NONE;
-        for (k, &i) in g.idx.iter().enumerate() {
-            if !B::DELTA && k % AHEAD == 0 {
-                let (scene, plan, idx) = (g.scene, g.plan, g.idx);
-                if k == 0 {
-                    prefetch_env_bins(scene, plan, stream, span(idx, 0), g.paths.key).texels();
-                    next = prefetch_env_bins(scene, plan, stream, span(idx, AHEAD), g.paths.key);
-                }
-                let after =
-                    prefetch_env_bins(scene, plan, stream, span(idx, k + 2 * AHEAD), g.paths.key);
-                next.texels();
-                next = after;
+        let (scene, plan, idx) = (g.scene, g.plan, g.idx);
+        let (first, second) = (span(idx, 0, AHEAD), span(idx, AHEAD, AHEAD));
+        let mut ahead = if B::DELTA {
+            None
+        } else {
+            Some(EnvPipeline::start(
+                scene,
+                plan,
+                stream,
+                first,
+                second,
+                g.paths.key,
+            ))
+        };
+        for (k, &i) in idx.iter().enumerate() {
+            if let (0, Some(ahead)) = (k % AHEAD, ahead.as_mut()) {
+                let after = span(idx, k + 2 * AHEAD, AHEAD);
+                ahead.advance(scene, plan, stream, after, g.paths.key);
             }
             let i = i as usize;
             let mut path = load(&g.paths, i);
@@ -215,7 +220,7 @@ impl Kernel for ShadeMapMisses<'_> {
         let batches = idx.len().div_ceil(BATCH);
         for b in 0..=batches {
             if b < batches {
-                let batch = &idx[b * BATCH..((b + 1) * BATCH).min(idx.len())];
+                let batch = span(idx, b * BATCH, BATCH);
                 for (point, &i) in points[b % 2].iter_mut().zip(batch) {
                     let i = i as usize;
                     let dir = Vec3A::new(paths.dir_x[i], paths.dir_y[i], paths.dir_z[i]);
@@ -227,7 +232,7 @@ impl Kernel for ShadeMapMisses<'_> {
                 continue;
             }
             let b = b - 1;
-            let batch = &idx[b * BATCH..((b + 1) * BATCH).min(idx.len())];
+            let batch = span(idx, b * BATCH, BATCH);
             for (point, &i) in points[b % 2].iter().zip(batch) {
                 let i = i as usize;
                 let path = load(&paths, i);
@@ -246,14 +251,14 @@ const AHEAD: usize = 16;
 
 /// The environment samples a batch of paths will draw, their alias bins requested
 /// (`prefetch_env_bins`); `texels` then requests the texels of the cells those bins choose.
-pub struct EnvAhead<'a> {
+struct EnvAhead<'a> {
     map: Option<&'a EnvMap>,
     picked: [(f32, f32); AHEAD],
     n: usize,
 }
 
 impl EnvAhead<'_> {
-    pub const NONE: EnvAhead<'static> = EnvAhead {
+    const NONE: EnvAhead<'static> = EnvAhead {
         map: None,
         picked: [(0.0, 0.0); AHEAD],
         n: 0,
@@ -262,7 +267,7 @@ impl EnvAhead<'_> {
     /// Requests the texels the located samples will read. It reads their bins: call it once the
     /// bins have had time to arrive.
     #[inline(always)]
-    pub fn texels(&self) {
+    fn texels(&self) {
         if let Some(map) = self.map {
             for &(u_bin, u_keep) in &self.picked[..self.n] {
                 map.prefetch_sample_texels(u_bin, u_keep);
@@ -271,17 +276,56 @@ impl EnvAhead<'_> {
     }
 }
 
-/// The `AHEAD` entries of `idx` from `from` on (fewer at the end, none past it).
+/// The `n` entries of `idx` from `from` on (fewer at the end, none past it).
 #[inline(always)]
-fn span(idx: &[u32], from: usize) -> &[u32] {
-    &idx[from.min(idx.len())..(from + AHEAD).min(idx.len())]
+pub fn span(idx: &[u32], from: usize, n: usize) -> &[u32] {
+    &idx[from.min(idx.len())..(from + n).min(idx.len())]
+}
+
+/// Environment samples fetched ahead of their shading, batch after batch: the alias bins two
+/// batches ahead, the texels one ahead (their bins have had a batch's time to arrive), so no
+/// batch waits for its own misses. `start` locates batches 0 and 1; `advance` is given batch
+/// k + 2 before batch k is shaded.
+pub struct EnvPipeline<'a> {
+    next: EnvAhead<'a>,
+}
+
+impl<'a> EnvPipeline<'a> {
+    #[inline(always)]
+    pub fn start(
+        scene: &'a Scene,
+        plan: &RenderPlan,
+        stream: u32,
+        first: &[u32],
+        second: &[u32],
+        keys: &[u64],
+    ) -> Self {
+        prefetch_env_bins(scene, plan, stream, first, keys).texels();
+        EnvPipeline {
+            next: prefetch_env_bins(scene, plan, stream, second, keys),
+        }
+    }
+
+    #[inline(always)]
+    pub fn advance(
+        &mut self,
+        scene: &'a Scene,
+        plan: &RenderPlan,
+        stream: u32,
+        after: &[u32],
+        keys: &[u64],
+    ) {
+        let after = prefetch_env_bins(scene, plan, stream, after, keys);
+        self.next.texels();
+        self.next = after;
+    }
 }
 
 /// For the paths `batch` (indices into `keys`) about to sample a light at `stream`: which will
 /// pick an environment map, with the alias bins their samples will read requested (the same
 /// numbers as the shading draws; changes nothing but the caches). Then `EnvAhead::texels`.
 #[inline(always)]
-pub fn prefetch_env_bins<'a>(
+fn prefetch_env_bins<'a>(
     scene: &'a Scene,
     plan: &RenderPlan,
     stream: u32,

@@ -17,7 +17,7 @@
 //! 3. one path at a time: stores and shadow-queue appends.
 
 use super::queues::ShadowItem;
-use super::shade::{prefetch_env_bins, Group};
+use super::shade::{span, EnvPipeline, Group};
 use crate::lights::{EmitterShape, LightRef, Receiver};
 use crate::materials::microfacet::Distribution;
 use crate::materials::{DiffuseBsdf, Material, MetallicRoughness};
@@ -594,12 +594,6 @@ impl LaneBsdf for MetallicRoughness {
     }
 }
 
-/// Chunk `k` of W entries of `idx` (empty past the end).
-#[inline(always)]
-fn chunk_at<const W: usize>(idx: &[u32], k: usize) -> &[u32] {
-    &idx[(k * W).min(idx.len())..((k + 1) * W).min(idx.len())]
-}
-
 /// The kernel of the group of kind `B` (see the module header).
 pub struct SurfaceLanes<'a, 'w, B> {
     pub g: Group<'a, 'w>,
@@ -616,17 +610,12 @@ impl<B: LaneBsdf> Kernel for SurfaceLanes<'_, '_, B> {
         let stream = bounce_stream(self.g.depth);
         // Shading reads the keys and never writes them.
         let keys: &[u64] = std::mem::take::<&mut [u64]>(&mut self.g.paths.key);
-        // The environment samples of chunk k + 2 are located (their alias bins requested) and
-        // the texels of chunk k + 1's (whose bins have had a chunk's time to arrive) requested
-        // while chunk k is shaded, so no chunk waits for its own misses.
-        let chunks = idx.len().div_ceil(W);
-        prefetch_env_bins(scene, plan, stream, chunk_at::<W>(idx, 0), keys).texels();
-        let mut next = prefetch_env_bins(scene, plan, stream, chunk_at::<W>(idx, 1), keys);
-        for k in 0..chunks {
-            let after = prefetch_env_bins(scene, plan, stream, chunk_at::<W>(idx, k + 2), keys);
-            next.texels();
-            self.chunk::<W>(chunk_at::<W>(idx, k), keys);
-            next = after;
+        // The environment samples are fetched chunk by chunk ahead of the shading.
+        let (first, second) = (span(idx, 0, W), span(idx, W, W));
+        let mut ahead = EnvPipeline::start(scene, plan, stream, first, second, keys);
+        for k in 0..idx.len().div_ceil(W) {
+            ahead.advance(scene, plan, stream, span(idx, (k + 2) * W, W), keys);
+            self.chunk::<W>(span(idx, k * W, W), keys);
         }
     }
 }
