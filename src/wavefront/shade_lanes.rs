@@ -5,8 +5,11 @@
 //! (emission), each path's next ray, beta, prev_pdf and alive flag, and appends light samples to
 //! `ShadowQueue` in the group's order.
 //!
-//! Per chunk of W paths, three passes:
-//! 1. one path at a time: the surface point, emission seen (`add_emission`), the material's
+//! Per chunk of W paths, four passes:
+//! 0. in lanes: the surface point of every hit on one of the scene's own triangles (vertices,
+//!    normals and barycentrics gathered; spheres and instances by the scalar `Scene::surface`)
+//!    and the side the path arrives on;
+//! 1. one path at a time: emission seen (`add_emission`), the material's
 //!    parameters (`LaneBsdf::set`), the sampler's numbers and the light pick; a picked triangle
 //!    emitter's vertices and radiance are gathered into lanes, every other light (spheres, delta
 //!    lights, the environment) is sampled on the spot by the scalar code;
@@ -18,6 +21,7 @@
 
 use super::queues::ShadowItem;
 use super::shade::{span, EnvPipeline, Group};
+use crate::bvh::NO_INSTANCE;
 use crate::lights::{EmitterShape, LightRef, Receiver};
 use crate::materials::microfacet::Distribution;
 use crate::materials::{DiffuseBsdf, Material, MetallicRoughness};
@@ -362,6 +366,51 @@ fn sample_triangles<const W: usize>(
     }
 }
 
+/// The surface point of each lane, as `geometry::SurfacePoint` holds it.
+struct SurfaceLanes3<const W: usize> {
+    p: V3<W>,
+    p_error: V3<W>,
+    n_geom: V3<W>,
+    n_shading: V3<W>,
+}
+
+/// `geometry::triangle_surface` in lanes.
+#[inline(always)]
+fn triangle_surface<const W: usize>(
+    v: &[V3<W>; 3],
+    n: &[V3<W>; 3],
+    b1: F32s<W>,
+    b2: F32s<W>,
+) -> SurfaceLanes3<W> {
+    let b0 = F32s::splat(1.0) - b1 - b2;
+    let (w0, w1, w2) = (v[0].scale(b0), v[1].scale(b1), v[2].scale(b2));
+    let p = w0.add(w1).add(w2);
+    let p_error = w0
+        .abs()
+        .add(w1.abs())
+        .add(w2.abs())
+        .scale(F32s::splat(gamma(7)));
+    let n_geom = v[1].sub(v[0]).cross(v[2].sub(v[0])).normalize_or_zero();
+    let n_shading = n[0]
+        .scale(b0)
+        .add(n[1].scale(b1))
+        .add(n[2].scale(b2))
+        .normalize_or_zero();
+    let degenerate = !n_shading.nonzero();
+    let against = n_shading.dot(n_geom).lt(F32s::splat(0.0));
+    let n_shading = V3::select(
+        degenerate,
+        n_geom,
+        V3::select(against, n_shading.neg(), n_shading),
+    );
+    SurfaceLanes3 {
+        p,
+        p_error,
+        n_geom,
+        n_shading,
+    }
+}
+
 /// The material parameters of W lanes: `albedo` for both lane BSDFs, the rest for
 /// metallic-roughness (alphas already clamped, as `Microfacet` stores them).
 #[derive(Clone, Copy)]
@@ -621,13 +670,60 @@ impl<B: LaneBsdf> Kernel for SurfaceLanes<'_, '_, B> {
 }
 
 impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
+    /// The vertices, vertex normals and barycentrics of each lane's hit where it is one of the
+    /// scene's own triangles (zero elsewhere), and every lane's direction toward the ray's origin.
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn gather_triangles<const W: usize>(
+        &self,
+        chunk: &[u32],
+        wo: &mut V3<W>,
+    ) -> ([V3<W>; 3], [V3<W>; 3], F32s<W>, F32s<W>) {
+        let scene = self.g.scene;
+        let (paths, hits) = (&self.g.paths, &self.g.hits);
+        let zero3 = V3::<W>::zero();
+        let (mut tv, mut tn) = ([zero3; 3], [zero3; 3]);
+        let (mut b1, mut b2) = (F32s::splat(0.0), F32s::splat(0.0));
+        for (l, &i) in chunk.iter().enumerate() {
+            let i = i as usize;
+            wo.set(
+                l,
+                -Vec3A::new(paths.dir_x[i], paths.dir_y[i], paths.dir_z[i]),
+            );
+            let prim = hits.prim[i] as usize;
+            if let (Some(v), Some(n)) = (scene.tri_verts.get(prim), scene.tri_normals.get(prim)) {
+                for k in 0..3 {
+                    tv[k].set(l, v[k]);
+                    tn[k].set(l, n[k]);
+                }
+                b1.0[l] = hits.b1[i];
+                b2.0[l] = hits.b2[i];
+            }
+        }
+        (tv, tn, b1, b2)
+    }
+
+    /// The lanes whose surface point the triangle lanes do not give: spheres and instances.
+    #[inline(always)]
+    fn elsewhere(&self, chunk: &[u32]) -> u32 {
+        let scene = self.g.scene;
+        let instanced = scene.accel.instances().is_some();
+        let mut lanes = 0;
+        for (l, &i) in chunk.iter().enumerate() {
+            let i = i as usize;
+            let own_triangle = (self.g.hits.prim[i] as usize) < scene.tri_verts.len()
+                && (!instanced || self.g.hits.inst[i] == NO_INSTANCE);
+            lanes |= (!own_triangle as u32) << l;
+        }
+        lanes
+    }
+
     #[inline(always)]
     fn chunk<const W: usize>(&mut self, chunk: &[u32], keys: &[u64]) {
         let (scene, plan) = (self.g.scene, self.g.plan);
         let stream = bounce_stream(self.g.depth);
         let nee = plan.nee && (plan.light_strategy != LightStrategy::BsdfOnly || plan.delta_lights);
         let zero3 = V3::<W>::zero();
-        let (mut p, mut p_error, mut n_geom, mut n_shading) = (zero3, zero3, zero3, zero3);
         let (mut wo, mut beta) = (zero3, zero3);
         let zero = F32s::<W>::splat(0.0);
         let mut material = MaterialLanes {
@@ -651,6 +747,31 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
         let mut other = [None; W];
         let mut other_lanes = 0u32;
 
+        // Pass 0: the surface points (`Scene::surface`), in lanes where the hit is one of the
+        // scene's own triangles, and the side each path arrives on.
+        let (tv, tn, b1, b2) = self.gather_triangles::<W>(chunk, &mut wo);
+        let sp = triangle_surface(&tv, &tn, b1, b2);
+        let (mut p_raw, mut p_err_raw, mut ng_raw, mut ns_raw) =
+            (sp.p, sp.p_error, sp.n_geom, sp.n_shading);
+        let mut elsewhere = self.elsewhere(chunk);
+        while elsewhere != 0 {
+            let l = elsewhere.trailing_zeros() as usize;
+            elsewhere &= elsewhere - 1;
+            let i = chunk[l] as usize;
+            let paths = &self.g.paths;
+            let origin = Vec3A::new(paths.origin_x[i], paths.origin_y[i], paths.origin_z[i]);
+            let s = scene.surface(&self.g.hits.at(i), origin, -wo.get(l));
+            p_raw.set(l, s.p);
+            p_err_raw.set(l, s.p_error);
+            ng_raw.set(l, s.n_geom);
+            ns_raw.set(l, s.n_shading);
+        }
+        let front = F32s::splat(0.0).le(ng_raw.dot(wo));
+        let flip = front.select(F32s::splat(1.0), F32s::splat(-1.0));
+        let (p, p_error) = (p_raw, p_err_raw);
+        let n_geom = ng_raw.scale(flip);
+        let n_shading = ns_raw.scale(flip);
+
         // Pass 1, one path at a time.
         for (l, &i) in chunk.iter().enumerate() {
             let i = i as usize;
@@ -661,11 +782,7 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
                     self.g.paths.origin_y[i],
                     self.g.paths.origin_z[i],
                 ),
-                dir: Vec3A::new(
-                    self.g.paths.dir_x[i],
-                    self.g.paths.dir_y[i],
-                    self.g.paths.dir_z[i],
-                ),
+                dir: -wo.get(l),
                 beta: Vec3A::new(
                     self.g.paths.beta_r[i],
                     self.g.paths.beta_g[i],
@@ -675,25 +792,16 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
                 prev_pdf: self.g.paths.prev_pdf[i],
             };
             let hit = self.g.hits.at(i);
-            let sp = scene.surface(&hit, path.origin, path.dir);
             let slot = self.g.paths.slot[i] as usize;
             add_emission(
                 scene,
                 plan,
                 &path,
                 &hit,
-                sp.n_geom,
+                ng_raw.get(l),
                 &mut self.g.radiance[slot],
             );
-            let w = -path.dir;
-            let front = sp.n_geom.dot(w) >= 0.0;
-            let flip = if front { 1.0 } else { -1.0 };
-            let ng = sp.n_geom * flip;
-            p.set(l, sp.p);
-            p_error.set(l, sp.p_error);
-            n_geom.set(l, ng);
-            n_shading.set(l, sp.n_shading * flip);
-            wo.set(l, w);
+            let front = front.lane(l);
             beta.set(l, path.beta);
             let m = &scene.materials[scene.prim_material[hit.prim as usize] as usize];
             B::set(&mut material, l, &B::from_hit(scene, m, &hit, front));
@@ -725,9 +833,9 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
                         }
                         None => {
                             let at = Receiver {
-                                p: sp.p,
-                                p_error: sp.p_error,
-                                n: ng,
+                                p: p.get(l),
+                                p_error: p_error.get(l),
+                                n: n_geom.get(l),
                             };
                             other[l] = sample_picked_light(
                                 scene,

@@ -116,6 +116,24 @@ fn an_instanced_mesh_renders_as_the_same_mesh_placed_as_a_shape() {
     assert!(on_blocks > 400, "{on_blocks} pixels see the blocks");
 }
 
+/// The lane shading takes an instanced triangle's surface point from the instance's placement
+/// (the scalar `Scene::surface`), as the scalar shading does: the same image, bit for bit.
+#[test]
+fn lane_shading_places_instanced_hits_as_the_scalar_shading_does() {
+    let path = write("instanced-lanes.toml", &cornell(true));
+    let bits = |lanes: bool| {
+        let o = Overrides {
+            spp: Some(4),
+            lane_shading: Some(lanes),
+            ..Default::default()
+        };
+        let scene = load_scene(&path, &o).unwrap_or_else(|e| panic!("{}", e.0));
+        assert_eq!(scene.instance_count(), 1);
+        common::film_bits(&render(&scene, &RenderOptions::default()).film)
+    };
+    assert!(bits(true) == bits(false), "lane and scalar shading differ");
+}
+
 #[test]
 fn lists_and_grids_make_the_copies_they_declare() {
     let blocks = repo("scenes/cornell-box/blocks.obj");
