@@ -324,12 +324,13 @@ fn node_hits<const W: usize>(node: &CwBvhNode, ray: &StreamRay, tmax: f32, oct_i
 
 /// The rays of `list` entering each child whose bit is set in `hits` (index-aligned with
 /// `list`), in list order, child after child in `out`: one counting pass per child entered (a sum
-/// of bits the compiler vectorises) and one scatter pass over the list for all children, where a
-/// pass per child would read the whole list once for each (measured: 2.2% fewer instructions on
-/// the Cornell box for the internal children alone). Returns each child's range of `out`, which
-/// needs room for the total (at most 8 per ray); `alloc` gets that total and gives `out`.
+/// of bits the compiler vectorises), then per child entered one pass that keeps the list's
+/// entries 8 at a time (`simd::compress8`: the 8 rays' bits for the child gathered from their
+/// hit bytes by one multiply, one permute and one store), so no branch depends on a ray's hits.
+/// Returns each child's range of `out`; `alloc` gets the total (at most 8 per ray) and gives
+/// `out` with 8 entries more than that.
 #[inline(always)]
-fn split_children<'o>(
+fn split_children<'o, const W: usize>(
     list: &[u32],
     hits: &[u8],
     entered: u32,
@@ -345,14 +346,20 @@ fn split_children<'o>(
         start[c] = start[c - 1] + count[c - 1];
     }
     let out = alloc(start[7] + count[7]);
-    let mut at = start;
-    for (&r, &m) in list.iter().zip(hits) {
-        let mut m = m as u32;
-        while m != 0 {
-            let c = m.trailing_zeros() as usize;
-            out[at[c]] = r;
-            at[c] += 1;
-            m &= m - 1;
+    let (ids8, tail) = list.as_chunks::<8>();
+    let (hits8, hits_tail) = hits.as_chunks::<8>();
+    for c in bits(entered) {
+        let mut at = start[c];
+        for (ids, h) in ids8.iter().zip(hits8) {
+            // Bit c of each of the 8 bytes, gathered into bits 56..64 (byte l to bit 56 + l).
+            let keep = (u64::from_le_bytes(*h) >> c & 0x0101_0101_0101_0101)
+                .wrapping_mul(0x0102_0408_1020_4080)
+                >> 56;
+            at = crate::simd::compress8::<W>(ids, keep as u32, out, at);
+        }
+        for (&r, &m) in tail.iter().zip(hits_tail) {
+            out[at] = r;
+            at += (m >> c & 1) as usize;
         }
     }
     let mut ranges: [std::ops::Range<usize>; 8] = Default::default();
@@ -697,8 +704,8 @@ impl Accel {
         let inner_hits = scratch.alloc_slice_fill_copy(n, 0u8);
         let leaf_hits = scratch.alloc_slice_fill_copy(n, 0u8);
         // The rays of every leaf child of the current node, child after child (a ray enters at
-        // most the 8 children).
-        let leaf_rays = scratch.alloc_slice_fill_copy(8 * n, 0u32);
+        // most the 8 children), and room for `split_children`'s last 8-entry store.
+        let leaf_rays = scratch.alloc_slice_fill_copy(8 * n + 8, 0u32);
         while let Some((node_index, list)) = stack.pop() {
             if list.len() < SINGLE_RAY_BELOW {
                 // Too few rays left to share a node's decoding or fill the leaf lanes: each
@@ -725,7 +732,7 @@ impl Accel {
             }
             if any_leaf != 0 {
                 let (lists, of) =
-                    split_children(list, leaf_hits, any_leaf, |n| &mut leaf_rays[..n]);
+                    split_children::<W>(list, leaf_hits, any_leaf, |n| &mut leaf_rays[..n + 8]);
                 for c in bits(any_leaf) {
                     query.leaf::<W>(self, node, c, rays, &lists[of[c].clone()]);
                 }
@@ -746,8 +753,8 @@ impl Accel {
                 order.sort_unstable_by_key(|&c| inner_slot(node, c).map_or(0, |s| s ^ octant));
             }
             if any_inner != 0 {
-                let (lists, of) = split_children(list, inner_hits, any_inner, |n| {
-                    scratch.alloc_slice_fill_copy(n, 0u32)
+                let (lists, of) = split_children::<W>(list, inner_hits, any_inner, |n| {
+                    scratch.alloc_slice_fill_copy(n + 8, 0u32)
                 });
                 for c in order.into_iter().filter(|&c| any_inner >> c & 1 != 0) {
                     stack.push((inner_child(node, c), &lists[of[c].clone()]));

@@ -35,6 +35,61 @@ pub fn prefetch<T>(p: &T) {
     #[cfg(not(target_arch = "x86_64"))]
     let _ = p;
 }
+
+/// For each mask of 8 lanes, the kept lanes' indices in order, 3 bits each (lane k of the
+/// result takes index bits 3k..3k+3).
+static COMPRESS: [u32; 256] = compress_table();
+
+const fn compress_table() -> [u32; 256] {
+    let mut table = [0u32; 256];
+    let mut m = 0;
+    while m < 256 {
+        let (mut packed, mut k, mut l) = (0u32, 0, 0);
+        while l < 8 {
+            if m >> l & 1 != 0 {
+                packed |= (l as u32) << (3 * k);
+                k += 1;
+            }
+            l += 1;
+        }
+        table[m] = packed;
+        m += 1;
+    }
+    table
+}
+
+/// Writes the entries of `ids` whose bit in `keep` (8 bits) is set, in order, to
+/// `out[at..]`, and returns `at` plus their count. All of `out[at..at + 8]` may be written (the
+/// caller leaves room); entries past the count are unspecified. At kernel widths of 8 and more
+/// (AVX2 levels only) one permute and one store, else lane by lane.
+#[inline(always)]
+pub fn compress8<const W: usize>(ids: &[u32; 8], keep: u32, out: &mut [u32], at: usize) -> usize {
+    let dst: &mut [u32; 8] = (&mut out[at..at + 8]).try_into().unwrap();
+    #[cfg(target_arch = "x86_64")]
+    if W.is_multiple_of(8) {
+        use std::arch::x86_64::*;
+        // SAFETY: W >= 8 runs only in the AVX2 and AVX-512 kernels (see `lanes`); both
+        // pointers cover 8 u32.
+        unsafe {
+            let packed = _mm256_set1_epi32(COMPRESS[(keep & 0xff) as usize] as i32);
+            let shifts = _mm256_setr_epi32(0, 3, 6, 9, 12, 15, 18, 21);
+            let idx = _mm256_and_si256(_mm256_srlv_epi32(packed, shifts), _mm256_set1_epi32(7));
+            let v = _mm256_loadu_si256(ids.as_ptr() as *const __m256i);
+            _mm256_storeu_si256(
+                dst.as_mut_ptr() as *mut __m256i,
+                _mm256_permutevar8x32_epi32(v, idx),
+            );
+        }
+        return at + (keep & 0xff).count_ones() as usize;
+    }
+    let mut n = 0;
+    for (l, &id) in ids.iter().enumerate() {
+        dst[n] = id;
+        n += (keep >> l & 1) as usize;
+    }
+    at + n
+}
+
 use std::sync::atomic::{AtomicU8, Ordering};
 
 /// A vector instruction set level.
@@ -258,6 +313,37 @@ mod tests {
             let (w, sum) = isa.run_kernel(LaneSum(data.clone()));
             assert_eq!(w, isa.width());
             assert_eq!(sum, 2016.0);
+        }
+    }
+
+    /// Every mask of 8 entries keeps exactly its entries, in order, at every level's width,
+    /// and `compress8` writes nothing before `at`.
+    struct CompressAll;
+
+    impl Kernel for CompressAll {
+        type Output = ();
+        #[inline(always)]
+        fn run<const W: usize>(self) {
+            let ids: [u32; 8] = std::array::from_fn(|l| 100 + l as u32);
+            for keep in 0..256u32 {
+                let mut out = [u32::MAX; 19];
+                let at = compress8::<W>(&ids, keep, &mut out, 3);
+                let want: Vec<u32> = (0..8)
+                    .filter(|l| keep >> l & 1 != 0)
+                    .map(|l| ids[l])
+                    .collect();
+                assert_eq!(at, 3 + want.len(), "W {W}, mask {keep:#x}");
+                assert_eq!(&out[3..at], &want[..], "W {W}, mask {keep:#x}");
+                assert_eq!(out[..3], [u32::MAX; 3]);
+                assert!(out[11..].iter().all(|&x| x == u32::MAX));
+            }
+        }
+    }
+
+    #[test]
+    fn compress8_keeps_the_masked_entries_in_order() {
+        for isa in Isa::ALL.into_iter().filter(|l| l.supported()) {
+            isa.run_kernel(CompressAll);
         }
     }
 }
