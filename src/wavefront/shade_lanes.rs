@@ -664,6 +664,7 @@ impl<B: LaneBsdf> Kernel for SurfaceLanes<'_, '_, B> {
         let mut ahead = EnvPipeline::start(scene, plan, stream, first, second, keys);
         for k in 0..idx.len().div_ceil(W) {
             ahead.advance(scene, plan, stream, span(idx, (k + 2) * W, W), keys);
+            self.prefetch_triangles(span(idx, (k + 1) * W, W));
             self.chunk::<W>(span(idx, k * W, W), keys);
         }
     }
@@ -701,6 +702,23 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
             }
         }
         (tv, tn, b1, b2)
+    }
+
+    /// Asks for the vertices and normals the next chunk's pass 0 gathers (a big mesh's do not
+    /// fit in the caches), a chunk ahead of their use.
+    #[inline(always)]
+    fn prefetch_triangles(&self, chunk: &[u32]) {
+        let scene = self.g.scene;
+        for &i in chunk {
+            let prim = self.g.hits.prim[i as usize] as usize;
+            if let (Some(v), Some(n)) = (scene.tri_verts.get(prim), scene.tri_normals.get(prim)) {
+                // 48 bytes each: the first and last vertex cover the lines they span.
+                crate::simd::prefetch(&v[0]);
+                crate::simd::prefetch(&v[2]);
+                crate::simd::prefetch(&n[0]);
+                crate::simd::prefetch(&n[2]);
+            }
+        }
     }
 
     /// The lanes whose surface point the triangle lanes do not give: spheres and instances.
