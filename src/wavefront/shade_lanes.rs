@@ -321,6 +321,26 @@ struct TriangleLights<const W: usize> {
     picked: Mask<W>,
 }
 
+/// The point with barycentrics (b0, b1, b2) on triangle `v`, and its error bound: the sum of
+/// the weighted vertices' magnitudes times `gamma_n` (the scalar code's `gamma(n) * (..)`).
+#[inline(always)]
+fn barycentric_point<const W: usize>(
+    v: &[V3<W>; 3],
+    b0: F32s<W>,
+    b1: F32s<W>,
+    b2: F32s<W>,
+    gamma_n: f32,
+) -> (V3<W>, V3<W>) {
+    let (w0, w1, w2) = (v[0].scale(b0), v[1].scale(b1), v[2].scale(b2));
+    let p = w0.add(w1).add(w2);
+    let error = w0
+        .abs()
+        .add(w1.abs())
+        .add(w2.abs())
+        .scale(F32s::splat(gamma_n));
+    (p, error)
+}
+
 /// `Emitter::sample_li` on triangles, in lanes, for receivers at `p` (error bound `p_error`,
 /// normal `n`).
 #[inline(always)]
@@ -337,13 +357,7 @@ fn sample_triangles<const W: usize>(
     let b1 = t.v_ * su;
     let b2 = (one - b0 - b1).max(zero);
     let [v0, v1, v2] = t.v;
-    let (w0, w1, w2) = (v0.scale(b0), v1.scale(b1), v2.scale(b2));
-    let lp = w0.add(w1).add(w2);
-    let lp_error = w0
-        .abs()
-        .add(w1.abs())
-        .add(w2.abs())
-        .scale(F32s::splat(gamma(6)));
+    let (lp, lp_error) = barycentric_point(&t.v, b0, b1, b2, gamma(6));
     let ln = v1.sub(v0).cross(v2.sub(v0)).normalize();
     let to_light = lp.sub(p);
     let dist2 = to_light.dot(to_light);
@@ -383,13 +397,7 @@ fn triangle_surface<const W: usize>(
     b2: F32s<W>,
 ) -> SurfaceLanes3<W> {
     let b0 = F32s::splat(1.0) - b1 - b2;
-    let (w0, w1, w2) = (v[0].scale(b0), v[1].scale(b1), v[2].scale(b2));
-    let p = w0.add(w1).add(w2);
-    let p_error = w0
-        .abs()
-        .add(w1.abs())
-        .add(w2.abs())
-        .scale(F32s::splat(gamma(7)));
+    let (p, p_error) = barycentric_point(v, b0, b1, b2, gamma(7));
     let n_geom = v[1].sub(v[0]).cross(v[2].sub(v[0])).normalize_or_zero();
     let n_shading = n[0]
         .scale(b0)
