@@ -680,15 +680,18 @@ impl<B: LaneBsdf> Kernel for SurfaceLanes<'_, '_, B> {
 
 impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
     /// The vertices, vertex normals and barycentrics of each lane's hit where it is one of the
-    /// scene's own triangles (zero elsewhere), and every lane's direction toward the ray's origin.
+    /// scene's own triangles (zero elsewhere), every lane's direction toward the ray's origin, and
+    /// the mask of lanes whose surface point the triangle lanes do not give (spheres, instances).
     #[inline(always)]
     #[allow(clippy::type_complexity)]
     fn gather_triangles<const W: usize>(
         &self,
         chunk: &[u32],
         wo: &mut V3<W>,
-    ) -> ([V3<W>; 3], [V3<W>; 3], F32s<W>, F32s<W>) {
+    ) -> ([V3<W>; 3], [V3<W>; 3], F32s<W>, F32s<W>, u32) {
         let scene = self.g.scene;
+        let instanced = scene.accel.instances().is_some();
+        let mut elsewhere = 0;
         let (paths, hits) = (&self.g.paths, &self.g.hits);
         let zero3 = V3::<W>::zero();
         let (mut tv, mut tn) = ([zero3; 3], [zero3; 3]);
@@ -708,8 +711,11 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
                 b1.0[l] = hits.b1[i];
                 b2.0[l] = hits.b2[i];
             }
+            let own_triangle =
+                prim < scene.tri_verts.len() && (!instanced || hits.inst[i] == NO_INSTANCE);
+            elsewhere |= (!own_triangle as u32) << l;
         }
-        (tv, tn, b1, b2)
+        (tv, tn, b1, b2, elsewhere)
     }
 
     /// Asks for the vertices and normals the next chunk's pass 0 gathers (a big mesh's do not
@@ -727,21 +733,6 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
                 crate::simd::prefetch(&n[2]);
             }
         }
-    }
-
-    /// The lanes whose surface point the triangle lanes do not give: spheres and instances.
-    #[inline(always)]
-    fn elsewhere(&self, chunk: &[u32]) -> u32 {
-        let scene = self.g.scene;
-        let instanced = scene.accel.instances().is_some();
-        let mut lanes = 0;
-        for (l, &i) in chunk.iter().enumerate() {
-            let i = i as usize;
-            let own_triangle = (self.g.hits.prim[i] as usize) < scene.tri_verts.len()
-                && (!instanced || self.g.hits.inst[i] == NO_INSTANCE);
-            lanes |= (!own_triangle as u32) << l;
-        }
-        lanes
     }
 
     #[inline(always)]
@@ -775,11 +766,10 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
 
         // Pass 0: the surface points (`Scene::surface`), in lanes where the hit is one of the
         // scene's own triangles, and the side each path arrives on.
-        let (tv, tn, b1, b2) = self.gather_triangles::<W>(chunk, &mut wo);
+        let (tv, tn, b1, b2, mut elsewhere) = self.gather_triangles::<W>(chunk, &mut wo);
         let sp = triangle_surface(&tv, &tn, b1, b2);
         let (mut p_raw, mut p_err_raw, mut ng_raw, mut ns_raw) =
             (sp.p, sp.p_error, sp.n_geom, sp.n_shading);
-        let mut elsewhere = self.elsewhere(chunk);
         while elsewhere != 0 {
             let l = elsewhere.trailing_zeros() as usize;
             elsewhere &= elsewhere - 1;
