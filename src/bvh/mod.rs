@@ -117,6 +117,17 @@ pub(crate) struct ClosestSoFar {
     b2: f32,
 }
 
+impl ClosestSoFar {
+    /// Keeps the closer of the two answers (equal distances: the lower slot), as `closer_hit`
+    /// would have kept had it tested `other`'s primitive too.
+    #[inline(always)]
+    pub(crate) fn keep_closer(&mut self, other: ClosestSoFar) {
+        if other.t < self.t || (other.t == self.t && other.slot < self.slot) {
+            *self = other;
+        }
+    }
+}
+
 /// The ray obvhs's box tests see. A direction component of -0.0 is made +0.0: obvhs takes the
 /// reciprocal's sign from `signum` (-0.0 gives -1/eps) but picks the near plane by `d < 0.0`
 /// (false for -0.0), so with -0.0 the slabs are swapped and the ray misses every box it lies in

@@ -5,7 +5,9 @@
 //! `simd::Isa` the traversal runs at); the rays themselves are built W at a time from the
 //! queue's columns (`build_rays`). What a stream can share and a single path cannot. Once a
 //! node's list is short (`SINGLE_RAY_BELOW`), sharing costs more than it saves: each of its rays
-//! finishes that subtree alone, by obvhs's single-ray traversal with the same tests.
+//! finishes that subtree alone, by obvhs's single-ray traversal with the same tests. Those
+//! single-ray walks wait in a batch (`PENDING_WALKS`) and then run interleaved, a node visit of
+//! each in turn, so that one walk's cache misses are in flight while the others compute.
 //!
 //! The box test is obvhs's `intersect_ray_simd` operation for operation (same products, sums,
 //! min/max order and NaN behaviour), so a ray reaches exactly the leaves single-ray traversal
@@ -28,10 +30,16 @@ use obvhs::cwbvh::node::CwBvhNode;
 const BOX_TMIN: f32 = 0.0001;
 
 /// A node reached by fewer rays than this is traversed one ray at a time (`StreamQuery::single`).
-/// (Measured at 16 lanes, 2 threads, 4 spp: 0 / 4 / 8 / 16 / 32 on the dragon box 0.41 / 0.53 /
-/// 0.54 / 0.53 / 0.54 M samples/s, the bunny box 0.65 / 0.90 / 0.87 / 0.92, the kitchen 0.33 /
-/// 0.34 / 0.36 / 0.34, the Cornell box unchanged within noise.)
-pub const SINGLE_RAY_BELOW: usize = 8;
+/// (Measured before the walks were interleaved, at 16 lanes, 2 threads, 4 spp: 0 / 4 / 8 / 16 /
+/// 32 on the dragon box 0.41 / 0.53 / 0.54 / 0.53 / 0.54 M samples/s, the bunny box 0.65 / 0.90
+/// / 0.87 / 0.92, the kitchen 0.33 / 0.34 / 0.36 / 0.34, the Cornell box unchanged within noise.
+/// With interleaved walks, at 8 lanes, 16 came out 1-5% ahead of 8 on the dragon box, the bunny
+/// box, the kitchen and the Cornell box: docs/optimisation-notes.md.)
+pub const SINGLE_RAY_BELOW: usize = 16;
+
+/// How many single-ray walks (`SINGLE_RAY_BELOW`) wait to run interleaved, so that their cache
+/// misses overlap (32 was no faster on the dragon box or the kitchen).
+const PENDING_WALKS: usize = 16;
 
 /// One ray of a stream with what the node and primitive tests need, computed once per ray.
 #[derive(Clone, Copy, Debug)]
@@ -400,15 +408,13 @@ trait StreamQuery {
     );
     /// Ray `r` is answered and enters no more nodes.
     fn finished(&self, r: usize) -> bool;
-    /// Traverses the subtree under node `node_index` with ray `r` alone (obvhs's single-ray
-    /// traversal, the same box and primitive tests), answering it as the stream would.
-    fn single<const W: usize>(
-        &mut self,
-        accel: &Accel,
-        node_index: usize,
-        rays: &[StreamRay],
-        r: usize,
-    );
+    /// The per-ray query of ray `r`'s single-ray walks (`Accel::walk_interleaved`: the same box
+    /// and primitive tests as obvhs's single-ray traversal), or None when the ray needs no more
+    /// work.
+    type Single: SingleQuery;
+    fn single(&self, rays: &[StreamRay], r: usize) -> Option<Self::Single>;
+    /// Takes ray `r`'s answer from one of its single-ray walks.
+    fn single_done(&mut self, r: usize, answer: Self::Single);
 }
 
 /// What single-ray traversal (`Accel::walk_single`) does at each primitive slot it reaches.
@@ -432,6 +438,75 @@ impl SingleQuery for ClosestSingle<'_> {
     fn test(&mut self, accel: &Accel, ray: &StreamRay, slot: usize) -> bool {
         accel.closer_hit(&ray.sheared, slot, self.0);
         false
+    }
+}
+
+/// Where one ray's single-ray walk stands (`Accel::walk_single`): the query, the box tests'
+/// tmax, obvhs's octant code, the node group and the primitives to visit next, and the stack of
+/// groups still to visit.
+pub(super) struct Walker<Q> {
+    query: Q,
+    /// The ray's index in the stream.
+    ray: u32,
+    tmax: f32,
+    /// obvhs's octant code: per byte, 7 - (the octant's bits) (x = 4, y = 2, z = 1).
+    oct_inv4: u32,
+    /// (first child index, hit bits 24..31 | the parent's imask): the root alone is "child 0 of
+    /// a node with no internal children" at index `root`.
+    group: (u32, u32),
+    prims: (u32, u32),
+    depth: usize,
+    stack: [(u32, u32); 32],
+}
+
+impl<Q: SingleQuery> Walker<Q> {
+    #[inline(always)]
+    fn of(root: usize, r: usize, ray: &StreamRay, query: Q) -> Walker<Q> {
+        let octant =
+            7 - (((ray.negative & 1) << 2) | (ray.negative & 2) | ((ray.negative >> 2) & 1));
+        Walker {
+            tmax: query.tmax(),
+            query,
+            ray: r as u32,
+            oct_inv4: octant * 0x0101_0101,
+            group: (root as u32, 0x8000_0000u32),
+            prims: (0, 0),
+            depth: 0,
+            stack: [(0, 0); 32],
+        }
+    }
+
+    #[inline(always)]
+    fn new(root: usize, r: usize, rays: &[StreamRay], query: Q) -> Walker<Q> {
+        Walker::of(root, r, &rays[r], query)
+    }
+}
+
+/// `ClosestSingle` over its own copy of the ray's closest hit so far (one per interleaved ray).
+struct ClosestOwned(ClosestSoFar);
+
+impl SingleQuery for ClosestOwned {
+    #[inline(always)]
+    fn tmax(&self) -> f32 {
+        self.0.t
+    }
+
+    #[inline(always)]
+    fn test(&mut self, accel: &Accel, ray: &StreamRay, slot: usize) -> bool {
+        accel.closer_hit(&ray.sheared, slot, &mut self.0);
+        false
+    }
+}
+
+impl<Q: SingleQuery> SingleQuery for &mut Q {
+    #[inline(always)]
+    fn tmax(&self) -> f32 {
+        (**self).tmax()
+    }
+
+    #[inline(always)]
+    fn test(&mut self, accel: &Accel, ray: &StreamRay, slot: usize) -> bool {
+        (**self).test(accel, ray, slot)
     }
 }
 
@@ -490,19 +565,16 @@ impl StreamQuery for Occlusion<'_> {
         self.occluded[r]
     }
 
+    type Single = OccludedSingle;
+
     #[inline(always)]
-    fn single<const W: usize>(
-        &mut self,
-        accel: &Accel,
-        node_index: usize,
-        rays: &[StreamRay],
-        r: usize,
-    ) {
-        if !self.occluded[r] {
-            let mut q = OccludedSingle(false, rays[r].tmax);
-            accel.walk_single::<W>(node_index, &rays[r], &mut q);
-            self.occluded[r] = q.0;
-        }
+    fn single(&self, rays: &[StreamRay], r: usize) -> Option<OccludedSingle> {
+        (!self.occluded[r]).then(|| OccludedSingle(false, rays[r].tmax))
+    }
+
+    #[inline(always)]
+    fn single_done(&mut self, r: usize, answer: OccludedSingle) {
+        self.occluded[r] |= answer.0;
     }
 }
 
@@ -537,15 +609,16 @@ impl StreamQuery for Closest<'_> {
         false
     }
 
+    type Single = ClosestOwned;
+
     #[inline(always)]
-    fn single<const W: usize>(
-        &mut self,
-        accel: &Accel,
-        node_index: usize,
-        rays: &[StreamRay],
-        r: usize,
-    ) {
-        accel.walk_single::<W>(node_index, &rays[r], &mut ClosestSingle(&mut self.best[r]));
+    fn single(&self, _: &[StreamRay], r: usize) -> Option<ClosestOwned> {
+        Some(ClosestOwned(self.best[r]))
+    }
+
+    #[inline(always)]
+    fn single_done(&mut self, r: usize, answer: ClosestOwned) {
+        self.best[r].keep_closer(answer.0);
     }
 }
 
@@ -706,12 +779,20 @@ impl Accel {
         // The rays of every leaf child of the current node, child after child (a ray enters at
         // most the 8 children), and room for `split_children`'s last 8-entry store.
         let leaf_rays = scratch.alloc_slice_fill_copy(8 * n + 8, 0u32);
+        // Single-ray walks waiting to be interleaved: (subtree root, ray).
+        let mut pending = [(0u32, 0u32); PENDING_WALKS];
+        let mut n_pending = 0;
         while let Some((node_index, list)) = stack.pop() {
             if list.len() < SINGLE_RAY_BELOW {
                 // Too few rays left to share a node's decoding or fill the leaf lanes: each
                 // goes on alone, without the list bookkeeping.
                 for &r in list {
-                    query.single::<W>(self, node_index, rays, r as usize);
+                    pending[n_pending] = (node_index as u32, r);
+                    n_pending += 1;
+                    if n_pending == PENDING_WALKS {
+                        self.walk_pending::<W, Q>(rays, query, &pending);
+                        n_pending = 0;
+                    }
                 }
                 continue;
             }
@@ -761,6 +842,31 @@ impl Accel {
                 }
             }
         }
+        self.walk_pending::<W, Q>(rays, query, &pending[..n_pending]);
+    }
+
+    /// The single-ray walks `pending` ((subtree root, ray) pairs) interleaved, each starting
+    /// from the ray's answer so far; each answer goes back to `query`. A ray's answer does not
+    /// depend on the order its subtrees are walked in (`Accel::closer_hit`), so walks can wait
+    /// for a batch to fill.
+    #[inline(always)]
+    fn walk_pending<const W: usize, Q: StreamQuery>(
+        &self,
+        rays: &[StreamRay],
+        query: &mut Q,
+        pending: &[(u32, u32)],
+    ) {
+        let mut walkers = [const { None }; PENDING_WALKS];
+        for (w, &(node, r)) in walkers.iter_mut().zip(pending) {
+            let r = r as usize;
+            *w = query
+                .single(rays, r)
+                .map(|q| Walker::new(node as usize, r, rays, q));
+        }
+        self.walk_interleaved::<W, _>(rays, &mut walkers);
+        for w in walkers.into_iter().flatten() {
+            query.single_done(w.ray as usize, w.query);
+        }
     }
 
     /// Depth-first single-ray traversal of the subtree under node `root` (the compressed-wide
@@ -775,75 +881,104 @@ impl Accel {
         ray: &StreamRay,
         query: &mut impl SingleQuery,
     ) {
-        let nodes = &self.bvh.nodes;
-        let mut tmax = query.tmax();
-        // obvhs's octant code: per byte, 7 - (the octant's bits) (x = 4, y = 2, z = 1).
-        let octant =
-            7 - (((ray.negative & 1) << 2) | (ray.negative & 2) | ((ray.negative >> 2) & 1));
-        let oct_inv4 = octant * 0x0101_0101;
-        // A group is (first child index, hit bits 24..31 | the parent's imask): the root alone
-        // is "child 0 of a node with no internal children" at index `root`.
-        let mut group = (root as u32, 0x8000_0000u32);
-        let mut prims = (0u32, 0u32);
-        let mut stack = [(0u32, 0u32); 32];
-        let mut depth = 0;
-        loop {
-            while prims.1 != 0 {
-                let b = 31 - prims.1.leading_zeros();
-                prims.1 &= !(1 << b);
-                if query.test(self, ray, (prims.0 + b) as usize) {
-                    return;
-                }
-                tmax = query.tmax();
-            }
-            if group.1 & 0xff00_0000 != 0 {
-                let bits = group.1;
-                let offset = 31 - bits.leading_zeros();
-                group.1 &= !(1 << offset);
-                if group.1 & 0xff00_0000 != 0 {
-                    stack[depth] = group;
-                    depth += 1;
-                }
-                let slot = (offset - 24) ^ (oct_inv4 & 0xff);
-                let index = group.0 + (bits & !(u32::MAX << slot)).count_ones();
-                let node = &nodes[index as usize];
-                let hits = node_hits::<W>(node, ray, tmax, oct_inv4);
-                group = (
-                    node.child_base_idx,
-                    (hits & 0xff00_0000) | node.imask as u32,
-                );
-                prims = (node.primitive_base_idx, hits & 0x00ff_ffff);
-                let mut inner = hits >> 24;
-                while inner != 0 {
-                    let c = inner.trailing_zeros();
-                    inner &= inner - 1;
-                    let slot = c ^ (oct_inv4 & 7);
-                    let rel = (node.imask as u32 & !(u32::MAX << slot)).count_ones();
-                    let child = &nodes[(node.child_base_idx + rel) as usize];
-                    // 80 bytes: its first and last fields cover the lines it spans but rarely one.
-                    crate::simd::prefetch(child);
-                    crate::simd::prefetch(&child.child_max_z);
-                }
-                let mut leaf = prims.1;
-                while leaf != 0 {
-                    let b = leaf.trailing_zeros();
-                    leaf &= leaf - 1;
-                    // (The instances' top level has no primitive data.)
-                    if let Some(d) = self.slot_data.get((prims.0 + b) as usize) {
-                        crate::simd::prefetch(d);
+        let mut walker = Walker::of(root, 0, ray, query);
+        while !self.walk_step::<W, _>(ray, &mut walker) {}
+    }
+
+    /// `walk_single` for several rays at once, a step of each in turn: each step tests the
+    /// primitives and prefetches the nodes the previous step of the same ray let it into, so
+    /// one ray's cache misses are in flight while the others compute. Every ray takes exactly
+    /// its own `walk_single` steps, so every answer is the same.
+    #[inline(always)]
+    fn walk_interleaved<const W: usize, Q: SingleQuery>(
+        &self,
+        rays: &[StreamRay],
+        walkers: &mut [Option<Walker<Q>>],
+    ) {
+        let mut active = 0u32;
+        for (k, w) in walkers.iter().enumerate() {
+            active |= (w.is_some() as u32) << k;
+        }
+        while active != 0 {
+            let mut left = active;
+            while left != 0 {
+                let k = left.trailing_zeros() as usize;
+                left &= left - 1;
+                if let Some(w) = &mut walkers[k] {
+                    if self.walk_step::<W, _>(&rays[w.ray as usize], w) {
+                        active &= !(1 << k);
                     }
                 }
-            } else {
-                group.1 = 0;
-            }
-            if prims.1 == 0 && group.1 & 0xff00_0000 == 0 {
-                if depth == 0 {
-                    return;
-                }
-                depth -= 1;
-                group = stack[depth];
             }
         }
+    }
+
+    /// One step of a single-ray walk: the primitives the last node visit let the ray into, then
+    /// the next node (or the next group from the stack). True when the walk is over.
+    #[inline(always)]
+    fn walk_step<const W: usize, Q: SingleQuery>(
+        &self,
+        ray: &StreamRay,
+        w: &mut Walker<Q>,
+    ) -> bool {
+        let nodes = &self.bvh.nodes;
+        while w.prims.1 != 0 {
+            let b = 31 - w.prims.1.leading_zeros();
+            w.prims.1 &= !(1 << b);
+            if w.query.test(self, ray, (w.prims.0 + b) as usize) {
+                return true;
+            }
+            w.tmax = w.query.tmax();
+        }
+        let oct_inv4 = w.oct_inv4;
+        if w.group.1 & 0xff00_0000 != 0 {
+            let bits = w.group.1;
+            let offset = 31 - bits.leading_zeros();
+            w.group.1 &= !(1 << offset);
+            if w.group.1 & 0xff00_0000 != 0 {
+                w.stack[w.depth] = w.group;
+                w.depth += 1;
+            }
+            let slot = (offset - 24) ^ (oct_inv4 & 0xff);
+            let index = w.group.0 + (bits & !(u32::MAX << slot)).count_ones();
+            let node = &nodes[index as usize];
+            let hits = node_hits::<W>(node, ray, w.tmax, oct_inv4);
+            w.group = (
+                node.child_base_idx,
+                (hits & 0xff00_0000) | node.imask as u32,
+            );
+            w.prims = (node.primitive_base_idx, hits & 0x00ff_ffff);
+            let mut inner = hits >> 24;
+            while inner != 0 {
+                let c = inner.trailing_zeros();
+                inner &= inner - 1;
+                let slot = c ^ (oct_inv4 & 7);
+                let rel = (node.imask as u32 & !(u32::MAX << slot)).count_ones();
+                let child = &nodes[(node.child_base_idx + rel) as usize];
+                // 80 bytes: its first and last fields cover the lines it spans but rarely one.
+                crate::simd::prefetch(child);
+                crate::simd::prefetch(&child.child_max_z);
+            }
+            let mut leaf = w.prims.1;
+            while leaf != 0 {
+                let b = leaf.trailing_zeros();
+                leaf &= leaf - 1;
+                // (The instances' top level has no primitive data.)
+                if let Some(d) = self.slot_data.get((w.prims.0 + b) as usize) {
+                    crate::simd::prefetch(d);
+                }
+            }
+        } else {
+            w.group.1 = 0;
+        }
+        if w.prims.1 == 0 && w.group.1 & 0xff00_0000 == 0 {
+            if w.depth == 0 {
+                return true;
+            }
+            w.depth -= 1;
+            w.group = w.stack[w.depth];
+        }
+        false
     }
 
     /// Marks the rays `idx` (all reaching leaf child `c` of `node`) that a primitive of the leaf
