@@ -718,8 +718,8 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
         (tv, tn, b1, b2, elsewhere)
     }
 
-    /// Asks for the vertices and normals the next chunk's pass 0 gathers (a big mesh's do not
-    /// fit in the caches), a chunk ahead of their use.
+    /// Asks for the vertices, normals, emitter and material indices the next chunk's passes 0
+    /// and 1 read (a big mesh's do not fit in the caches), a chunk ahead of their use.
     #[inline(always)]
     fn prefetch_triangles(&self, chunk: &[u32]) {
         let scene = self.g.scene;
@@ -731,6 +731,14 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
                 crate::simd::prefetch(&v[2]);
                 crate::simd::prefetch(&n[0]);
                 crate::simd::prefetch(&n[2]);
+            }
+            // Pass 1 reads the primitive's emitter and material (4 bytes each per primitive:
+            // a big mesh's miss the caches too).
+            if let (Some(e), Some(m)) =
+                (scene.prim_emitter.get(prim), scene.prim_material.get(prim))
+            {
+                crate::simd::prefetch(e);
+                crate::simd::prefetch(m);
             }
         }
     }
