@@ -183,6 +183,14 @@ impl<const W: usize> V3<W> {
     }
 }
 
+/// Column entries `i0..i0 + W` become `v`'s lanes where `alive`, and keep theirs elsewhere.
+#[inline(always)]
+fn store_alive<const W: usize>(column: &mut [f32], i0: usize, alive: Mask<W>, v: F32s<W>) {
+    let column = &mut column[i0..i0 + W];
+    let kept = alive.select(v, F32s::from_slice(column));
+    column.copy_from_slice(&kept.0);
+}
+
 /// `Frame::to_local` for the frame (s, t, n). (A function, not a closure: see
 /// ARCHITECTURE.md, "Adding a vector width".)
 #[inline(always)]
@@ -942,8 +950,24 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
         let origin = offset_ray_origin(p, p_error, n_geom, wi);
         let alive = next & new_beta.x.max(new_beta.y).max(new_beta.z).gt(zero);
 
-        // Pass 3, one path at a time.
+        // Pass 3, one path at a time; a chunk of W consecutive queue entries stores its
+        // columns W at a time.
         let paths = &mut self.g.paths;
+        let consecutive = chunk.len() == W && chunk[W - 1] as usize - chunk[0] as usize == W - 1;
+        if consecutive {
+            let i0 = chunk[0] as usize;
+            store_alive(paths.origin_x, i0, alive, origin.x);
+            store_alive(paths.origin_y, i0, alive, origin.y);
+            store_alive(paths.origin_z, i0, alive, origin.z);
+            store_alive(paths.dir_x, i0, alive, wi.x);
+            store_alive(paths.dir_y, i0, alive, wi.y);
+            store_alive(paths.dir_z, i0, alive, wi.z);
+            store_alive(paths.beta_r, i0, alive, new_beta.x);
+            store_alive(paths.beta_g, i0, alive, new_beta.y);
+            store_alive(paths.beta_b, i0, alive, new_beta.z);
+            store_alive(paths.prev_pdf, i0, alive, pdf);
+            // (A reflection's eta is 1: eta_scale stays.)
+        }
         for (l, &i) in chunk.iter().enumerate() {
             let i = i as usize;
             if shadow.lane(l) {
@@ -958,7 +982,7 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
             *self.g.failed += !next.lane(l) as u64;
             let alive = alive.lane(l);
             paths.alive[i] = alive;
-            if alive {
+            if alive && !consecutive {
                 paths.origin_x[i] = origin.x.0[l];
                 paths.origin_y[i] = origin.y.0[l];
                 paths.origin_z[i] = origin.z.0[l];
