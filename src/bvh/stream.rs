@@ -1263,6 +1263,114 @@ mod tests {
         }
     }
 
+    /// Walks of one ray's subtrees wait in a batch and merge their answers (`keep_closer`):
+    /// through the shared vertices and edges of a big grid, where each ray touches several
+    /// triangles at one distance in different subtrees, the merged answer is still the per-ray
+    /// query's lowest slot, bit for bit, at every level.
+    #[test]
+    fn batched_walks_keep_ties_at_the_lowest_slot() {
+        let n = 40;
+        let at = |i: usize, j: usize| Vec3A::new(i as f32 / n as f32, j as f32 / n as f32, 0.0);
+        let mut prims = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+                prims.push(BvhPrimitive::Triangle([a, b, c]));
+                prims.push(BvhPrimitive::Triangle([a, c, d]));
+            }
+        }
+        let accel = Accel::build(&prims);
+        let mut next = crate::bvh::test_numbers(11);
+        let rays: Vec<StreamRay> = (0..6000)
+            .map(|k| {
+                let (i, j) = (1 + k % (n - 1), 1 + (k / 7) % (n - 1));
+                // Grid vertices (six triangles meet), edge midpoints (two) and diagonals.
+                let target = match k % 3 {
+                    0 => at(i, j),
+                    1 => (at(i, j) + at(i + 1, j)) * 0.5,
+                    _ => (at(i, j) + at(i + 1, j + 1)) * 0.5,
+                };
+                let o = target + Vec3A::new(next() * 0.5, next() * 0.5, 0.5 + next().abs());
+                StreamRay::new(o, target - o, f32::INFINITY)
+            })
+            .collect();
+        for isa in levels() {
+            let mut got = vec![None; rays.len()];
+            accel.closest_stream_at(isa, &rays, &mut got, &Bump::new());
+            let mut ties = 0;
+            for (k, (r, g)) in rays.iter().zip(&got).enumerate() {
+                let want = accel.closest(r.sheared.origin, r.sheared.dir, r.tmax);
+                let bits = |h: Option<Hit>| {
+                    h.map(|h| (h.t.to_bits(), h.prim, h.b1.to_bits(), h.b2.to_bits()))
+                };
+                assert_eq!(bits(*g), bits(want), "{isa}: ray {k}: {r:?}");
+                let touching = (0..accel.slot_data.len())
+                    .filter(|&s| {
+                        intersect_triangle(&r.sheared, &accel.slot_data[s], 0.0, f32::INFINITY)
+                            .is_some_and(|h| Some(h.t) == want.map(|w| w.t))
+                    })
+                    .count();
+                ties += (touching >= 2) as usize;
+            }
+            // Most rays really do reach several triangles at the winning distance.
+            assert!(ties > rays.len() / 2, "{isa}: {ties} ties");
+        }
+        // One batch holding a walk from each of the root's subtrees per ray: where the tied
+        // triangles lie in different subtrees, only the merge decides.
+        let root = &accel.bvh.nodes[0];
+        assert!((0..8).all(|c| root.child_meta[c] == 0 || inner_slot(root, c).is_some()));
+        let children: Vec<usize> = (0..8)
+            .filter(|&c| inner_slot(root, c).is_some())
+            .map(|c| inner_child(root, c))
+            .collect();
+        assert!(children.len() >= 2);
+        let none = |r: &StreamRay| ClosestSoFar {
+            t: r.tmax,
+            slot: u32::MAX,
+            b1: 0.0,
+            b2: 0.0,
+        };
+        let mut across = 0;
+        for (k, r) in rays.iter().enumerate() {
+            let mut best: Vec<ClosestSoFar> = rays.iter().map(none).collect();
+            let pending: Vec<(u32, u32)> = children.iter().map(|&c| (c as u32, k as u32)).collect();
+            accel.walk_pending::<4, _>(&rays, &mut Closest { best: &mut best }, &pending);
+            let want = accel.closest(r.sheared.origin, r.sheared.dir, r.tmax);
+            let b = best[k];
+            let got = (b.slot != u32::MAX).then(|| (b.t, accel.slot_prim[b.slot as usize]));
+            assert_eq!(got, want.map(|w| (w.t, w.prim)), "ray {k}: {r:?}");
+            // How many subtrees reach a triangle at the winning distance on their own.
+            let reaching = children
+                .iter()
+                .filter(|&&c| {
+                    let mut alone: Vec<ClosestSoFar> = rays.iter().map(none).collect();
+                    let one = [(c as u32, k as u32)];
+                    accel.walk_pending::<4, _>(&rays, &mut Closest { best: &mut alone }, &one);
+                    alone[k].slot != u32::MAX && Some(alone[k].t) == want.map(|w| w.t)
+                })
+                .count();
+            across += (reaching >= 2) as usize;
+        }
+        assert!(across > 20, "{across} rays tie across subtrees");
+        // And the merge itself: the nearer answer, at equal distances the lower slot.
+        let hit = |t: f32, slot: u32| ClosestSoFar {
+            t,
+            slot,
+            b1: slot as f32,
+            b2: 0.0,
+        };
+        let mut so_far = hit(2.0, 5);
+        so_far.keep_closer(hit(2.0, 7));
+        assert_eq!(so_far.slot, 5);
+        so_far.keep_closer(hit(2.0, 3));
+        assert_eq!(so_far.slot, 3);
+        so_far.keep_closer(hit(1.5, 9));
+        assert_eq!((so_far.t, so_far.slot), (1.5, 9));
+        let mut none = hit(f32::INFINITY, u32::MAX);
+        none.keep_closer(hit(f32::INFINITY, u32::MAX));
+        assert_eq!(none.slot, u32::MAX);
+    }
+
     #[test]
     fn batch_build_matches_new() {
         // Directions with ties in |d|, zeros of both signs, tiny components, all octants.
