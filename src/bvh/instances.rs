@@ -389,13 +389,15 @@ impl SingleQuery for ClosestInstance<'_> {
         let inst = &self.set.list[inst_id as usize];
         let proto = &self.set.protos[inst.proto as usize];
         let local = inst.carry(ray.sheared.origin, ray.sheared.dir, self.t);
-        let mut so_far = ClosestSoFar {
+        let so_far = ClosestSoFar {
             t: self.t,
             slot: tie_rule(inst_id, self.inst),
             b1: 0.0,
             b2: 0.0,
         };
-        proto.walk_single::<4>(0, &local, &mut ClosestSingle(&mut so_far));
+        let mut query = ClosestSingle(so_far);
+        proto.walk_single::<4>(0, &local, &mut query);
+        let so_far = query.0;
         if so_far.slot < TIES_WIN {
             self.t = so_far.t;
             self.inst = Some(inst_id);

@@ -425,10 +425,11 @@ pub(super) trait SingleQuery {
     fn test(&mut self, accel: &Accel, ray: &StreamRay, slot: usize) -> bool;
 }
 
-/// Keeps in the ray's `ClosestSoFar` what `closer_hit` keeps, so the answer is the stream's.
-pub(super) struct ClosestSingle<'a>(pub(super) &'a mut ClosestSoFar);
+/// Keeps in its copy of the ray's `ClosestSoFar` what `closer_hit` keeps, so the answer is the
+/// stream's.
+pub(super) struct ClosestSingle(pub(super) ClosestSoFar);
 
-impl SingleQuery for ClosestSingle<'_> {
+impl SingleQuery for ClosestSingle {
     #[inline(always)]
     fn tmax(&self) -> f32 {
         self.0.t
@@ -436,7 +437,7 @@ impl SingleQuery for ClosestSingle<'_> {
 
     #[inline(always)]
     fn test(&mut self, accel: &Accel, ray: &StreamRay, slot: usize) -> bool {
-        accel.closer_hit(&ray.sheared, slot, self.0);
+        accel.closer_hit(&ray.sheared, slot, &mut self.0);
         false
     }
 }
@@ -460,8 +461,9 @@ pub(super) struct Walker<Q> {
 }
 
 impl<Q: SingleQuery> Walker<Q> {
+    /// The walk of `ray` (the stream's ray `r`) from node `root`.
     #[inline(always)]
-    fn of(root: usize, r: usize, ray: &StreamRay, query: Q) -> Walker<Q> {
+    fn new(root: usize, r: usize, ray: &StreamRay, query: Q) -> Walker<Q> {
         let octant =
             7 - (((ray.negative & 1) << 2) | (ray.negative & 2) | ((ray.negative >> 2) & 1));
         Walker {
@@ -474,27 +476,6 @@ impl<Q: SingleQuery> Walker<Q> {
             depth: 0,
             stack: [(0, 0); 32],
         }
-    }
-
-    #[inline(always)]
-    fn new(root: usize, r: usize, rays: &[StreamRay], query: Q) -> Walker<Q> {
-        Walker::of(root, r, &rays[r], query)
-    }
-}
-
-/// `ClosestSingle` over its own copy of the ray's closest hit so far (one per interleaved ray).
-struct ClosestOwned(ClosestSoFar);
-
-impl SingleQuery for ClosestOwned {
-    #[inline(always)]
-    fn tmax(&self) -> f32 {
-        self.0.t
-    }
-
-    #[inline(always)]
-    fn test(&mut self, accel: &Accel, ray: &StreamRay, slot: usize) -> bool {
-        accel.closer_hit(&ray.sheared, slot, &mut self.0);
-        false
     }
 }
 
@@ -609,15 +590,15 @@ impl StreamQuery for Closest<'_> {
         false
     }
 
-    type Single = ClosestOwned;
+    type Single = ClosestSingle;
 
     #[inline(always)]
-    fn single(&self, _: &[StreamRay], r: usize) -> Option<ClosestOwned> {
-        Some(ClosestOwned(self.best[r]))
+    fn single(&self, _: &[StreamRay], r: usize) -> Option<ClosestSingle> {
+        Some(ClosestSingle(self.best[r]))
     }
 
     #[inline(always)]
-    fn single_done(&mut self, r: usize, answer: ClosestOwned) {
+    fn single_done(&mut self, r: usize, answer: ClosestSingle) {
         self.best[r].keep_closer(answer.0);
     }
 }
@@ -861,7 +842,7 @@ impl Accel {
             let r = r as usize;
             *w = query
                 .single(rays, r)
-                .map(|q| Walker::new(node as usize, r, rays, q));
+                .map(|q| Walker::new(node as usize, r, &rays[r], q));
         }
         self.walk_interleaved::<W, _>(rays, &mut walkers);
         for w in walkers.into_iter().flatten() {
@@ -881,7 +862,7 @@ impl Accel {
         ray: &StreamRay,
         query: &mut impl SingleQuery,
     ) {
-        let mut walker = Walker::of(root, 0, ray, query);
+        let mut walker = Walker::new(root, 0, ray, query);
         while !self.walk_step::<W, _>(ray, &mut walker) {}
     }
 
@@ -1172,6 +1153,11 @@ mod tests {
         (true, 600),
     ];
 
+    /// A hit as bits (distance, primitive, barycentrics), for exact comparison.
+    fn hit_bits(h: Option<Hit>) -> Option<(u32, u32, u32, u32)> {
+        h.map(|h| (h.t.to_bits(), h.prim, h.b1.to_bits(), h.b2.to_bits()))
+    }
+
     /// The vector levels this CPU runs (each streams at its own lane width).
     fn levels() -> Vec<Isa> {
         Isa::ALL.into_iter().filter(|l| l.supported()).collect()
@@ -1213,12 +1199,9 @@ mod tests {
             let mut hit = 0;
             for (i, (r, g)) in rays.iter().zip(&got).enumerate() {
                 let want = accel.closest(r.sheared.origin, r.sheared.dir, r.tmax);
-                let bits = |h: Option<Hit>| {
-                    h.map(|h| (h.t.to_bits(), h.prim, h.b1.to_bits(), h.b2.to_bits()))
-                };
                 assert_eq!(
-                    bits(*g),
-                    bits(want),
+                    hit_bits(*g),
+                    hit_bits(want),
                     "{isa}: ray {i} ({n} prims, spheres {spheres}): {r:?}"
                 );
                 hit += want.is_some() as usize;
@@ -1300,10 +1283,7 @@ mod tests {
             let mut ties = 0;
             for (k, (r, g)) in rays.iter().zip(&got).enumerate() {
                 let want = accel.closest(r.sheared.origin, r.sheared.dir, r.tmax);
-                let bits = |h: Option<Hit>| {
-                    h.map(|h| (h.t.to_bits(), h.prim, h.b1.to_bits(), h.b2.to_bits()))
-                };
-                assert_eq!(bits(*g), bits(want), "{isa}: ray {k}: {r:?}");
+                assert_eq!(hit_bits(*g), hit_bits(want), "{isa}: ray {k}: {r:?}");
                 let touching = (0..accel.slot_data.len())
                     .filter(|&s| {
                         intersect_triangle(&r.sheared, &accel.slot_data[s], 0.0, f32::INFINITY)
@@ -1324,30 +1304,29 @@ mod tests {
             .map(|c| inner_child(root, c))
             .collect();
         assert!(children.len() >= 2);
-        let none = |r: &StreamRay| ClosestSoFar {
-            t: r.tmax,
-            slot: u32::MAX,
-            b1: 0.0,
-            b2: 0.0,
+        // The answer of the walks `pending` of a one-ray stream.
+        let walked = |ray: &[StreamRay], pending: &[(u32, u32)]| {
+            let mut best = [ClosestSoFar {
+                t: ray[0].tmax,
+                slot: u32::MAX,
+                b1: 0.0,
+                b2: 0.0,
+            }];
+            accel.walk_pending::<4, _>(ray, &mut Closest { best: &mut best }, pending);
+            let b = best[0];
+            (b.slot != u32::MAX).then(|| (b.t, accel.slot_prim[b.slot as usize]))
         };
         let mut across = 0;
         for (k, r) in rays.iter().enumerate() {
-            let mut best: Vec<ClosestSoFar> = rays.iter().map(none).collect();
-            let pending: Vec<(u32, u32)> = children.iter().map(|&c| (c as u32, k as u32)).collect();
-            accel.walk_pending::<4, _>(&rays, &mut Closest { best: &mut best }, &pending);
+            let ray = std::slice::from_ref(r);
+            let pending: Vec<(u32, u32)> = children.iter().map(|&c| (c as u32, 0)).collect();
             let want = accel.closest(r.sheared.origin, r.sheared.dir, r.tmax);
-            let b = best[k];
-            let got = (b.slot != u32::MAX).then(|| (b.t, accel.slot_prim[b.slot as usize]));
-            assert_eq!(got, want.map(|w| (w.t, w.prim)), "ray {k}: {r:?}");
+            let want = want.map(|w| (w.t, w.prim));
+            assert_eq!(walked(ray, &pending), want, "ray {k}: {r:?}");
             // How many subtrees reach a triangle at the winning distance on their own.
-            let reaching = children
+            let reaching = pending
                 .iter()
-                .filter(|&&c| {
-                    let mut alone: Vec<ClosestSoFar> = rays.iter().map(none).collect();
-                    let one = [(c as u32, k as u32)];
-                    accel.walk_pending::<4, _>(&rays, &mut Closest { best: &mut alone }, &one);
-                    alone[k].slot != u32::MAX && Some(alone[k].t) == want.map(|w| w.t)
-                })
+                .filter(|&&p| walked(ray, &[p]).map(|h| h.0) == want.map(|w| w.0))
                 .count();
             across += (reaching >= 2) as usize;
         }
