@@ -70,9 +70,10 @@ impl ShearedRay {
         ShearedRay { origin, dir, shear }
     }
 
+    /// Borrowed: gathers into lanes load its columns in place.
     #[inline(always)]
-    pub(crate) fn shear(&self) -> Mat3A {
-        self.shear
+    pub(crate) fn shear(&self) -> &Mat3A {
+        &self.shear
     }
 
     /// The vertex `p` in the ray's sheared frame (origin at 0, direction +z).

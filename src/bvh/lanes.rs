@@ -10,6 +10,7 @@
 
 use super::stream::StreamRay;
 use crate::math::gamma;
+use crate::simd::lanes::transpose_xyz;
 use crate::simd::{F32s, Mask};
 use glam::Vec3A;
 
@@ -66,25 +67,31 @@ impl<const W: usize> Lanes<W> {
     /// sphere test needs them, the triangle test does not).
     #[inline(always)]
     pub fn gather(rays: &[StreamRay], idx: [usize; W], with_directions: bool) -> Lanes<W> {
-        let mut lanes = Lanes {
-            origin: [F32s::splat(0.0); 3],
-            col: [[F32s::splat(0.0); 3]; 3],
-            dir: [F32s::splat(0.0); 3],
-        };
+        let first = &rays[idx[0]].sheared;
+        let (mut origin, mut dir) = ([&first.origin; W], [&first.dir; W]);
+        let mut axes = [[&first.shear().x_axis; W]; 3];
         for (l, &i) in idx.iter().enumerate() {
             let r = &rays[i].sheared;
             let m = r.shear();
-            for j in 0..3 {
-                lanes.origin[j].0[l] = r.origin[j];
-                lanes.col[0][j].0[l] = m.x_axis[j];
-                lanes.col[1][j].0[l] = m.y_axis[j];
-                lanes.col[2][j].0[l] = m.z_axis[j];
-                if with_directions {
-                    lanes.dir[j].0[l] = r.dir[j];
-                }
-            }
+            origin[l] = &r.origin;
+            dir[l] = &r.dir;
+            axes[0][l] = &m.x_axis;
+            axes[1][l] = &m.y_axis;
+            axes[2][l] = &m.z_axis;
         }
-        lanes
+        Lanes {
+            origin: transpose_xyz(origin),
+            col: [
+                transpose_xyz(axes[0]),
+                transpose_xyz(axes[1]),
+                transpose_xyz(axes[2]),
+            ],
+            dir: if with_directions {
+                transpose_xyz(dir)
+            } else {
+                [F32s::splat(0.0); 3]
+            },
+        }
     }
 
     /// `geometry::intersect_sphere` of the sphere (center, radius) in every lane (gathered with

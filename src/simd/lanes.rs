@@ -11,6 +11,7 @@
 //! kernels (`Isa::run_kernel`), or where the caller has checked `Isa::Avx2.supported()`.
 //! Reads and writes only its arguments.
 
+use glam::Vec3A;
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
@@ -101,6 +102,84 @@ fn flag(b: bool) -> f32 {
 #[inline(always)]
 fn bits_op(a: f32, b: f32, f: impl Fn(u32, u32) -> u32) -> f32 {
     f32::from_bits(f(a.to_bits(), b.to_bits()))
+}
+
+/// The x, y and z of `W` vectors in lanes: lane l holds `v[l]`. On x86-64 the vectors are
+/// loaded whole and transposed four (SSE) or eight (AVX) at a time, not inserted one float at a
+/// time; the values are moved, never computed.
+#[inline(always)]
+pub fn transpose_xyz<const W: usize>(v: [&Vec3A; W]) -> [F32s<W>; 3] {
+    let mut out = [F32s::splat(0.0); 3];
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a `Vec3A` is four 16-byte aligned f32 (the fourth is padding, loaded and dropped);
+    // every store covers lanes c..c+4 or c..c+8 of a W-lane output; AVX runs only at widths that
+    // only AVX levels use (see the module header).
+    unsafe {
+        // A macro, not a closure: a closure would compile without the kernel's features.
+        macro_rules! ptr {
+            ($l:expr) => {
+                v[$l] as *const Vec3A as *const f32
+            };
+        }
+        let (x, y, z) = (
+            out[0].0.as_mut_ptr(),
+            out[1].0.as_mut_ptr(),
+            out[2].0.as_mut_ptr(),
+        );
+        if W.is_multiple_of(8) {
+            let mut c = 0;
+            while c < W {
+                // Lanes c + k (low half) and c + 4 + k (high half) in one register each.
+                let a = _mm256_insertf128_ps::<1>(
+                    _mm256_castps128_ps256(_mm_load_ps(ptr!(c))),
+                    _mm_load_ps(ptr!(c + 4)),
+                );
+                let b = _mm256_insertf128_ps::<1>(
+                    _mm256_castps128_ps256(_mm_load_ps(ptr!(c + 1))),
+                    _mm_load_ps(ptr!(c + 5)),
+                );
+                let d = _mm256_insertf128_ps::<1>(
+                    _mm256_castps128_ps256(_mm_load_ps(ptr!(c + 2))),
+                    _mm_load_ps(ptr!(c + 6)),
+                );
+                let e = _mm256_insertf128_ps::<1>(
+                    _mm256_castps128_ps256(_mm_load_ps(ptr!(c + 3))),
+                    _mm_load_ps(ptr!(c + 7)),
+                );
+                // (x0 x1 y0 y1), (z0 z1 w0 w1), (x2 x3 y2 y3), (z2 z3 w2 w3) per half.
+                let ab_lo = _mm256_castps_pd(_mm256_unpacklo_ps(a, b));
+                let ab_hi = _mm256_castps_pd(_mm256_unpackhi_ps(a, b));
+                let de_lo = _mm256_castps_pd(_mm256_unpacklo_ps(d, e));
+                let de_hi = _mm256_castps_pd(_mm256_unpackhi_ps(d, e));
+                _mm256_storeu_ps(x.add(c), _mm256_castpd_ps(_mm256_unpacklo_pd(ab_lo, de_lo)));
+                _mm256_storeu_ps(y.add(c), _mm256_castpd_ps(_mm256_unpackhi_pd(ab_lo, de_lo)));
+                _mm256_storeu_ps(z.add(c), _mm256_castpd_ps(_mm256_unpacklo_pd(ab_hi, de_hi)));
+                c += 8;
+            }
+            return out;
+        } else if W.is_multiple_of(4) {
+            let mut c = 0;
+            while c < W {
+                let (a, b) = (_mm_load_ps(ptr!(c)), _mm_load_ps(ptr!(c + 1)));
+                let (d, e) = (_mm_load_ps(ptr!(c + 2)), _mm_load_ps(ptr!(c + 3)));
+                let ab_lo = _mm_unpacklo_ps(a, b);
+                let ab_hi = _mm_unpackhi_ps(a, b);
+                let de_lo = _mm_unpacklo_ps(d, e);
+                let de_hi = _mm_unpackhi_ps(d, e);
+                _mm_storeu_ps(x.add(c), _mm_movelh_ps(ab_lo, de_lo));
+                _mm_storeu_ps(y.add(c), _mm_movehl_ps(de_lo, ab_lo));
+                _mm_storeu_ps(z.add(c), _mm_movelh_ps(ab_hi, de_hi));
+                c += 4;
+            }
+            return out;
+        }
+    }
+    for (l, p) in v.iter().enumerate() {
+        out[0].0[l] = p.x;
+        out[1].0[l] = p.y;
+        out[2].0[l] = p.z;
+    }
+    out
 }
 
 impl<const W: usize> F32s<W> {
@@ -489,6 +568,39 @@ mod tests {
             assert_eq!(picked.0[i], if i < 2 { 7 } else { 9 });
             assert_eq!(m.same_as(m).lane(i), true);
             assert_eq!(m.same_as(!m).lane(i), false);
+        }
+    }
+
+    fn transposes<const W: usize>() {
+        // Distinct values, the fourth component of each vector set to something that must not
+        // show up.
+        let v: Vec<Vec3A> = (0..W)
+            .map(|l| Vec3A::new(l as f32, 100.0 + l as f32, -(l as f32) - 0.5))
+            .collect();
+        let mut refs = [&v[0]; W];
+        for l in 0..W {
+            // Lanes in a scrambled order.
+            refs[l] = &v[(l * 5 + 3) % W];
+        }
+        let [x, y, z] = transpose_xyz(refs);
+        for l in 0..W {
+            let want = *refs[l];
+            assert_eq!(
+                (x.0[l], y.0[l], z.0[l]),
+                (want.x, want.y, want.z),
+                "W {W} lane {l}"
+            );
+        }
+    }
+
+    #[test]
+    fn transposes_put_each_vector_in_its_lane_at_every_width() {
+        transposes::<4>();
+        transposes::<3>();
+        transposes::<12>();
+        if crate::simd::Isa::Avx2.supported() {
+            transposes::<8>();
+            transposes::<16>();
         }
     }
 

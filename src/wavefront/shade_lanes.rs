@@ -29,11 +29,15 @@ use crate::math::gamma;
 use crate::sampling::warps::ROUND_MAGIC;
 use crate::sampling::{rng::bounce_stream, samples, Dim};
 use crate::scene::{LightStrategy, Scene};
+use crate::simd::lanes::transpose_xyz;
 use crate::simd::{F32s, Kernel, Mask};
 use crate::transport::{add_emission, sample_picked_light, FromHit, PathState, SHADOW_TMAX};
 use glam::{Vec2, Vec3A};
 use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, PI};
 use std::marker::PhantomData;
+
+/// What a lane without a vector to gather reads.
+static ZERO3: Vec3A = Vec3A::ZERO;
 
 /// Three lanes of coordinates: W vectors. Each operation is glam's `Vec3A` operation with the
 /// same rounding (dot products sum x, y, then z).
@@ -49,6 +53,11 @@ impl<const W: usize> V3<W> {
     fn zero() -> Self {
         let z = F32s::splat(0.0);
         V3 { x: z, y: z, z }
+    }
+
+    #[inline(always)]
+    fn from_lanes([x, y, z]: [F32s<W>; 3]) -> Self {
+        V3 { x, y, z }
     }
 
     #[inline(always)]
@@ -701,8 +710,8 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
         let instanced = scene.accel.instances().is_some();
         let mut elsewhere = 0;
         let (paths, hits) = (&self.g.paths, &self.g.hits);
-        let zero3 = V3::<W>::zero();
-        let (mut tv, mut tn) = ([zero3; 3], [zero3; 3]);
+        // Lanes without one of the scene's triangles (and past the chunk) read zeros.
+        let (mut pv, mut pn) = ([[&ZERO3; W]; 3], [[&ZERO3; W]; 3]);
         let (mut b1, mut b2) = (F32s::splat(0.0), F32s::splat(0.0));
         for (l, &i) in chunk.iter().enumerate() {
             let i = i as usize;
@@ -713,8 +722,8 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
             let prim = hits.prim[i] as usize;
             if let (Some(v), Some(n)) = (scene.tri_verts.get(prim), scene.tri_normals.get(prim)) {
                 for k in 0..3 {
-                    tv[k].set(l, v[k]);
-                    tn[k].set(l, n[k]);
+                    pv[k][l] = &v[k];
+                    pn[k][l] = &n[k];
                 }
                 b1.0[l] = hits.b1[i];
                 b2.0[l] = hits.b2[i];
@@ -723,6 +732,16 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
                 prim < scene.tri_verts.len() && (!instanced || hits.inst[i] == NO_INSTANCE);
             elsewhere |= (!own_triangle as u32) << l;
         }
+        let tv = [
+            V3::from_lanes(transpose_xyz(pv[0])),
+            V3::from_lanes(transpose_xyz(pv[1])),
+            V3::from_lanes(transpose_xyz(pv[2])),
+        ];
+        let tn = [
+            V3::from_lanes(transpose_xyz(pn[0])),
+            V3::from_lanes(transpose_xyz(pn[1])),
+            V3::from_lanes(transpose_xyz(pn[2])),
+        ];
         (tv, tn, b1, b2, elsewhere)
     }
 
