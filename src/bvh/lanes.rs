@@ -26,6 +26,8 @@ pub struct Lanes<const W: usize> {
 pub struct LaneHits<const W: usize> {
     /// Bit l: lane l hits inside its (0, tmax) (or (0, tmax] where its tie flag is set).
     pub hit: u32,
+    /// `hit` as lane flags.
+    pub hit_lanes: Mask<W>,
     /// Bit l: lane l needs the scalar test (its `hit` bit is clear).
     pub fallback: u32,
     pub t: [f32; W],
@@ -41,11 +43,8 @@ struct Range<const W: usize> {
 
 impl<const W: usize> Range<W> {
     #[inline(always)]
-    fn new(tmax: [f32; W], tie: [bool; W]) -> Range<W> {
-        Range {
-            tmax: F32s(tmax),
-            tie: Mask::from_bools(tie),
-        }
+    fn new(tmax: F32s<W>, tie: Mask<W>) -> Range<W> {
+        Range { tmax, tie }
     }
 
     /// The lanes whose `t` lies in the range.
@@ -99,13 +98,7 @@ impl<const W: usize> Lanes<W> {
     /// the caller sets only with a finite tmax (the scalar side tests below `tmax.next_up()`).
     /// b1 and b2 of a hit are 0, as `Accel::slot_test` reports them for spheres.
     #[inline(always)]
-    pub fn sphere(
-        &self,
-        center: Vec3A,
-        radius: f32,
-        tmax: [f32; W],
-        tie: [bool; W],
-    ) -> LaneHits<W> {
+    pub fn sphere(&self, center: Vec3A, radius: f32, tmax: F32s<W>, tie: Mask<W>) -> LaneHits<W> {
         let splat = F32s::<W>::splat;
         let zero = splat(0.0);
         let len = dot(self.dir, self.dir).sqrt();
@@ -134,6 +127,7 @@ impl<const W: usize> Lanes<W> {
         let hit = not_negative & (hit_near | hit_far);
         LaneHits {
             hit: hit.bitmask(),
+            hit_lanes: hit,
             fallback: 0,
             t: hit_near.select(tp_near, tp_far).to_array(),
             b1: [0.0; W],
@@ -161,7 +155,7 @@ impl<const W: usize> Lanes<W> {
     /// The watertight test of triangle `v` in every lane, inside (0, tmax[l]) — (0, tmax[l]]
     /// where `tie[l]`.
     #[inline(always)]
-    pub fn triangle(&self, v: &[Vec3A; 3], tmax: [f32; W], tie: [bool; W]) -> LaneHits<W> {
+    pub fn triangle(&self, v: &[Vec3A; 3], tmax: F32s<W>, tie: Mask<W>) -> LaneHits<W> {
         let splat = F32s::<W>::splat;
         let zero = splat(0.0);
         let [ax, ay, az] = self.sheared(v[0]);
@@ -201,10 +195,11 @@ impl<const W: usize> Lanes<W> {
             * (splat(gamma(3)) * max_e * max_zt + delta_e * max_zt + delta_z * max_e)
             * inv_det.abs();
         let accept = (in_range & t.gt(delta_t)).and_not((any_neg & any_pos) | det.eq(zero));
-        let fallback_bits = fallback.bitmask();
+        let hit_lanes = accept.and_not(fallback);
         LaneHits {
-            hit: accept.bitmask() & !fallback_bits,
-            fallback: fallback_bits,
+            hit: hit_lanes.bitmask(),
+            hit_lanes,
+            fallback: fallback.bitmask(),
             t: t.to_array(),
             b1: (vv * inv_det).to_array(),
             b2: (w * inv_det).to_array(),
@@ -284,7 +279,7 @@ mod tests {
             let exact: [_; W] = std::array::from_fn(|l| scalar(l, f32::INFINITY));
             let (tmax, tie) = ranges(k, exact);
             let lanes = Lanes::<W>::gather(&rays, std::array::from_fn(|l| l), true);
-            let got = lanes.sphere(center, radius, tmax, tie);
+            let got = lanes.sphere(center, radius, F32s(tmax), Mask::from_bools(tie));
             assert_eq!(got.fallback, 0);
             for l in 0..W {
                 let bound = if tie[l] { tmax[l].next_up() } else { tmax[l] };
@@ -355,7 +350,7 @@ mod tests {
             let exact: [Option<f32>; W] =
                 std::array::from_fn(|l| scalar(l, f32::INFINITY, false).map(|h| h.t));
             let (tmax, tie) = ranges(k, exact);
-            let got = lanes.triangle(&v, tmax, tie);
+            let got = lanes.triangle(&v, F32s(tmax), Mask::from_bools(tie));
             for l in 0..W {
                 let want = scalar(l, tmax[l], tie[l]);
                 checked += 1;

@@ -976,13 +976,13 @@ impl Accel {
     ) {
         for chunk in idx.chunks(W) {
             let (lanes, at, valid) = self.gather_chunk::<W>(rays, chunk);
-            let tmax = F32s::<W>::from_fn(|l| rays[at[l]].tmax).0;
+            let tmax = F32s::<W>::from_fn(|l| rays[at[l]].tmax);
             let mut open = valid;
             for slot in leaf_slots(node, c) {
                 if open == 0 {
                     break;
                 }
-                let got = self.lane_test(&lanes, slot, tmax, [false; W]);
+                let got = self.lane_test(&lanes, slot, tmax, Mask([0; W]));
                 open &= !got.hit;
                 for l in bits(got.fallback & open) {
                     let ray = &rays[at[l]];
@@ -1013,26 +1013,50 @@ impl Accel {
     ) {
         for chunk in idx.chunks(W) {
             let (lanes, at, valid) = self.gather_chunk::<W>(rays, chunk);
+            // The lanes' answers so far stay in lanes across the leaf's primitives; they go back
+            // to `best` at the end, for the lanes a primitive changed.
+            let (mut t, mut best_slot) = ([0.0; W], [0; W]);
+            for l in 0..W {
+                (t[l], best_slot[l]) = (best[at[l]].t, best[at[l]].slot);
+            }
+            let (mut t, mut best_slot) = (F32s(t), Mask(best_slot));
+            let (mut b1, mut b2) = (F32s::splat(0.0), F32s::splat(0.0));
+            let mut changed = 0;
             for slot in leaf_slots(node, c) {
-                let (mut tmax, mut tie) = ([0.0; W], [false; W]);
-                for l in 0..W {
-                    let b = &best[at[l]];
-                    tmax[l] = b.t;
-                    // A lower slot wins a tie with a hit so far (whose distance is finite).
-                    tie[l] = (slot as u32) < b.slot && b.slot != u32::MAX;
-                }
-                let got = self.lane_test(&lanes, slot, tmax, tie);
-                for l in bits(got.hit & valid) {
-                    best[at[l]] = ClosestSoFar {
-                        t: got.t[l],
-                        slot: slot as u32,
-                        b1: got.b1[l],
-                        b2: got.b2[l],
-                    };
-                }
+                // A lower slot wins a tie with a hit so far (whose distance is finite; no hit
+                // so far is slot u32::MAX, -1 as i32).
+                let tie = best_slot.above_signed(slot as u32);
+                let got = self.lane_test(&lanes, slot, t, tie);
+                let hit = got.hit_lanes;
+                t = hit.select(F32s(got.t), t);
+                b1 = hit.select(F32s(got.b1), b1);
+                b2 = hit.select(F32s(got.b2), b2);
+                best_slot = hit.pick(Mask([slot as u32; W]), best_slot);
+                changed |= got.hit;
                 for l in bits(got.fallback & valid) {
-                    self.closer_hit(&rays[at[l]].sheared, slot, &mut best[at[l]]);
+                    let mut so_far = ClosestSoFar {
+                        t: t.0[l],
+                        slot: best_slot.0[l],
+                        b1: b1.0[l],
+                        b2: b2.0[l],
+                    };
+                    self.closer_hit(&rays[at[l]].sheared, slot, &mut so_far);
+                    // (b1 and b2 lanes hold the answer only in lanes already changed: the
+                    // others take all four fields only when this primitive is closer.)
+                    if so_far.slot == slot as u32 {
+                        (t.0[l], best_slot.0[l], b1.0[l], b2.0[l]) =
+                            (so_far.t, so_far.slot, so_far.b1, so_far.b2);
+                        changed |= 1 << l;
+                    }
                 }
+            }
+            for l in bits(changed & valid) {
+                best[at[l]] = ClosestSoFar {
+                    t: t.0[l],
+                    slot: best_slot.0[l],
+                    b1: b1.0[l],
+                    b2: b2.0[l],
+                };
             }
         }
     }
@@ -1043,8 +1067,8 @@ impl Accel {
         &self,
         lanes: &Lanes<W>,
         slot: usize,
-        tmax: [f32; W],
-        tie: [bool; W],
+        tmax: F32s<W>,
+        tie: Mask<W>,
     ) -> LaneHits<W> {
         let data = &self.slot_data[slot];
         if self.has_spheres && self.slot_prim[slot] >= self.first_sphere {

@@ -338,6 +338,17 @@ impl<const W: usize> Mask<W> {
             |m, a, b| f32::from_bits(m.to_bits() & a.to_bits() | !m.to_bits() & b.to_bits()))
     }
 
+    /// Lanes whose value, read as i32, is above `x` read as i32 (`u32::MAX` reads as -1).
+    #[inline(always)]
+    pub fn above_signed(self, x: u32) -> Mask<W> {
+        let x = Mask([x; W]);
+        mask_op!(self, x;
+            |a, b| _mm_castsi128_ps(_mm_cmpgt_epi32(_mm_castps_si128(a), _mm_castps_si128(b))),
+            |a, b| _mm256_castsi256_ps(_mm256_cmpgt_epi32(
+                _mm256_castps_si256(a), _mm256_castps_si256(b))),
+            |a, b| flag((a.to_bits() as i32) > (b.to_bits() as i32)))
+    }
+
     /// Lanes where both masks agree.
     #[inline(always)]
     pub fn same_as(self, o: Self) -> Self {
