@@ -604,6 +604,35 @@ mod tests {
         }
     }
 
+    /// `pick` takes bits from `a` on true lanes and from `b` elsewhere; `above_signed` reads lanes
+    /// as i32, so `u32::MAX` (-1) is below 0 and `i32::MIN`'s bits are below everything.
+    fn mask_ops<const W: usize>() {
+        let cycle = |v: [u32; 8]| Mask::<W>(std::array::from_fn(|i| v[i % 8]));
+        let values = cycle([0, 1, u32::MAX, 5, 0x8000_0000, 0x7fff_ffff, 4, u32::MAX - 1]);
+        let bit = |m: u32| (0..W).fold(0, |acc, i| acc | (m >> (i % 8) & 1) << i);
+        assert_eq!(values.above_signed(u32::MAX).bitmask(), bit(0b0110_1011));
+        assert_eq!(values.above_signed(0).bitmask(), bit(0b0110_1010));
+        assert_eq!(values.above_signed(4).bitmask(), bit(0b0010_1000));
+        assert_eq!(values.above_signed(0x7fff_ffff).bitmask(), 0);
+        assert_eq!(values.above_signed(0x8000_0000).bitmask(), bit(0b1110_1111));
+        let m = cycle([u32::MAX, 0, u32::MAX, 0, 0, u32::MAX, 0, u32::MAX]);
+        let a = cycle([10, 11, 12, 13, 14, 15, 16, 17]);
+        let b = cycle([20, 21, 22, 23, 24, 25, 26, 27]);
+        let want = cycle([10, 21, 12, 23, 24, 15, 26, 17]);
+        assert_eq!(m.pick(a, b).0, want.0, "W {W}");
+    }
+
+    #[test]
+    fn mask_picks_and_signed_compares_at_every_width() {
+        mask_ops::<4>();
+        mask_ops::<3>();
+        mask_ops::<9>();
+        if crate::simd::Isa::Avx2.supported() {
+            mask_ops::<8>();
+            mask_ops::<16>();
+        }
+    }
+
     #[test]
     fn transposes_put_each_vector_in_its_lane_at_every_width() {
         transposes::<4>();
