@@ -382,6 +382,8 @@ impl EnvMap {
     }
 
     /// Rasterises the procedural sky (sun disk supersampled 4x4 per texel) at width x width / 2.
+    /// A sky whose sun is black has no sun: its radiance depends on the row only, so it takes 8
+    /// columns (the map and its sampling table then stay in cache where 2048 columns miss it).
     pub fn sky(
         p: &SkyParams,
         scale: f32,
@@ -390,8 +392,9 @@ impl EnvMap {
         warnings: &mut Vec<String>,
     ) -> Result<EnvMap, String> {
         use rayon::prelude::*;
-        let w = p.width.max(8);
-        let h = w / 2;
+        let has_sun = p.sun_radiance != Vec3A::ZERO;
+        let h = p.width.max(8) / 2;
+        let w = if has_sun { p.width.max(8) } else { 8 };
         if w >= 4096 {
             use std::io::Write;
             let _ = writeln!(
@@ -445,7 +448,7 @@ impl EnvMap {
                         (centre_theta.sin() * centre_phi.cos()) as f64,
                     );
                     let to_sun = glam::DVec3::new(sun.x as f64, sun.y as f64, sun.z as f64);
-                    if centre.dot(to_sun) < near_cos {
+                    if !has_sun || centre.dot(to_sun) < near_cos {
                         *texel = gradient / 16.0;
                         continue;
                     }
@@ -739,6 +742,47 @@ mod tests {
                 let bound = if h >= 4 && w >= 8 { 1e-6 } else { 0.0 };
                 assert!(err <= bound, "{w}x{h}: {got} vs {want} ({err})");
             }
+        }
+    }
+
+    /// A sky with a black sun is rasterised to 8 columns and, away from where its sun would be,
+    /// looks up and samples as the full-width raster of the same sky with a faint sun under the
+    /// ground does (radiance to 1e-5, pdf to 1e-3; the full raster's columns are equal there).
+    #[test]
+    fn a_sunless_sky_keeps_its_rows_in_eight_columns() {
+        let params = |sun: f32| SkyParams {
+            zenith: Vec3A::new(0.6, 0.7, 0.9),
+            horizon: Vec3A::new(1.5, 1.5, 1.4),
+            ground: Vec3A::new(0.2, 0.18, 0.15),
+            sun_direction: -Vec3A::Y,
+            sun_radiance: Vec3A::splat(sun),
+            sun_angle_degrees: 0.5,
+            width: 256,
+        };
+        let narrow = EnvMap::sky(&params(0.0), 1.0, 30.0, "t", &mut Vec::new()).unwrap();
+        let full = EnvMap::sky(&params(1e-30), 1.0, 30.0, "t", &mut Vec::new()).unwrap();
+        assert_eq!((narrow.width, narrow.height), (8, 128));
+        assert_eq!((full.width, full.height), (256, 128));
+        let mut k = 11u64;
+        let mut unit = || {
+            k = crate::sampling::rng::mix64(k.wrapping_add(0x9e37_79b9_7f4a_7c15));
+            (k >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for _ in 0..5_000 {
+            let theta = PI * (0.02 + 0.96 * unit());
+            let phi = 2.0 * PI * unit();
+            let d = Vec3A::new(
+                theta.sin() * phi.sin(),
+                theta.cos(),
+                theta.sin() * phi.cos(),
+            );
+            let (a, b) = (narrow.radiance(d), full.radiance(d));
+            assert!(
+                (a - b).abs().max_element() <= 1e-5 * b.max_element(),
+                "{d}: {a} vs {b}"
+            );
+            let (pa, pb) = (narrow.pdf(d), full.pdf(d));
+            assert!((pa - pb).abs() <= 1e-3 * pb, "{d}: pdf {pa} vs {pb}");
         }
     }
 
