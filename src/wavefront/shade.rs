@@ -249,6 +249,9 @@ impl Kernel for ShadeMapMisses<'_> {
 /// At most this many paths of a batch have their environment samples fetched ahead.
 const AHEAD: usize = 16;
 
+/// Environment maps (texels and sampling table) up to this size are not fetched ahead.
+const CACHED_MAP_BYTES: usize = 1 << 20;
+
 /// The environment samples a batch of paths will draw, their alias bins requested
 /// (`prefetch_env_bins`); `texels` then requests the texels of the cells those bins choose.
 struct EnvAhead<'a> {
@@ -340,7 +343,11 @@ fn prefetch_env_bins<'a>(
     ) else {
         return ahead;
     };
-    if !plan.nee || plan.light_strategy == LightStrategy::BsdfOnly {
+    // A map this small stays in the caches: fetching its samples ahead would only draw them twice.
+    if !plan.nee
+        || plan.light_strategy == LightStrategy::BsdfOnly
+        || map.bytes() <= CACHED_MAP_BYTES
+    {
         return ahead;
     }
     ahead.map = Some(map);
