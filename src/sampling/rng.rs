@@ -220,6 +220,52 @@ pub fn samples<const N: usize>(key: u64, stream: u32, first: u32) -> [f32; N] {
     out
 }
 
+/// `samples::<N>(keys[l], stream, first)` for W paths at once, as `out[i][l]`: the same numbers.
+/// Where every key is padded, the pairs are computed lane by lane in one loop the compiler can
+/// vectorise (in a vector kernel the hashes and the scramble run W paths wide); other keys take
+/// `samples` path by path.
+#[inline(always)]
+pub fn samples_lanes<const N: usize, const W: usize>(
+    keys: &[u64; W],
+    stream: u32,
+    first: u32,
+) -> [[f32; W]; N] {
+    debug_assert!(N <= 4 && first % 4 + N as u32 <= 4);
+    let mut out = [[0.0; W]; N];
+    if keys.iter().all(|&k| k & PADDED_KEY == PADDED_KEY) {
+        // Each pair once, whichever of its coordinates the N dimensions use.
+        let mut done = [u32::MAX; 4];
+        for i in 0..N {
+            let (pair, _) = padded::slot(first + i as u32);
+            if done.contains(&pair) {
+                continue;
+            }
+            let (mut x, mut y) = ([0; W], [0; W]);
+            for l in 0..W {
+                let key = keys[l];
+                (x[l], y[l]) =
+                    padded::pair_bits(key & !0xffff_0000, key as u32 & 0xffff_0000, stream, pair);
+            }
+            done[i] = pair;
+            for (j, o) in out.iter_mut().enumerate() {
+                match padded::slot(first + j as u32) {
+                    (p, 0) if p == pair => *o = x.map(padded::to_unit),
+                    (p, _) if p == pair => *o = y.map(padded::to_unit),
+                    _ => {}
+                }
+            }
+        }
+        return out;
+    }
+    for (l, &key) in keys.iter().enumerate() {
+        let one = samples::<N>(key, stream, first);
+        for i in 0..N {
+            out[i][l] = one[i];
+        }
+    }
+    out
+}
+
 /// The padded-pair number of one (padded key, stream, dimension).
 #[inline(always)]
 fn padded_number(key: u64, stream: u32, dim: u32) -> f32 {
@@ -282,6 +328,46 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn lane_samples_equal_the_path_by_path_ones() {
+        fn check<const N: usize>(keys: &[u64; 8], stream: u32, first: u32) {
+            let lanes = samples_lanes::<N, 8>(keys, stream, first);
+            for (l, &key) in keys.iter().enumerate() {
+                let one = samples::<N>(key, stream, first);
+                for i in 0..N {
+                    assert_eq!(
+                        lanes[i][l].to_bits(),
+                        one[i].to_bits(),
+                        "{first}+{i} lane {l}"
+                    );
+                }
+            }
+        }
+        for kind in [
+            SamplerKind::Independent,
+            SamplerKind::PaddedSobol,
+            SamplerKind::Sobol,
+        ] {
+            let keys = std::array::from_fn(|l| {
+                path_key_for(kind, 11, 77 * l as u32, 70_000 * (l as u32 & 1) + l as u32)
+            });
+            for stream in [0, 1, 5, 40] {
+                for first in [0, 4, 8, 12] {
+                    check::<4>(&keys, stream, first);
+                    check::<3>(&keys, stream, first);
+                    check::<2>(&keys, stream, first + 2);
+                    check::<1>(&keys, stream, first + 3);
+                }
+            }
+        }
+        // A chunk with keys of two samplers takes the path-by-path numbers in every lane.
+        let mut mixed: [u64; 8] =
+            std::array::from_fn(|l| path_key_for(SamplerKind::PaddedSobol, 3, l as u32, 9));
+        mixed[5] = path_key_for(SamplerKind::Independent, 3, 5, 9);
+        check::<4>(&mixed, 2, 0);
+        check::<3>(&mixed, 2, 4);
     }
 
     #[test]

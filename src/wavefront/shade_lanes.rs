@@ -27,7 +27,7 @@ use crate::materials::microfacet::Distribution;
 use crate::materials::{DiffuseBsdf, Material, MetallicRoughness};
 use crate::math::gamma;
 use crate::sampling::warps::ROUND_MAGIC;
-use crate::sampling::{rng::bounce_stream, samples, Dim};
+use crate::sampling::{rng::bounce_stream, rng::samples_lanes, Dim};
 use crate::scene::{LightStrategy, Scene};
 use crate::simd::lanes::transpose_xyz;
 use crate::simd::{F32s, Kernel, Mask};
@@ -784,7 +784,6 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
             alpha_x: zero,
             alpha_y: zero,
         };
-        let (mut u_lobe, mut bu, mut bv) = (zero, zero, zero);
         let mut tri = TriangleLights {
             v: [zero3; 3],
             radiance: zero3,
@@ -823,6 +822,18 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
         let n_geom = ng_raw.scale(flip);
         let n_shading = ns_raw.scale(flip);
 
+        // The light and BSDF numbers of the chunk's paths, W at a time (a short chunk repeats
+        // its last key).
+        let chunk_keys: [u64; W] =
+            std::array::from_fn(|l| keys[chunk[l.min(chunk.len() - 1)] as usize]);
+        let light_numbers = if nee {
+            samples_lanes::<4, W>(&chunk_keys, stream, Dim::LIGHT_PICK)
+        } else {
+            [[0.0; W]; 4]
+        };
+        let [lobes, us, vs] = samples_lanes::<3, W>(&chunk_keys, stream, Dim::BSDF_LOBE);
+        let (u_lobe, bu, bv) = (F32s(lobes), F32s(us), F32s(vs));
+
         // Pass 1, one path at a time.
         for (l, &i) in chunk.iter().enumerate() {
             let i = i as usize;
@@ -858,7 +869,7 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
             B::set(&mut material, l, &B::from_hit(scene, m, &hit, front));
             let key = path.key;
             if nee {
-                let [u_pick, u_keep, lu, lv] = samples::<4>(key, stream, Dim::LIGHT_PICK);
+                let [u_pick, u_keep, lu, lv] = light_numbers.map(|n| n[l]);
                 if let Some((li, pick_pmf)) = scene.lights.pick(u_pick, u_keep) {
                     let triangle = match scene.light(li) {
                         LightRef::Area(e) if plan.light_strategy != LightStrategy::BsdfOnly => {
@@ -903,10 +914,6 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
                     }
                 }
             }
-            let [lobe, u, v] = samples::<3>(key, stream, Dim::BSDF_LOBE);
-            u_lobe.0[l] = lobe;
-            bu.0[l] = u;
-            bv.0[l] = v;
         }
 
         // Pass 2, in lanes.
