@@ -226,6 +226,16 @@ fn build_lanes<const W: usize>(
     }
 }
 
+/// Bit c set for every nonzero byte c of `meta` (a child slot in use), without a branch or a
+/// loop: bit 7 of each byte becomes "the byte is nonzero", and one multiply gathers the eight.
+#[inline(always)]
+fn occupied_slots(meta: [u8; 8]) -> u32 {
+    const LOW7: u64 = 0x7f7f_7f7f_7f7f_7f7f;
+    let m = u64::from_le_bytes(meta);
+    let nonzero = ((m & LOW7) + LOW7 | m) >> 7 & 0x0101_0101_0101_0101;
+    (nonzero.wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32
+}
+
 /// A node's child planes in its local grid as f32, indexed [axis][min, max][child].
 struct DecodedNode {
     planes: [[[f32; 8]; 2]; 3],
@@ -247,11 +257,7 @@ impl DecodedNode {
             ],
             extent: node.compute_extent(),
             p: Vec3A::from(node.p),
-            occupied: node
-                .child_meta
-                .iter()
-                .enumerate()
-                .fold(0, |m, (c, &meta)| m | ((meta != 0) as u32) << c),
+            occupied: occupied_slots(node.child_meta),
         }
     }
 
@@ -1104,6 +1110,23 @@ impl Accel {
 mod tests {
     use super::*;
     use crate::bvh::BvhPrimitive;
+
+    #[test]
+    fn occupied_slots_are_the_nonzero_bytes() {
+        let mut next = crate::bvh::test_numbers(5);
+        for k in 0..2000 {
+            let meta: [u8; 8] = std::array::from_fn(|c| match (k + c) % 4 {
+                0 => 0,
+                1 => 0x80,
+                2 => 1,
+                _ => ((next() + 1.0) * 127.9) as u8,
+            });
+            let want = (0..8).fold(0, |m, c| m | ((meta[c] != 0) as u32) << c);
+            assert_eq!(occupied_slots(meta), want, "{meta:?}");
+        }
+        assert_eq!(occupied_slots([0; 8]), 0);
+        assert_eq!(occupied_slots([0xff; 8]), 0xff);
+    }
 
     /// A deterministic scatter of triangles (some sharing edges, some degenerate) and spheres.
     fn scene(with_spheres: bool, n: usize) -> Vec<BvhPrimitive> {
