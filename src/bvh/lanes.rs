@@ -1,4 +1,5 @@
-//! `W` rays of a stream against one triangle or sphere, one ray per lane (`simd::F32s`, compiled
+//! `W` rays of a stream against one triangle or sphere, one ray per lane, or one ray against W
+//! triangles, one triangle per lane (`simd::F32s`, compiled
 //! 4, 8 or 16 wide per `simd::Isa`): the watertight test of `geometry::intersect_triangle_within`
 //! and the sphere test of `geometry::intersect_sphere` with the same IEEE operations in the same
 //! order (glam's, where the scalar code calls glam), so every lane's answer is the scalar test's
@@ -9,6 +10,7 @@
 //! Reads gathered rays (`Lanes`) and a primitive (triangle vertices or sphere); writes nothing.
 
 use super::stream::StreamRay;
+use crate::geometry::ShearedRay;
 use crate::math::gamma;
 use crate::simd::lanes::transpose_xyz;
 use crate::simd::{F32s, Mask};
@@ -55,6 +57,12 @@ impl<const W: usize> Range<W> {
     }
 }
 
+/// `p` in every lane.
+#[inline(always)]
+fn splat3<const W: usize>(p: Vec3A) -> [F32s<W>; 3] {
+    [F32s::splat(p.x), F32s::splat(p.y), F32s::splat(p.z)]
+}
+
 /// glam's `Vec3A::dot`: (x x' + y y') + z z'.
 #[inline(always)]
 fn dot<const W: usize>(a: [F32s<W>; 3], b: [F32s<W>; 3]) -> F32s<W> {
@@ -90,6 +98,17 @@ impl<const W: usize> Lanes<W> {
             } else {
                 [F32s::splat(0.0); 3]
             },
+        }
+    }
+
+    /// One ray in every lane (for its tests against W primitives at once).
+    #[inline(always)]
+    pub fn splat(ray: &ShearedRay) -> Lanes<W> {
+        let m = ray.shear();
+        Lanes {
+            origin: splat3(ray.origin),
+            col: [splat3(m.x_axis), splat3(m.y_axis), splat3(m.z_axis)],
+            dir: splat3(ray.dir),
         }
     }
 
@@ -138,12 +157,12 @@ impl<const W: usize> Lanes<W> {
     /// `ShearedRay::to_sheared` of `p` in every lane: shear * (p - origin), glam's column order
     /// of sums.
     #[inline(always)]
-    fn sheared(&self, p: Vec3A) -> [F32s<W>; 3] {
+    fn sheared(&self, p: &[F32s<W>; 3]) -> [F32s<W>; 3] {
         let splat = F32s::<W>::splat;
         let d = [
-            splat(p[0]) - self.origin[0],
-            splat(p[1]) - self.origin[1],
-            splat(p[2]) - self.origin[2],
+            p[0] - self.origin[0],
+            p[1] - self.origin[1],
+            p[2] - self.origin[2],
         ];
         let mut out = [splat(0.0); 3];
         for (r, o) in out.iter_mut().enumerate() {
@@ -156,11 +175,18 @@ impl<const W: usize> Lanes<W> {
     /// where `tie[l]`.
     #[inline(always)]
     pub fn triangle(&self, v: &[Vec3A; 3], tmax: F32s<W>, tie: Mask<W>) -> LaneHits<W> {
+        self.triangles(&[splat3(v[0]), splat3(v[1]), splat3(v[2])], tmax, tie)
+    }
+
+    /// The W rays (often one ray in every lane, `Lanes::splat`) against the W triangles of
+    /// `v` (`v[k][axis]`: vertex k of lane l's triangle in lane l), lane by lane, as `triangle`.
+    #[inline(always)]
+    pub fn triangles(&self, v: &[[F32s<W>; 3]; 3], tmax: F32s<W>, tie: Mask<W>) -> LaneHits<W> {
         let splat = F32s::<W>::splat;
         let zero = splat(0.0);
-        let [ax, ay, az] = self.sheared(v[0]);
-        let [bx, by, bz] = self.sheared(v[1]);
-        let [cx, cy, cz] = self.sheared(v[2]);
+        let [ax, ay, az] = self.sheared(&v[0]);
+        let [bx, by, bz] = self.sheared(&v[1]);
+        let [cx, cy, cz] = self.sheared(&v[2]);
         let u = cx * by - cy * bx;
         let vv = ax * cy - ay * cx;
         let w = bx * ay - by * ax;

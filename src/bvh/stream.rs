@@ -20,6 +20,7 @@
 use super::lanes::{LaneHits, Lanes};
 use super::{Accel, ClosestSoFar, Hit, NO_INSTANCE};
 use crate::geometry::{intersect_triangle, ShearedRay};
+use crate::simd::lanes::transpose_xyz;
 use crate::simd::{F32s, Isa, Kernel, Mask};
 use bumpalo::collections::Vec as BumpVec;
 use bumpalo::Bump;
@@ -429,6 +430,37 @@ pub(super) trait SingleQuery {
     fn tmax(&self) -> f32;
     /// Tests slot `slot`; true stops the traversal.
     fn test(&mut self, accel: &Accel, ray: &StreamRay, slot: usize) -> bool;
+    /// Tests the slots `base + b` for the set bits b of `prims`; true stops the traversal. The
+    /// answer may not depend on the order (the queries' tie rules see to it).
+    #[inline(always)]
+    fn test_prims<const W: usize>(
+        &mut self,
+        accel: &Accel,
+        ray: &StreamRay,
+        base: u32,
+        prims: u32,
+    ) -> bool {
+        test_one_by_one(self, accel, ray, base, prims)
+    }
+}
+
+/// `SingleQuery::test_prims` one slot at a time, the highest first.
+#[inline(always)]
+fn test_one_by_one<Q: SingleQuery + ?Sized>(
+    query: &mut Q,
+    accel: &Accel,
+    ray: &StreamRay,
+    base: u32,
+    mut prims: u32,
+) -> bool {
+    while prims != 0 {
+        let b = 31 - prims.leading_zeros();
+        prims &= !(1 << b);
+        if query.test(accel, ray, (base + b) as usize) {
+            return true;
+        }
+    }
+    false
 }
 
 /// Keeps in its copy of the ray's `ClosestSoFar` what `closer_hit` keeps, so the answer is the
@@ -444,6 +476,48 @@ impl SingleQuery for ClosestSingle {
     #[inline(always)]
     fn test(&mut self, accel: &Accel, ray: &StreamRay, slot: usize) -> bool {
         accel.closer_hit(&ray.sheared, slot, &mut self.0);
+        false
+    }
+
+    /// Two or more triangles: W at a time in lanes against the ray in every lane. Each lane that
+    /// hits beats the answer so far (its range is that answer's, with the tie rule); the
+    /// closest of them, ties to the lowest slot, is the answer `closer_hit` one slot at a time
+    /// would reach. The lanes' rare cases take `closer_hit`.
+    #[inline(always)]
+    fn test_prims<const W: usize>(
+        &mut self,
+        accel: &Accel,
+        ray: &StreamRay,
+        base: u32,
+        mut prims: u32,
+    ) -> bool {
+        if accel.has_spheres || prims.count_ones() < 2 {
+            return test_one_by_one(self, accel, ray, base, prims);
+        }
+        let lanes = Lanes::<W>::splat(&ray.sheared);
+        while prims != 0 {
+            let (slots, valid, v) = accel.slot_triangles::<W>(base, &mut prims);
+            let so_far = self.0.slot as i32;
+            let mut tie = Mask([0; W]);
+            for l in 0..W {
+                tie.0[l] = ((so_far > slots[l] as i32) as u32).wrapping_neg();
+            }
+            let got = lanes.triangles(&v, F32s::splat(self.0.t), tie);
+            for l in bits(got.hit & valid) {
+                let (t, slot) = (got.t[l], slots[l]);
+                if t < self.0.t || (t == self.0.t && slot < self.0.slot) {
+                    self.0 = ClosestSoFar {
+                        t,
+                        slot,
+                        b1: got.b1[l],
+                        b2: got.b2[l],
+                    };
+                }
+            }
+            for l in bits(got.fallback & valid) {
+                accel.closer_hit(&ray.sheared, slots[l] as usize, &mut self.0);
+            }
+        }
         false
     }
 }
@@ -517,6 +591,35 @@ impl SingleQuery for OccludedSingle {
         };
         self.0 = t < self.1;
         self.0
+    }
+
+    /// Two or more triangles: W at a time in lanes against the ray in every lane; any lane
+    /// that hits blocks it, the lanes' rare cases take the scalar test.
+    #[inline(always)]
+    fn test_prims<const W: usize>(
+        &mut self,
+        accel: &Accel,
+        ray: &StreamRay,
+        base: u32,
+        mut prims: u32,
+    ) -> bool {
+        if accel.has_spheres || prims.count_ones() < 2 {
+            return test_one_by_one(self, accel, ray, base, prims);
+        }
+        let lanes = Lanes::<W>::splat(&ray.sheared);
+        while prims != 0 {
+            let (slots, valid, v) = accel.slot_triangles::<W>(base, &mut prims);
+            let got = lanes.triangles(&v, F32s::splat(self.1), Mask([0; W]));
+            self.0 = got.hit & valid != 0;
+            for l in bits(got.fallback & valid) {
+                let tri = &accel.slot_data[slots[l] as usize];
+                self.0 |= intersect_triangle(&ray.sheared, tri, 0.0, self.1).is_some();
+            }
+            if self.0 {
+                return true;
+            }
+        }
+        false
     }
 }
 
@@ -909,10 +1012,10 @@ impl Accel {
         w: &mut Walker<Q>,
     ) -> bool {
         let nodes = &self.bvh.nodes;
-        while w.prims.1 != 0 {
-            let b = 31 - w.prims.1.leading_zeros();
-            w.prims.1 &= !(1 << b);
-            if w.query.test(self, ray, (w.prims.0 + b) as usize) {
+        if w.prims.1 != 0 {
+            let (base, prims) = w.prims;
+            w.prims.1 = 0;
+            if w.query.test_prims::<W>(self, ray, base, prims) {
                 return true;
             }
             w.tmax = w.query.tmax();
@@ -1067,6 +1170,43 @@ impl Accel {
         }
     }
 
+    /// The lowest W slots `base + b` of the set bits b of `prims` (taken out of it): their slot
+    /// numbers (a short group repeats its last), the mask of lanes that hold one, and their
+    /// triangles in lanes.
+    #[inline(always)]
+    fn slot_triangles<const W: usize>(
+        &self,
+        base: u32,
+        prims: &mut u32,
+    ) -> ([u32; W], u32, [[F32s<W>; 3]; 3]) {
+        let mut slots = [0; W];
+        let mut n = 0;
+        while *prims != 0 && n < W {
+            slots[n] = base + prims.trailing_zeros();
+            *prims &= *prims - 1;
+            n += 1;
+        }
+        for l in n..W {
+            slots[l] = slots[n - 1];
+        }
+        let mut vertex = [[&self.slot_data[slots[0] as usize][0]; W]; 3];
+        for (l, &s) in slots.iter().enumerate() {
+            let tri = &self.slot_data[s as usize];
+            vertex[0][l] = &tri[0];
+            vertex[1][l] = &tri[1];
+            vertex[2][l] = &tri[2];
+        }
+        (
+            slots,
+            ((1u64 << n) - 1) as u32,
+            [
+                transpose_xyz(vertex[0]),
+                transpose_xyz(vertex[1]),
+                transpose_xyz(vertex[2]),
+            ],
+        )
+    }
+
     /// BVH slot `slot` against the W rays of `lanes`, within each lane's range.
     #[inline(always)]
     fn lane_test<const W: usize>(
@@ -1110,6 +1250,79 @@ impl Accel {
 mod tests {
     use super::*;
     use crate::bvh::BvhPrimitive;
+
+    /// A leaf's slots tested W at a time reach the answer of one slot at a time, bit for bit, for
+    /// both queries: every triangle is in the BVH twice (equal distances in two slots), rays aim
+    /// at shared vertices and edges, and the answer so far is none or one a subset reached.
+    #[test]
+    fn lane_leaf_tests_match_one_slot_at_a_time() {
+        lane_leaf_tests::<4>();
+        if crate::simd::Isa::Avx2.supported() {
+            lane_leaf_tests::<8>();
+            lane_leaf_tests::<16>();
+        }
+    }
+
+    fn lane_leaf_tests<const W: usize>() {
+        let n = 6;
+        let at = |i: usize, j: usize| Vec3A::new(i as f32 / n as f32, j as f32 / n as f32, 0.0);
+        let mut prims = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+                for _ in 0..2 {
+                    prims.push(BvhPrimitive::Triangle([a, b, c]));
+                    prims.push(BvhPrimitive::Triangle([a, c, d]));
+                }
+            }
+        }
+        let accel = Accel::build(&prims);
+        let slots = accel.slot_data.len() as u32;
+        let mut next = crate::bvh::test_numbers(17);
+        let mut pick = |m: u32| ((next() + 1.0) * 0.5 * m as f32) as u32 % m;
+        let key = |c: &ClosestSoFar| (c.t.to_bits(), c.slot, c.b1.to_bits(), c.b2.to_bits());
+        let (mut hits, mut ties) = (0, 0);
+        for k in 0..3000 {
+            let (i, j) = (
+                1 + pick(n as u32 - 1) as usize,
+                1 + pick(n as u32 - 1) as usize,
+            );
+            let target = match k % 3 {
+                0 => at(i, j),
+                1 => (at(i, j) + at(i + 1, j)) * 0.5,
+                _ => at(i, j) * 0.3 + at(i + 1, j + 1) * 0.7,
+            };
+            let o = target + Vec3A::new(0.3, -0.2, 1.0) * (0.5 + pick(100) as f32 * 0.01);
+            let tmax = if k % 5 == 0 { 0.9 } else { f32::INFINITY };
+            let ray = StreamRay::new(o, target - o, tmax);
+            let base = pick(slots - 24);
+            let prims = pick(1 << 24) | 1 << pick(24);
+            let none = ClosestSoFar {
+                t: tmax,
+                slot: u32::MAX,
+                b1: 0.0,
+                b2: 0.0,
+            };
+            let mut part = ClosestSingle(none);
+            test_one_by_one(&mut part, &accel, &ray, base, prims & pick(1 << 24));
+            for start in [none, part.0] {
+                let mut lanes = ClosestSingle(start);
+                lanes.test_prims::<W>(&accel, &ray, base, prims);
+                let mut one = ClosestSingle(start);
+                test_one_by_one(&mut one, &accel, &ray, base, prims);
+                assert_eq!(key(&lanes.0), key(&one.0), "W {W} ray {k}: {ray:?}");
+                hits += (one.0.slot != start.slot) as usize;
+                ties += (one.0.slot != start.slot && one.0.t == start.t) as usize;
+            }
+            let mut lanes = OccludedSingle(false, tmax);
+            let mut one = OccludedSingle(false, tmax);
+            let stop = lanes.test_prims::<W>(&accel, &ray, base, prims);
+            assert_eq!(stop, test_one_by_one(&mut one, &accel, &ray, base, prims));
+            assert_eq!(lanes.0, one.0, "W {W} ray {k}");
+        }
+        // The cases reach hits, and hits at the distance of the answer so far.
+        assert!(hits > 500 && ties > 20, "W {W}: {hits} hits, {ties} ties");
+    }
 
     #[test]
     fn occupied_slots_are_the_nonzero_bytes() {
