@@ -430,21 +430,60 @@ pub(super) trait SingleQuery {
     fn tmax(&self) -> f32;
     /// Tests slot `slot`; true stops the traversal.
     fn test(&mut self, accel: &Accel, ray: &StreamRay, slot: usize) -> bool;
-    /// Tests the slots `base + b` for the set bits b of `prims`; true stops the traversal. The
-    /// answer may not depend on the order (the queries' tie rules see to it).
+    /// Whether `test_group` is worth gathering triangles into lanes for.
+    const LANE_GROUPS: bool = false;
+    /// Tests the triangles of `group` against the ray in every lane of `lanes`; true stops the
+    /// traversal. The answer may not depend on the order the slots are tested in (the queries'
+    /// tie rules see to it). By default one slot at a time.
     #[inline(always)]
-    fn test_prims<const W: usize>(
+    fn test_group<const W: usize>(
         &mut self,
         accel: &Accel,
         ray: &StreamRay,
-        base: u32,
-        prims: u32,
+        _lanes: &Lanes<W>,
+        group: &TriangleGroup<W>,
     ) -> bool {
-        test_one_by_one(self, accel, ray, base, prims)
+        for l in bits(group.valid) {
+            if self.test(accel, ray, group.slots[l] as usize) {
+                return true;
+            }
+        }
+        false
     }
 }
 
-/// `SingleQuery::test_prims` one slot at a time, the highest first.
+/// Tests the slots `base + b` for the set bits b of `prims`; true stops the traversal. Two or
+/// more triangles go W at a time to `SingleQuery::test_group` where the query has it.
+#[inline(always)]
+fn test_prims<const W: usize, Q: SingleQuery>(
+    query: &mut Q,
+    accel: &Accel,
+    ray: &StreamRay,
+    base: u32,
+    mut prims: u32,
+) -> bool {
+    if !Q::LANE_GROUPS || accel.has_spheres || prims.count_ones() < 2 {
+        return test_one_by_one(query, accel, ray, base, prims);
+    }
+    let lanes = Lanes::<W>::splat(&ray.sheared);
+    while prims != 0 {
+        let group = accel.slot_triangles::<W>(base, &mut prims);
+        if query.test_group(accel, ray, &lanes, &group) {
+            return true;
+        }
+    }
+    false
+}
+
+/// Up to W triangle slots in lanes: their slot numbers (a short group repeats its last), the
+/// mask of lanes that hold one, and their vertices (`v[k][axis]`, lane l for slot l).
+pub(super) struct TriangleGroup<const W: usize> {
+    slots: [u32; W],
+    valid: u32,
+    v: [[F32s<W>; 3]; 3],
+}
+
+/// `test_prims` one slot at a time, the highest first.
 #[inline(always)]
 fn test_one_by_one<Q: SingleQuery + ?Sized>(
     query: &mut Q,
@@ -479,44 +518,38 @@ impl SingleQuery for ClosestSingle {
         false
     }
 
-    /// Two or more triangles: W at a time in lanes against the ray in every lane. Each lane that
-    /// hits beats the answer so far (its range is that answer's, with the tie rule); the
-    /// closest of them, ties to the lowest slot, is the answer `closer_hit` one slot at a time
-    /// would reach. The lanes' rare cases take `closer_hit`.
+    const LANE_GROUPS: bool = true;
+
+    /// Each lane that hits beats the answer so far (its range is that answer's, with the tie
+    /// rule); the closest of them, ties to the lowest slot, is the answer `closer_hit` one slot
+    /// at a time would reach. The lanes' rare cases take `closer_hit`.
     #[inline(always)]
-    fn test_prims<const W: usize>(
+    fn test_group<const W: usize>(
         &mut self,
         accel: &Accel,
         ray: &StreamRay,
-        base: u32,
-        mut prims: u32,
+        lanes: &Lanes<W>,
+        group: &TriangleGroup<W>,
     ) -> bool {
-        if accel.has_spheres || prims.count_ones() < 2 {
-            return test_one_by_one(self, accel, ray, base, prims);
+        let so_far = self.0.slot as i32;
+        let mut tie = Mask([0; W]);
+        for l in 0..W {
+            tie.0[l] = ((so_far > group.slots[l] as i32) as u32).wrapping_neg();
         }
-        let lanes = Lanes::<W>::splat(&ray.sheared);
-        while prims != 0 {
-            let (slots, valid, v) = accel.slot_triangles::<W>(base, &mut prims);
-            let so_far = self.0.slot as i32;
-            let mut tie = Mask([0; W]);
-            for l in 0..W {
-                tie.0[l] = ((so_far > slots[l] as i32) as u32).wrapping_neg();
+        let got = lanes.triangles(&group.v, F32s::splat(self.0.t), tie);
+        for l in bits(got.hit & group.valid) {
+            let (t, slot) = (got.t[l], group.slots[l]);
+            if t < self.0.t || (t == self.0.t && slot < self.0.slot) {
+                self.0 = ClosestSoFar {
+                    t,
+                    slot,
+                    b1: got.b1[l],
+                    b2: got.b2[l],
+                };
             }
-            let got = lanes.triangles(&v, F32s::splat(self.0.t), tie);
-            for l in bits(got.hit & valid) {
-                let (t, slot) = (got.t[l], slots[l]);
-                if t < self.0.t || (t == self.0.t && slot < self.0.slot) {
-                    self.0 = ClosestSoFar {
-                        t,
-                        slot,
-                        b1: got.b1[l],
-                        b2: got.b2[l],
-                    };
-                }
-            }
-            for l in bits(got.fallback & valid) {
-                accel.closer_hit(&ray.sheared, slots[l] as usize, &mut self.0);
-            }
+        }
+        for l in bits(got.fallback & group.valid) {
+            accel.closer_hit(&ray.sheared, group.slots[l] as usize, &mut self.0);
         }
         false
     }
@@ -593,33 +626,24 @@ impl SingleQuery for OccludedSingle {
         self.0
     }
 
-    /// Two or more triangles: W at a time in lanes against the ray in every lane; any lane
-    /// that hits blocks it, the lanes' rare cases take the scalar test.
+    const LANE_GROUPS: bool = true;
+
+    /// Any lane that hits blocks the ray; the lanes' rare cases take the scalar test.
     #[inline(always)]
-    fn test_prims<const W: usize>(
+    fn test_group<const W: usize>(
         &mut self,
         accel: &Accel,
         ray: &StreamRay,
-        base: u32,
-        mut prims: u32,
+        lanes: &Lanes<W>,
+        group: &TriangleGroup<W>,
     ) -> bool {
-        if accel.has_spheres || prims.count_ones() < 2 {
-            return test_one_by_one(self, accel, ray, base, prims);
+        let got = lanes.triangles(&group.v, F32s::splat(self.1), Mask([0; W]));
+        self.0 = got.hit & group.valid != 0;
+        for l in bits(got.fallback & group.valid) {
+            let tri = &accel.slot_data[group.slots[l] as usize];
+            self.0 |= intersect_triangle(&ray.sheared, tri, 0.0, self.1).is_some();
         }
-        let lanes = Lanes::<W>::splat(&ray.sheared);
-        while prims != 0 {
-            let (slots, valid, v) = accel.slot_triangles::<W>(base, &mut prims);
-            let got = lanes.triangles(&v, F32s::splat(self.1), Mask([0; W]));
-            self.0 = got.hit & valid != 0;
-            for l in bits(got.fallback & valid) {
-                let tri = &accel.slot_data[slots[l] as usize];
-                self.0 |= intersect_triangle(&ray.sheared, tri, 0.0, self.1).is_some();
-            }
-            if self.0 {
-                return true;
-            }
-        }
-        false
+        self.0
     }
 }
 
@@ -1015,7 +1039,7 @@ impl Accel {
         if w.prims.1 != 0 {
             let (base, prims) = w.prims;
             w.prims.1 = 0;
-            if w.query.test_prims::<W>(self, ray, base, prims) {
+            if test_prims::<W, _>(&mut w.query, self, ray, base, prims) {
                 return true;
             }
             w.tmax = w.query.tmax();
@@ -1170,15 +1194,10 @@ impl Accel {
         }
     }
 
-    /// The lowest W slots `base + b` of the set bits b of `prims` (taken out of it): their slot
-    /// numbers (a short group repeats its last), the mask of lanes that hold one, and their
-    /// triangles in lanes.
+    /// The triangles of the lowest W slots `base + b` of the set bits b of `prims` (taken out
+    /// of it).
     #[inline(always)]
-    fn slot_triangles<const W: usize>(
-        &self,
-        base: u32,
-        prims: &mut u32,
-    ) -> ([u32; W], u32, [[F32s<W>; 3]; 3]) {
+    fn slot_triangles<const W: usize>(&self, base: u32, prims: &mut u32) -> TriangleGroup<W> {
         let mut slots = [0; W];
         let mut n = 0;
         while *prims != 0 && n < W {
@@ -1196,15 +1215,15 @@ impl Accel {
             vertex[1][l] = &tri[1];
             vertex[2][l] = &tri[2];
         }
-        (
+        TriangleGroup {
             slots,
-            ((1u64 << n) - 1) as u32,
-            [
+            valid: ((1u64 << n) - 1) as u32,
+            v: [
                 transpose_xyz(vertex[0]),
                 transpose_xyz(vertex[1]),
                 transpose_xyz(vertex[2]),
             ],
-        )
+        }
     }
 
     /// BVH slot `slot` against the W rays of `lanes`, within each lane's range.
@@ -1307,7 +1326,7 @@ mod tests {
             test_one_by_one(&mut part, &accel, &ray, base, prims & pick(1 << 24));
             for start in [none, part.0] {
                 let mut lanes = ClosestSingle(start);
-                lanes.test_prims::<W>(&accel, &ray, base, prims);
+                test_prims::<W, _>(&mut lanes, &accel, &ray, base, prims);
                 let mut one = ClosestSingle(start);
                 test_one_by_one(&mut one, &accel, &ray, base, prims);
                 assert_eq!(key(&lanes.0), key(&one.0), "W {W} ray {k}: {ray:?}");
@@ -1316,7 +1335,7 @@ mod tests {
             }
             let mut lanes = OccludedSingle(false, tmax);
             let mut one = OccludedSingle(false, tmax);
-            let stop = lanes.test_prims::<W>(&accel, &ray, base, prims);
+            let stop = test_prims::<W, _>(&mut lanes, &accel, &ray, base, prims);
             assert_eq!(stop, test_one_by_one(&mut one, &accel, &ray, base, prims));
             assert_eq!(lanes.0, one.0, "W {W} ray {k}");
         }
