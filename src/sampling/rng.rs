@@ -243,8 +243,7 @@ pub fn samples_lanes<const N: usize, const W: usize>(
             let (mut x, mut y) = ([0; W], [0; W]);
             for l in 0..W {
                 let key = keys[l];
-                (x[l], y[l]) =
-                    padded::pair_bits(key & !0xffff_0000, key as u32 & 0xffff_0000, stream, pair);
+                (x[l], y[l]) = padded_pair(key, stream, pair);
             }
             done[i] = pair;
             for (j, o) in out.iter_mut().enumerate() {
@@ -266,11 +265,18 @@ pub fn samples_lanes<const N: usize, const W: usize>(
     out
 }
 
+/// The raw bits of pair `pair` of stream `stream` for a padded key (which holds the seed and epoch
+/// in its bits outside 16..32 and the bit-reversed in-epoch index in them).
+#[inline(always)]
+fn padded_pair(key: u64, stream: u32, pair: u32) -> (u32, u32) {
+    padded::pair_bits(key & !0xffff_0000, key as u32 & 0xffff_0000, stream, pair)
+}
+
 /// The padded-pair number of one (padded key, stream, dimension).
 #[inline(always)]
 fn padded_number(key: u64, stream: u32, dim: u32) -> f32 {
     let (pair, coordinate) = padded::slot(dim);
-    let (x, y) = padded::pair_bits(key & !0xffff_0000, key as u32 & 0xffff_0000, stream, pair);
+    let (x, y) = padded_pair(key, stream, pair);
     padded::to_unit(if coordinate == 0 { x } else { y })
 }
 
