@@ -1,7 +1,7 @@
 //! Padded (0,2)-sequences: the default sampler's numbers. Every pair of dimensions of a path is one
 //! point of a two-dimensional Sobol (0,2)-sequence, randomised per (pixel, stream, pair) by a
 //! nested shuffle of the sample index and a random digital shift of the point. Reads its
-//! arguments and two constant 2 KB tables; writes nothing.
+//! arguments; writes nothing.
 //!
 //! Why it holds up: every aligned block of 2^k consecutive points of the sequence is a (0,k,2)-net
 //! (each of the 2^k elementary intervals of area 2^-k holds one point), for any k <= 16. The index
@@ -14,54 +14,31 @@
 //! hashed per sample. Sample indices from 2^16 on start a new epoch
 //! with new shuffles and shifts, so there is no limit on samples or dimensions.
 //!
-//! Cost: one 64-bit hash, one index shuffle, two table loads and a multiply per pair, where independent
-//! numbers take one hash per dimension. The sequence is linear over GF(2) (a point is the XOR of
-//! one column per set index bit), so the 16 index bits split into two bytes and a point is the XOR
-//! of one entry from each byte's 256-entry table, with no loop and no branch.
+//! Cost: one 64-bit hash, one index shuffle, a multiply and eight shift-and-XORs per pair, where
+//! independent numbers take one hash per dimension. The first coordinate of a Sobol point is the
+//! bit-reversed index and the second a fixed linear map of it over GF(2) (`second_coordinate`), so
+//! there is no table, no loop and no branch, and W paths' pairs compute in W-wide integer lanes.
 
 use super::rng::mix64;
 
 /// The bit of a padded key's sample index that starts a new epoch (2^16 samples per net).
 pub const EPOCH_BITS: u32 = 16;
 
-/// The contribution of bit `k` of the (natural-order) sample index to the point: the low 32 bits
-/// are the first coordinate (van der Corput: bit k -> 2^(31-k)), the high 32 the second (the
-/// second Sobol dimension, whose direction numbers obey v_k = v_(k-1) ^ (v_(k-1) >> 1)).
-const fn column(k: u32) -> u64 {
-    let mut v = 1u32 << 31;
-    let mut i = 0;
-    while i < k {
-        v ^= v >> 1;
-        i += 1;
-    }
-    ((v as u64) << 32) | (1u64 << (31 - k))
+/// The second coordinate's top 16 bits of the Sobol point whose first coordinate's top 16 bits
+/// are `x` (the first coordinate is the bit-reversed index itself, van der Corput's). The second
+/// Sobol dimension's generator is Pascal's triangle mod 2: its digit i is the XOR of the first
+/// coordinate's digits j with C(j, i) odd, that is (Lucas) with i a submask of j. In `x`, digit i
+/// sits at bit 15 - i, so bit p of the answer is the XOR of the bits q of `x` that are submasks of
+/// p: the subset-XOR transform, one shift-and-XOR per bit of the 4-bit position.
+#[inline(always)]
+fn second_coordinate(x: u32) -> u32 {
+    let mut y = x;
+    y ^= (y << 1) & 0xaaaa;
+    y ^= (y << 2) & 0xcccc;
+    y ^= (y << 4) & 0xf0f0;
+    y ^= (y << 8) & 0xff00;
+    y
 }
-
-/// The point of every value of one byte of the shuffled, bit-reversed 16-bit index. `high`: the
-/// byte holds bits 8..16 of the reversed index (natural bits 7..0), else bits 0..8 (natural bits
-/// 15..8).
-const fn byte_table(high: bool) -> [u64; 256] {
-    let mut table = [0u64; 256];
-    let mut byte = 0;
-    while byte < 256 {
-        let mut point = 0u64;
-        let mut t = 0;
-        while t < 8 {
-            if byte & (1 << t) != 0 {
-                // Reversed bit r (0..16) is natural bit 15 - r.
-                let reversed_bit = if high { t + 8 } else { t };
-                point ^= column(15 - reversed_bit);
-            }
-            t += 1;
-        }
-        table[byte as usize] = point;
-        byte += 1;
-    }
-    table
-}
-
-static HIGH_BYTE: [u64; 256] = byte_table(true);
-static LOW_BYTE: [u64; 256] = byte_table(false);
 
 /// Where each dimension of a stream sits: (pair, coordinate). Dimensions that are sampled
 /// together share a pair: film x/y and lens u/v (camera stream); light pick and alias coin, the
@@ -101,13 +78,13 @@ pub fn pair_bits(seed_epoch: u64, index_rev: u32, stream: u32, pair: u32) -> (u3
     );
     let shuffle_seed = (h.wrapping_mul(0xd6e8_feb8_6659_fd93) >> 32) as u32;
     let shuffled = sobol_burley::parts::owen_scramble_rev(index_rev, shuffle_seed) >> 16;
-    let net = HIGH_BYTE[(shuffled >> 8) as usize] ^ LOW_BYTE[(shuffled & 0xff) as usize] ^ h;
-    // The net fixes each coordinate's top 16 bits; below its 2^-16 resolution every sample gets
-    // its own offset (a shift constant over the pixel would confine e.g. a pick among 2^24
-    // environment texels to one texel in 256 for all of the pixel's samples).
-    let jitter = ((shuffled as u64) ^ h).wrapping_mul(0x2545_f491_4f6c_dd1d) >> 32;
-    let point = (net & 0xffff_0000_ffff_0000) | (jitter & 0xffff) | ((jitter >> 16) << 32);
-    (point as u32, (point >> 32) as u32)
+    // The net fixes each coordinate's top 16 bits (shifted by h's); below its 2^-16 resolution
+    // every sample gets its own offset (a shift constant over the pixel would confine e.g. a pick
+    // among 2^24 environment texels to one texel in 256 for all of the pixel's samples).
+    let jitter = (((shuffled as u64) ^ h).wrapping_mul(0x2545_f491_4f6c_dd1d) >> 32) as u32;
+    let x = ((shuffled << 16) ^ h as u32) & 0xffff_0000 | jitter & 0xffff;
+    let y = ((second_coordinate(shuffled) << 16) ^ (h >> 32) as u32) & 0xffff_0000 | jitter >> 16;
+    (x, y)
 }
 
 /// A raw 32-bit coordinate as a number in [0, 1 - 2^-24], in steps of 2^-24.
@@ -120,25 +97,20 @@ pub fn to_unit(bits: u32) -> f32 {
 mod tests {
     use super::*;
 
-    /// The natural-order point of index `j` (< 2^16) from the tables.
-    fn point(j: u32) -> (u32, u32) {
-        let r = j.reverse_bits() >> 16;
-        let p = HIGH_BYTE[(r >> 8) as usize] ^ LOW_BYTE[(r & 0xff) as usize];
-        (p as u32, (p >> 32) as u32)
-    }
-
+    /// Every natural-order index of an epoch: the first coordinate is the reversed index and
+    /// the second `second_coordinate` of it, bit for bit sobol_burley's first two dimensions.
     #[test]
-    fn tables_hold_the_first_two_sobol_dimensions() {
-        for j in [0u32, 1, 2, 3, 77, 255, 256, 4097, 40000, 65535] {
-            let (x, y) = point(j);
+    fn points_hold_the_first_two_sobol_dimensions() {
+        for j in 0u32..1 << 16 {
             let rev = j.reverse_bits();
+            let x = rev >> 16;
             assert_eq!(
-                x,
+                x << 16,
                 sobol_burley::parts::sobol_rev(rev, 0).reverse_bits(),
                 "{j}"
             );
             assert_eq!(
-                y,
+                second_coordinate(x) << 16,
                 sobol_burley::parts::sobol_rev(rev, 1).reverse_bits(),
                 "{j}"
             );
