@@ -21,6 +21,7 @@ pub use delta::{DeltaLight, DeltaLightDesc, DirectionalLight, PointLight, SpotLi
 
 use crate::sampling::AliasTable;
 use crate::scene::{EnvSampling, Environment};
+use crate::simd::lanes::F32s;
 use glam::{Vec2, Vec3A};
 
 /// The point being lit: position, its floating-point error bound and the geometric normal turned
@@ -223,6 +224,16 @@ impl LightSet {
     #[inline(always)]
     pub fn pick(&self, u_bin: f32, u_keep: f32) -> Option<(usize, f32)> {
         self.table.as_ref().map(|t| t.sample(u_bin, u_keep))
+    }
+
+    /// `pick` for W pairs of numbers at once: lane l's light and its probability.
+    #[inline(always)]
+    pub fn pick_lanes<const W: usize>(
+        &self,
+        u_bin: F32s<W>,
+        u_keep: F32s<W>,
+    ) -> Option<([u32; W], F32s<W>)> {
+        self.table.as_ref().map(|t| t.sample_lanes(u_bin, u_keep))
     }
 }
 

@@ -2,6 +2,8 @@
 //! Used to pick lights by power and environment texels by luminance x sin(theta).
 //! Construction reads a weight slice; sampling reads the table only.
 
+use crate::simd::lanes::{transpose4, F32s, Mask};
+
 /// One bin: what a sample that lands on it reads, in one 16-byte record (a single cache line
 /// fetch for a table far larger than the caches: a sky map's has 2^21 bins).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -13,6 +15,15 @@ struct Bin {
     /// Normalised probability of this bin and of its alias.
     pmf: f32,
     alias_pmf: f32,
+}
+
+impl Bin {
+    /// The record as four 32-bit words (the alias's bits in the second).
+    #[inline(always)]
+    fn words(&self) -> &[f32; 4] {
+        // SAFETY: four 4-byte fields, repr(C), no padding; every bit pattern is an f32.
+        unsafe { &*(self as *const Bin as *const [f32; 4]) }
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -139,11 +150,33 @@ impl AliasTable {
         (chosen, p)
     }
 
-    /// The bin `sample` reads for `u_bin`.
+    /// `sample` for W pairs of numbers at once, lane l answering as `sample(u_bin[l], u_keep[l])`:
+    /// the W records loaded whole and transposed (`simd::lanes::transpose4`), the choices made in
+    /// lanes.
+    #[inline(always)]
+    pub fn sample_lanes<const W: usize>(
+        &self,
+        u_bin: F32s<W>,
+        u_keep: F32s<W>,
+    ) -> ([u32; W], F32s<W>) {
+        let mut bin = [0u32; W];
+        for (b, &u) in bin.iter_mut().zip(&u_bin.0) {
+            *b = self.bin_of(u) as u32;
+        }
+        let [threshold, alias, pmf, alias_pmf] =
+            transpose4(bin.map(|i| self.bins[i as usize].words()));
+        let keep = u_keep.lt(threshold);
+        let chosen = keep.pick(Mask(bin), Mask(alias.0.map(f32::to_bits)));
+        (chosen.0, keep.select(pmf, alias_pmf))
+    }
+
+    /// The bin `sample` reads for `u_bin`: floor(u_bin x bins) with `u_bin` read to 24 bits
+    /// (the samplers' numbers are multiples of 2^-24), in integers, which vector lanes have.
     #[inline(always)]
     fn bin_of(&self, u_bin: f32) -> usize {
-        let n = self.bins.len();
-        ((u_bin as f64 * n as f64) as usize).min(n - 1)
+        let n = self.bins.len() as u64;
+        let k = (u_bin * (1u32 << 24) as f32) as u32 as u64;
+        ((k * n >> 24) as usize).min(n as usize - 1)
     }
 
     /// Fetches what `sample(u_bin, ..)` will read into the cache ahead of time.
@@ -169,6 +202,54 @@ mod tests {
     use super::*;
     use crate::sampling::chi2::{chi2_from_counts, sidak_alpha};
     use crate::sampling::rng::{path_key, sample_1d};
+
+    /// The lane sampling answers as `sample` lane by lane, bit for bit, at the widths this CPU
+    /// runs, on tables with kept, aliased and zero bins, for numbers on and off the 2^-24 grid
+    /// at the ends of [0, 1) and below it.
+    #[test]
+    fn lanes_sample_as_one_at_a_time() {
+        lanes_sample::<4>();
+        if crate::simd::Isa::Avx2.supported() {
+            lanes_sample::<8>();
+            lanes_sample::<16>();
+        }
+    }
+
+    fn lanes_sample<const W: usize>() {
+        let mut u = crate::bvh::test_numbers(17);
+        for n in [1usize, 2, 3, 7, 64, 1000] {
+            let weights: Vec<f64> = (0..n).map(|i| ((i * 7919) % 5) as f64).collect();
+            let Ok(table) = AliasTable::new(&weights) else {
+                continue;
+            };
+            for round in 0..200 {
+                // In [0, 1), every third lane off the grid (times 1/3), some negative.
+                let mut bins = F32s::<W>::from_fn(|l| {
+                    let x = u();
+                    if l % 3 == 0 {
+                        x.abs() / 3.0
+                    } else if l % 3 == 1 {
+                        x.abs()
+                    } else {
+                        x
+                    }
+                });
+                let keeps = F32s::<W>::from_fn(|_| u() * 0.5 + 0.5);
+                if round == 0 {
+                    bins.0[0] = 0.0;
+                    bins.0[W - 1] = 1.0 - 1.0 / (1u32 << 24) as f32;
+                }
+                let (chosen, p) = table.sample_lanes(bins, keeps);
+                for l in 0..W {
+                    let (want, want_p) = table.sample(bins.0[l], keeps.0[l]);
+                    assert_eq!(
+                        (chosen[l] as usize, p.0[l].to_bits()),
+                        (want, want_p.to_bits())
+                    );
+                }
+            }
+        }
+    }
 
     fn draw(table: &AliasTable, n: u64, seed: u64) -> Vec<u64> {
         let mut counts = vec![0u64; table.len()];

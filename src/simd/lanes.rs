@@ -104,47 +104,61 @@ fn bits_op(a: f32, b: f32, f: impl Fn(u32, u32) -> u32) -> f32 {
     f32::from_bits(f(a.to_bits(), b.to_bits()))
 }
 
-/// The x, y and z of `W` vectors in lanes: lane l holds `v[l]`. On x86-64 the vectors are
-/// loaded whole and transposed four (SSE) or eight (AVX) at a time, not inserted one float at a
-/// time; the values are moved, never computed.
+/// The x, y and z of `W` vectors in lanes: lane l holds `v[l]` (`transpose4` of the vectors'
+/// 16 bytes, the padding dropped).
 #[inline(always)]
 pub fn transpose_xyz<const W: usize>(v: [&Vec3A; W]) -> [F32s<W>; 3] {
-    let mut out = [F32s::splat(0.0); 3];
+    // SAFETY: a `Vec3A` is four 16-byte aligned f32 (the fourth is padding, loaded and dropped).
+    let [x, y, z, _] = unsafe { transpose4_at(v.map(|p| p as *const Vec3A as *const f32)) };
+    [x, y, z]
+}
+
+/// The four columns of `W` rows of four 32-bit values in lanes: lane l of column k holds
+/// `rows[l][k]`.
+#[inline(always)]
+pub fn transpose4<const W: usize>(rows: [&[f32; 4]; W]) -> [F32s<W>; 4] {
+    // SAFETY: every pointer is to four f32.
+    unsafe { transpose4_at(rows.map(|r| r.as_ptr())) }
+}
+
+/// `transpose4` of the four f32 at each pointer. On x86-64 the rows are loaded whole and
+/// transposed four (SSE) or eight (AVX) at a time, not inserted one value at a time; the values
+/// are moved, never computed.
+///
+/// # Safety
+/// Each pointer must be valid for reading 16 bytes.
+#[inline(always)]
+unsafe fn transpose4_at<const W: usize>(v: [*const f32; W]) -> [F32s<W>; 4] {
+    let mut out = [F32s::splat(0.0); 4];
     #[cfg(target_arch = "x86_64")]
-    // SAFETY: a `Vec3A` is four 16-byte aligned f32 (the fourth is padding, loaded and dropped);
-    // every store covers lanes c..c+4 or c..c+8 of a W-lane output; AVX runs only at widths that
-    // only AVX levels use (see the module header).
+    // SAFETY: every store covers lanes c..c+4 or c..c+8 of a W-lane output; AVX runs only at
+    // widths that only AVX levels use (see the module header).
     unsafe {
-        // A macro, not a closure: a closure would compile without the kernel's features.
-        macro_rules! ptr {
-            ($l:expr) => {
-                v[$l] as *const Vec3A as *const f32
-            };
-        }
-        let (x, y, z) = (
+        let (x, y, z, w) = (
             out[0].0.as_mut_ptr(),
             out[1].0.as_mut_ptr(),
             out[2].0.as_mut_ptr(),
+            out[3].0.as_mut_ptr(),
         );
         if W.is_multiple_of(8) {
             let mut c = 0;
             while c < W {
                 // Lanes c + k (low half) and c + 4 + k (high half) in one register each.
                 let a = _mm256_insertf128_ps::<1>(
-                    _mm256_castps128_ps256(_mm_load_ps(ptr!(c))),
-                    _mm_load_ps(ptr!(c + 4)),
+                    _mm256_castps128_ps256(_mm_loadu_ps(v[c])),
+                    _mm_loadu_ps(v[c + 4]),
                 );
                 let b = _mm256_insertf128_ps::<1>(
-                    _mm256_castps128_ps256(_mm_load_ps(ptr!(c + 1))),
-                    _mm_load_ps(ptr!(c + 5)),
+                    _mm256_castps128_ps256(_mm_loadu_ps(v[c + 1])),
+                    _mm_loadu_ps(v[c + 5]),
                 );
                 let d = _mm256_insertf128_ps::<1>(
-                    _mm256_castps128_ps256(_mm_load_ps(ptr!(c + 2))),
-                    _mm_load_ps(ptr!(c + 6)),
+                    _mm256_castps128_ps256(_mm_loadu_ps(v[c + 2])),
+                    _mm_loadu_ps(v[c + 6]),
                 );
                 let e = _mm256_insertf128_ps::<1>(
-                    _mm256_castps128_ps256(_mm_load_ps(ptr!(c + 3))),
-                    _mm_load_ps(ptr!(c + 7)),
+                    _mm256_castps128_ps256(_mm_loadu_ps(v[c + 3])),
+                    _mm_loadu_ps(v[c + 7]),
                 );
                 // (x0 x1 y0 y1), (z0 z1 w0 w1), (x2 x3 y2 y3), (z2 z3 w2 w3) per half.
                 let ab_lo = _mm256_castps_pd(_mm256_unpacklo_ps(a, b));
@@ -154,14 +168,15 @@ pub fn transpose_xyz<const W: usize>(v: [&Vec3A; W]) -> [F32s<W>; 3] {
                 _mm256_storeu_ps(x.add(c), _mm256_castpd_ps(_mm256_unpacklo_pd(ab_lo, de_lo)));
                 _mm256_storeu_ps(y.add(c), _mm256_castpd_ps(_mm256_unpackhi_pd(ab_lo, de_lo)));
                 _mm256_storeu_ps(z.add(c), _mm256_castpd_ps(_mm256_unpacklo_pd(ab_hi, de_hi)));
+                _mm256_storeu_ps(w.add(c), _mm256_castpd_ps(_mm256_unpackhi_pd(ab_hi, de_hi)));
                 c += 8;
             }
             return out;
         } else if W.is_multiple_of(4) {
             let mut c = 0;
             while c < W {
-                let (a, b) = (_mm_load_ps(ptr!(c)), _mm_load_ps(ptr!(c + 1)));
-                let (d, e) = (_mm_load_ps(ptr!(c + 2)), _mm_load_ps(ptr!(c + 3)));
+                let (a, b) = (_mm_loadu_ps(v[c]), _mm_loadu_ps(v[c + 1]));
+                let (d, e) = (_mm_loadu_ps(v[c + 2]), _mm_loadu_ps(v[c + 3]));
                 let ab_lo = _mm_unpacklo_ps(a, b);
                 let ab_hi = _mm_unpackhi_ps(a, b);
                 let de_lo = _mm_unpacklo_ps(d, e);
@@ -169,15 +184,17 @@ pub fn transpose_xyz<const W: usize>(v: [&Vec3A; W]) -> [F32s<W>; 3] {
                 _mm_storeu_ps(x.add(c), _mm_movelh_ps(ab_lo, de_lo));
                 _mm_storeu_ps(y.add(c), _mm_movehl_ps(de_lo, ab_lo));
                 _mm_storeu_ps(z.add(c), _mm_movelh_ps(ab_hi, de_hi));
+                _mm_storeu_ps(w.add(c), _mm_movehl_ps(de_hi, ab_hi));
                 c += 4;
             }
             return out;
         }
     }
-    for (l, p) in v.iter().enumerate() {
-        out[0].0[l] = p.x;
-        out[1].0[l] = p.y;
-        out[2].0[l] = p.z;
+    for (l, &p) in v.iter().enumerate() {
+        for (k, column) in out.iter_mut().enumerate() {
+            // SAFETY: the caller's.
+            column.0[l] = unsafe { *p.add(k) };
+        }
     }
     out
 }
@@ -601,6 +618,20 @@ mod tests {
                 (want.x, want.y, want.z),
                 "W {W} lane {l}"
             );
+        }
+        // Four columns, the fourth one too, from rows at any 4-byte alignment.
+        let words: Vec<f32> = (0..4 * W + 1).map(|i| i as f32 * 1.5 - 7.0).collect();
+        let rows: Vec<&[f32; 4]> = (0..W)
+            .map(|l| {
+                let at = 1 + 4 * ((l * 5 + 3) % W);
+                <&[f32; 4]>::try_from(&words[at..at + 4]).unwrap()
+            })
+            .collect();
+        let columns = transpose4::<W>(std::array::from_fn(|l| rows[l]));
+        for l in 0..W {
+            for k in 0..4 {
+                assert_eq!(columns[k].0[l], rows[l][k], "W {W} lane {l} column {k}");
+            }
         }
     }
 

@@ -831,6 +831,13 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
         } else {
             [[0.0; W]; 4]
         };
+        let picks = if nee {
+            scene
+                .lights
+                .pick_lanes(F32s(light_numbers[0]), F32s(light_numbers[1]))
+        } else {
+            None
+        };
         let [lobes, us, vs] = samples_lanes::<3, W>(&chunk_keys, stream, Dim::BSDF_LOBE);
         let (u_lobe, bu, bv) = (F32s(lobes), F32s(us), F32s(vs));
 
@@ -869,8 +876,8 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
             B::set(&mut material, l, &B::from_hit(scene, m, &hit, front));
             let key = path.key;
             if nee {
-                let [u_pick, u_keep, lu, lv] = light_numbers.map(|n| n[l]);
-                if let Some((li, pick_pmf)) = scene.lights.pick(u_pick, u_keep) {
+                let [lu, lv] = [light_numbers[2][l], light_numbers[3][l]];
+                if let Some((li, pick_pmf)) = picks.map(|(li, pmf)| (li[l] as usize, pmf.0[l])) {
                     let triangle = match scene.light(li) {
                         LightRef::Area(e) if plan.light_strategy != LightStrategy::BsdfOnly => {
                             match e.shape {
