@@ -2,6 +2,7 @@
 //! its inverse (`sample_x`, `x_pdf`, `invert_x`). Directions are in a local frame with +z as the
 //! normal. Every warp returns finite values for every input in [0, 1]^2, corners included.
 
+use crate::simd::lanes::F32s;
 use glam::{Vec2, Vec3A};
 use std::f32::consts::{FRAC_1_PI, FRAC_PI_4, PI};
 
@@ -38,6 +39,22 @@ pub fn sin_cos_quarter(x: f32) -> (f32, f32) {
             + x2 * (1.0 / 24.0
                 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40320.0 + x2 * (-1.0 / 3628800.0)))));
     (s, c)
+}
+
+/// `sin_cos_quarter` in lanes, the same operations in the same order.
+#[inline(always)]
+pub fn sin_cos_quarter_lanes<const W: usize>(x: F32s<W>) -> (F32s<W>, F32s<W>) {
+    let c = F32s::<W>::splat;
+    let x2 = x * x;
+    let s = x
+        * (c(1.0)
+            + x2 * (c(-1.0 / 6.0)
+                + x2 * (c(1.0 / 120.0) + x2 * (c(-1.0 / 5040.0) + x2 * c(1.0 / 362880.0)))));
+    let co = c(1.0)
+        + x2 * (c(-0.5)
+            + x2 * (c(1.0 / 24.0)
+                + x2 * (c(-1.0 / 720.0) + x2 * (c(1.0 / 40320.0) + x2 * c(-1.0 / 3628800.0)))));
+    (s, co)
 }
 
 /// 1.5 * 2^23: adding it to |x| < 2^22 rounds x to an integer, ties to even, with one addition

@@ -22,6 +22,7 @@
 
 use crate::math::luminance;
 use crate::sampling::{warps, AliasTable};
+use crate::simd::lanes::{F32s, Mask};
 use glam::{Mat3A, Vec2, Vec3A};
 use std::f32::consts::PI;
 use std::path::Path;
@@ -79,6 +80,15 @@ pub struct EnvMap {
     /// and cosine a short polynomial gives (`sample`).
     row_edges: Vec<(f32, f32)>,
     col_edges: Vec<(f32, f32)>,
+}
+
+/// W directions sampled from a map (`EnvMap::sample_lanes`): world direction and radiance by
+/// axis, solid-angle pdf, and the lanes where `sample` gives a direction (sin theta > 0).
+pub struct EnvSamples<const W: usize> {
+    pub wi: [F32s<W>; 3],
+    pub radiance: [F32s<W>; 3],
+    pub pdf: F32s<W>,
+    pub valid: Mask<W>,
 }
 
 /// (sin, cos) of `n` equal steps of `span / n`, each rounded from f64.
@@ -635,6 +645,76 @@ impl EnvMap {
         ))
     }
 
+    /// Whether `sample_lanes` takes this map: `sample`'s angles from the edge tables (maps of at
+    /// least 4 rows and 8 columns).
+    pub fn samples_in_lanes(&self) -> bool {
+        self.height >= 4 && self.width >= 8
+    }
+
+    /// `sample` for W lanes (`u` as x and y lanes), lane l answering as `sample(u_bin[l],
+    /// u_keep[l], (ux[l], uy[l]))` bit for bit: the alias pick, the cell, the angles and the pdf
+    /// in lanes, each lane's radiance by `lookup`. Only where `samples_in_lanes`.
+    #[inline(always)]
+    pub fn sample_lanes<const W: usize>(
+        &self,
+        u_bin: F32s<W>,
+        u_keep: F32s<W>,
+        ux: F32s<W>,
+        uy: F32s<W>,
+    ) -> EnvSamples<W> {
+        debug_assert!(self.samples_in_lanes());
+        let c = F32s::<W>::splat;
+        let (bin, p) = self.table.sample_lanes(u_bin, u_keep);
+        let (w, h) = (self.width, self.height);
+        let inv_w = 1.0 / w as f64;
+        let (mut row, mut col) = ([0u32; W], [0u32; W]);
+        let (mut st, mut ct, mut sp, mut cp) = ([0.0; W], [0.0; W], [0.0; W], [0.0; W]);
+        for l in 0..W {
+            // (i + 1/2) / W is at least 1 / (2 W) from an integer and its f64 product with the
+            // rounded 1 / W is within i 2^-52 / W of it: the floor is exact (i < 2^32).
+            row[l] = ((bin[l] as f64 + 0.5) * inv_w) as u32;
+            col[l] = bin[l] - row[l] * w;
+            (st[l], ct[l]) = self.row_edges[row[l] as usize];
+            (sp[l], cp[l]) = self.col_edges[col[l] as usize];
+        }
+        let (st, ct, sp, cp) = (F32s(st), F32s(ct), F32s(sp), F32s(cp));
+        let (sd, cd) = warps::sin_cos_quarter_lanes(c(PI) * uy / c(h as f32));
+        let (se, ce) = warps::sin_cos_quarter_lanes(c(2.0 * PI) * ux / c(w as f32));
+        let sin_theta = st * cd + ct * sd;
+        let cos_theta = ct * cd - st * sd;
+        let sin_phi = sp * ce + cp * se;
+        let cos_phi = cp * ce - sp * se;
+        let m = [sin_theta * sin_phi, cos_theta, sin_theta * cos_phi];
+        // `world_from_map * m` (glam's order of sums), then `normalize`.
+        let axes = [
+            self.world_from_map.x_axis,
+            self.world_from_map.y_axis,
+            self.world_from_map.z_axis,
+        ];
+        let mut wi = [c(0.0); 3];
+        for (k, o) in wi.iter_mut().enumerate() {
+            *o = c(axes[0][k]) * m[0] + c(axes[1][k]) * m[1] + c(axes[2][k]) * m[2];
+        }
+        let length = (wi[0] * wi[0] + wi[1] * wi[1] + wi[2] * wi[2]).sqrt();
+        let wi = wi.map(|x| x / length);
+        let pdf = p * c(w as f32 * h as f32) / (c(2.0 * PI * PI) * sin_theta);
+        let mut radiance = [c(0.0); 3];
+        for l in 0..W {
+            let (mu, mv) = (
+                (col[l] as f32 + ux.0[l]) / w as f32,
+                (row[l] as f32 + uy.0[l]) / h as f32,
+            );
+            let r = self.lookup(mu, mv, (col[l] as usize, row[l] as usize));
+            (radiance[0].0[l], radiance[1].0[l], radiance[2].0[l]) = (r.x, r.y, r.z);
+        }
+        EnvSamples {
+            wi,
+            radiance,
+            pdf,
+            valid: sin_theta.gt(c(0.0)),
+        }
+    }
+
     /// Bytes held by the texels, the table and the edge angles.
     pub fn bytes(&self) -> usize {
         self.texels.len() * 16
@@ -741,6 +821,64 @@ mod tests {
                 let err = (got - want).abs().max_element();
                 let bound = if h >= 4 && w >= 8 { 1e-6 } else { 0.0 };
                 assert!(err <= bound, "{w}x{h}: {got} vs {want} ({err})");
+            }
+        }
+    }
+
+    /// The lane sampler answers as `sample` lane by lane, bit for bit (direction, radiance, pdf
+    /// and which lanes have a direction), at the widths this CPU runs, for rotated maps of
+    /// several shapes (8 columns, a wide one, one with the 8-wide sky's shape), every filter and
+    /// row layout, and numbers at the ends of [0, 1).
+    #[test]
+    fn lanes_sample_as_one_at_a_time() {
+        lanes_sample::<4>();
+        if crate::simd::Isa::Avx2.supported() {
+            lanes_sample::<8>();
+            lanes_sample::<16>();
+        }
+    }
+
+    fn lanes_sample<const W: usize>() {
+        let mut k = 11u64;
+        let mut unit = || {
+            k = crate::sampling::rng::mix64(k.wrapping_add(0x9e37_79b9_7f4a_7c15));
+            (k >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for (w, h) in [(8u32, 4u32), (64, 32), (8, 1024), (300, 7)] {
+            for (filter, layout) in [
+                (EnvFilter::Bilinear, RowLayout::Centres),
+                (EnvFilter::Nearest, RowLayout::Centres),
+                (EnvFilter::Bilinear, RowLayout::Poles),
+                (EnvFilter::Nearest, RowLayout::Poles),
+            ] {
+                let texels = (0..w * h)
+                    .map(|i| Vec3A::new(1.0 + (i % 7) as f32, 0.5 + (i % 3) as f32, (i % 5) as f32))
+                    .collect();
+                let mut m = EnvMap::new(w, h, texels, 1.0, 37.0, "test", &mut Vec::new()).unwrap();
+                m.set_lookup(filter, layout, "test").unwrap();
+                assert!(m.samples_in_lanes());
+                for round in 0..100 {
+                    let mut u: [F32s<W>; 4] = std::array::from_fn(|_| F32s::from_fn(|_| unit()));
+                    if round == 0 {
+                        let last = 1.0 - 1.0 / (1u32 << 24) as f32;
+                        u.iter_mut()
+                            .for_each(|x| (x.0[0], x.0[W - 1]) = (0.0, last));
+                    }
+                    let got = m.sample_lanes(u[0], u[1], u[2], u[3]);
+                    for l in 0..W {
+                        let uv = Vec2::new(u[2].0[l], u[3].0[l]);
+                        let want = m.sample(u[0].0[l], u[1].0[l], uv);
+                        assert_eq!(got.valid.lane(l), want.is_some(), "{w}x{h} lane {l}");
+                        let Some((wi, radiance, pdf)) = want else {
+                            continue;
+                        };
+                        let lane = |c: &[F32s<W>; 3]| [c[0].0[l], c[1].0[l], c[2].0[l]];
+                        let bits = |v: [f32; 3]| v.map(f32::to_bits);
+                        assert_eq!(bits(lane(&got.wi)), bits(wi.to_array()), "{w}x{h} lane {l}");
+                        assert_eq!(bits(lane(&got.radiance)), bits(radiance.to_array()));
+                        assert_eq!(got.pdf.0[l].to_bits(), pdf.to_bits(), "{w}x{h} lane {l}");
+                    }
+                }
             }
         }
     }

@@ -26,9 +26,9 @@ use crate::lights::{EmitterShape, LightRef, Receiver};
 use crate::materials::microfacet::Distribution;
 use crate::materials::{DiffuseBsdf, Material, MetallicRoughness};
 use crate::math::gamma;
-use crate::sampling::warps::ROUND_MAGIC;
+use crate::sampling::warps::{sin_cos_quarter_lanes, ROUND_MAGIC};
 use crate::sampling::{rng::bounce_stream, rng::samples_lanes, Dim};
-use crate::scene::{LightStrategy, Scene};
+use crate::scene::{EnvSampling, Environment, LightStrategy, Scene};
 use crate::simd::lanes::transpose_xyz;
 use crate::simd::{F32s, Kernel, Mask};
 use crate::transport::{add_emission, sample_picked_light, FromHit, PathState, SHADOW_TMAX};
@@ -233,29 +233,13 @@ fn step_off<const W: usize>(po: F32s<W>, off: F32s<W>) -> F32s<W> {
         .select(po.next_up(), off.lt(zero).select(po.next_down(), po))
 }
 
-/// `warps::sin_cos_quarter` in lanes.
-#[inline(always)]
-fn sin_cos_quarter<const W: usize>(x: F32s<W>) -> (F32s<W>, F32s<W>) {
-    let c = F32s::<W>::splat;
-    let x2 = x * x;
-    let s = x
-        * (c(1.0)
-            + x2 * (c(-1.0 / 6.0)
-                + x2 * (c(1.0 / 120.0) + x2 * (c(-1.0 / 5040.0) + x2 * c(1.0 / 362880.0)))));
-    let co = c(1.0)
-        + x2 * (c(-0.5)
-            + x2 * (c(1.0 / 24.0)
-                + x2 * (c(-1.0 / 720.0) + x2 * (c(1.0 / 40320.0) + x2 * c(-1.0 / 3628800.0)))));
-    (s, co)
-}
-
 /// `warps::sin_cos_turn` in lanes.
 #[inline(always)]
 fn sin_cos_turn<const W: usize>(u: F32s<W>) -> (F32s<W>, F32s<W>) {
     let c = F32s::<W>::splat;
     let x = u * c(4.0);
     let q = (x + c(ROUND_MAGIC)) - c(ROUND_MAGIC);
-    let (s, co) = sin_cos_quarter((x - q) * c(FRAC_PI_2));
+    let (s, co) = sin_cos_quarter_lanes((x - q) * c(FRAC_PI_2));
     let swap = q.eq(c(1.0)) | q.eq(c(3.0));
     let (s, co) = (swap.select(co, s), swap.select(s, co));
     let s = (q.eq(c(2.0)) | q.eq(c(3.0))).select(-s, s);
@@ -294,7 +278,7 @@ fn sample_cosine_hemisphere<const W: usize>(u: F32s<W>, v: F32s<W>) -> V3<W> {
     let oy = v * two - one;
     let first = ox.abs().gt(oy.abs());
     let ratio = first.select(oy / ox, ox / oy);
-    let (s, c) = sin_cos_quarter(F32s::splat(FRAC_PI_4) * ratio);
+    let (s, c) = sin_cos_quarter_lanes(F32s::splat(FRAC_PI_4) * ratio);
     let centre = ox.eq(zero) & oy.eq(zero);
     let dx = centre.select(zero, first.select(ox * c, oy * s));
     let dy = centre.select(zero, first.select(ox * s, oy * c));
@@ -797,6 +781,12 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
         // Lanes whose light the scalar code sampled, and what it gave.
         let mut other = [None; W];
         let mut other_lanes = 0u32;
+        // Lanes that picked the environment map, sampled in lanes after pass 1.
+        let mut env_map = None;
+        let mut env_lanes = 0u32;
+        let mut env_pick_pmf = F32s::<W>::splat(0.0);
+        let env_in_lanes = plan.env_sampling == EnvSampling::Alias
+            && plan.light_strategy != LightStrategy::BsdfOnly;
 
         // Pass 0: the surface points (`Scene::surface`), in lanes where the hit is one of the
         // scene's own triangles, and the side each path arrives on.
@@ -878,7 +868,8 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
             if nee {
                 let [lu, lv] = [light_numbers[2][l], light_numbers[3][l]];
                 if let Some((li, pick_pmf)) = picks.map(|(li, pmf)| (li[l] as usize, pmf.0[l])) {
-                    let triangle = match scene.light(li) {
+                    let picked = scene.light(li);
+                    let triangle = match picked {
                         LightRef::Area(e) if plan.light_strategy != LightStrategy::BsdfOnly => {
                             match e.shape {
                                 EmitterShape::Triangle(v) => Some((e, v)),
@@ -899,6 +890,15 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
                             tri.u.0[l] = lu;
                             tri.v_.0[l] = lv;
                             tri.picked.0[l] = u32::MAX;
+                        }
+                        None if matches!(picked, LightRef::Environment(Environment::Map(m))
+                                if env_in_lanes && m.samples_in_lanes()) =>
+                        {
+                            if let LightRef::Environment(Environment::Map(m)) = picked {
+                                env_map = Some(m);
+                            }
+                            env_lanes |= 1 << l;
+                            env_pick_pmf.0[l] = pick_pmf;
                         }
                         None => {
                             let at = Receiver {
@@ -956,6 +956,34 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
                 light.tmax.0[l] = ls.tmax;
                 light.has.0[l] = u32::MAX;
             }
+        }
+        if let Some(map) = env_map {
+            // `Environment::sample_li` in lanes.
+            let [mut u_bin, mut u_keep] = samples_lanes::<2, W>(&chunk_keys, stream, Dim::ENV_BIN);
+            let [mut lu, mut lv] = [light_numbers[2], light_numbers[3]];
+            // The other lanes repeat the first environment lane's numbers: their own would read
+            // bins and texels no prefetch asked for (a sky's table is too large for the caches).
+            let first = env_lanes.trailing_zeros() as usize;
+            for l in 0..W {
+                if env_lanes >> l & 1 == 0 {
+                    (u_bin[l], u_keep[l]) = (u_bin[first], u_keep[first]);
+                    (lu[l], lv[l]) = (lu[first], lv[first]);
+                }
+            }
+            let s = map.sample_lanes(F32s(u_bin), F32s(u_keep), F32s(lu), F32s(lv));
+            let take = Mask(std::array::from_fn(|l| (env_lanes >> l & 1).wrapping_neg()))
+                & s.valid
+                & s.pdf.gt(zero);
+            let wi = V3::from_lanes(s.wi);
+            light.wi = V3::select(take, wi, light.wi);
+            light.radiance = V3::select(take, V3::from_lanes(s.radiance), light.radiance);
+            light.pdf = take.select(env_pick_pmf * s.pdf, light.pdf);
+            light.delta = light.delta.and_not(take);
+            let origin = offset_ray_origin(p, p_error, n_geom, wi);
+            light.origin = V3::select(take, origin, light.origin);
+            light.dir = V3::select(take, wi, light.dir);
+            light.tmax = take.select(F32s::splat(f32::INFINITY), light.tmax);
+            light.has = light.has | take;
         }
         let wi_local = to_local(light.wi, fs, ft, n);
         let above = light.wi.dot(n_geom).gt(zero);
