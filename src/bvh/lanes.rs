@@ -238,15 +238,6 @@ mod tests {
     use super::*;
     use crate::geometry::{intersect_sphere, intersect_triangle_within};
 
-    /// Widths 8 and 16 are written in AVX: tested where the CPU has it (`simd::lanes`).
-    pub(crate) fn wide_lanes_run_here() -> bool {
-        let yes = crate::simd::Isa::Avx2.supported();
-        if !yes {
-            eprintln!("this CPU has no AVX2: the 8- and 16-lane tests are skipped");
-        }
-        yes
-    }
-
     /// The lanes' ranges for case `k`, from the scalar hit distances `exact`: infinity, the hit
     /// distance itself without and with the tie flag, or half of it (0.5 without a hit).
     fn ranges<const W: usize>(k: usize, exact: [Option<f32>; W]) -> ([f32; W], [bool; W]) {
@@ -267,11 +258,7 @@ mod tests {
     /// tmax.
     #[test]
     fn lanes_match_the_scalar_sphere_test() {
-        sphere_lanes::<4>();
-        if wide_lanes_run_here() {
-            sphere_lanes::<8>();
-            sphere_lanes::<16>();
-        }
+        crate::simd::at_widths!(sphere_lanes; 4);
     }
 
     fn sphere_lanes<const W: usize>() {
@@ -339,11 +326,7 @@ mod tests {
     /// and tie tmax.
     #[test]
     fn lanes_match_the_scalar_triangle_test() {
-        triangle_lanes::<4>();
-        if wide_lanes_run_here() {
-            triangle_lanes::<8>();
-            triangle_lanes::<16>();
-        }
+        crate::simd::at_widths!(triangle_lanes; 4);
     }
 
     fn triangle_lanes<const W: usize>() {

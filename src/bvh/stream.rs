@@ -1275,11 +1275,7 @@ mod tests {
     /// at shared vertices and edges, and the answer so far is none or one a subset reached.
     #[test]
     fn lane_leaf_tests_match_one_slot_at_a_time() {
-        lane_leaf_tests::<4>();
-        if crate::simd::Isa::Avx2.supported() {
-            lane_leaf_tests::<8>();
-            lane_leaf_tests::<16>();
-        }
+        crate::simd::at_widths!(lane_leaf_tests; 4);
     }
 
     fn lane_leaf_tests<const W: usize>() {

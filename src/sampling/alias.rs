@@ -208,11 +208,7 @@ mod tests {
     /// at the ends of [0, 1) and below it.
     #[test]
     fn lanes_sample_as_one_at_a_time() {
-        lanes_sample::<4>();
-        if crate::simd::Isa::Avx2.supported() {
-            lanes_sample::<8>();
-            lanes_sample::<16>();
-        }
+        crate::simd::at_widths!(lanes_sample; 4);
     }
 
     fn lanes_sample<const W: usize>() {

@@ -655,47 +655,23 @@ mod tests {
 
     #[test]
     fn mask_picks_and_signed_compares_at_every_width() {
-        mask_ops::<4>();
-        mask_ops::<3>();
-        mask_ops::<9>();
-        if crate::simd::Isa::Avx2.supported() {
-            mask_ops::<8>();
-            mask_ops::<16>();
-        }
+        crate::simd::at_widths!(mask_ops; 4, 3, 9);
     }
 
     #[test]
     fn transposes_put_each_vector_in_its_lane_at_every_width() {
-        transposes::<4>();
-        transposes::<3>();
-        transposes::<12>();
-        if crate::simd::Isa::Avx2.supported() {
-            transposes::<8>();
-            transposes::<16>();
-        }
+        crate::simd::at_widths!(transposes; 4, 3, 12);
     }
 
     #[test]
     fn ulp_steps_match_the_scalar_ones_at_every_width() {
-        ulp_steps::<4>();
-        ulp_steps::<3>();
-        ulp_steps::<9>();
-        if crate::simd::Isa::Avx2.supported() {
-            ulp_steps::<8>();
-            ulp_steps::<16>();
-        }
+        crate::simd::at_widths!(ulp_steps; 4, 3, 9);
     }
 
     /// The rules hold on every path: SSE (4), AVX (8, 16, where the CPU has it) and the scalar
     /// lanes of widths that are no multiple of 4.
     #[test]
     fn nan_rules_follow_sse_at_every_width() {
-        nan_rules::<4>();
-        nan_rules::<3>();
-        nan_rules::<9>();
-        if crate::simd::Isa::Avx2.supported() {
-            nan_rules::<8>();
-            nan_rules::<16>();
-        }
+        crate::simd::at_widths!(nan_rules; 4, 3, 9);
     }
 }

@@ -18,6 +18,23 @@
 
 pub mod lanes;
 
+/// Test helper: runs the width-generic function `f::<W>()` at each width listed and at 8 and 16
+/// where this CPU has AVX2 (those widths use AVX instructions): `at_widths!(f; 4, 3, 9)`.
+#[cfg(test)]
+macro_rules! at_widths {
+    ($f:ident; $($w:literal),+) => {{
+        $( $f::<$w>(); )*
+        if $crate::simd::Isa::Avx2.supported() {
+            $f::<8>();
+            $f::<16>();
+        } else {
+            eprintln!("this CPU has no AVX2: the 8- and 16-lane tests are skipped");
+        }
+    }};
+}
+#[cfg(test)]
+pub(crate) use at_widths;
+
 pub use lanes::{F32s, Mask};
 
 /// Asks for the cache line holding `*p` ahead of its use (a hint: no effect on results; nothing

@@ -1211,21 +1211,11 @@ mod tests {
 
     #[test]
     fn lane_metallic_roughness_matches_the_scalar_one() {
-        lane_bsdf_matches_scalar::<4>();
-        lane_bsdf_matches_scalar::<5>();
-        if crate::simd::Isa::Avx2.supported() {
-            lane_bsdf_matches_scalar::<8>();
-            lane_bsdf_matches_scalar::<16>();
-        }
+        crate::simd::at_widths!(lane_bsdf_matches_scalar; 4, 5);
     }
 
     #[test]
     fn lane_warps_match_the_scalar_ones() {
-        lanes_match_scalar::<4>();
-        lanes_match_scalar::<5>();
-        if crate::simd::Isa::Avx2.supported() {
-            lanes_match_scalar::<8>();
-            lanes_match_scalar::<16>();
-        }
+        crate::simd::at_widths!(lanes_match_scalar; 4, 5);
     }
 }
