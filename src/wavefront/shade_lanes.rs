@@ -22,7 +22,7 @@
 use super::queues::ShadowItem;
 use super::shade::{span, EnvPipeline, Group};
 use crate::bvh::NO_INSTANCE;
-use crate::lights::{EmitterShape, LightRef, Receiver};
+use crate::lights::{Emitter, EmitterShape, LightRef, Receiver};
 use crate::materials::microfacet::Distribution;
 use crate::materials::{DiffuseBsdf, Material, MetallicRoughness};
 use crate::math::gamma;
@@ -868,19 +868,14 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
             if nee {
                 let [lu, lv] = [light_numbers[2][l], light_numbers[3][l]];
                 if let Some((li, pick_pmf)) = picks.map(|(li, pmf)| (li[l] as usize, pmf.0[l])) {
-                    let picked = scene.light(li);
-                    let triangle = match picked {
-                        LightRef::Area(e) if plan.light_strategy != LightStrategy::BsdfOnly => {
-                            match e.shape {
-                                EmitterShape::Triangle(v) => Some((e, v)),
-                                EmitterShape::Sphere { .. } => None,
-                            }
-                        }
-                        _ => None,
-                    };
-                    match triangle {
-                        Some((e, v)) => {
-                            for (lanes, &x) in tri.v.iter_mut().zip(&v) {
+                    match scene.light(li) {
+                        LightRef::Area(
+                            e @ Emitter {
+                                shape: EmitterShape::Triangle(v),
+                                ..
+                            },
+                        ) if plan.light_strategy != LightStrategy::BsdfOnly => {
+                            for (lanes, &x) in tri.v.iter_mut().zip(v) {
                                 lanes.set(l, x);
                             }
                             tri.radiance.set(l, e.radiance);
@@ -891,16 +886,14 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
                             tri.v_.0[l] = lv;
                             tri.picked.0[l] = u32::MAX;
                         }
-                        None if matches!(picked, LightRef::Environment(Environment::Map(m))
-                                if env_in_lanes && m.samples_in_lanes()) =>
+                        LightRef::Environment(Environment::Map(m))
+                            if env_in_lanes && m.samples_in_lanes() =>
                         {
-                            if let LightRef::Environment(Environment::Map(m)) = picked {
-                                env_map = Some(m);
-                            }
+                            env_map = Some(m);
                             env_lanes |= 1 << l;
                             env_pick_pmf.0[l] = pick_pmf;
                         }
-                        None => {
+                        _ => {
                             let at = Receiver {
                                 p: p.get(l),
                                 p_error: p_error.get(l),
