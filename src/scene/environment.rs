@@ -327,6 +327,83 @@ impl EnvMap {
         self.lookup_uv(u, v)
     }
 
+    /// `lookup(u[l], v[l], (col[l], row[l]))` for W lanes, bit for bit: the nearest texel of a
+    /// cell, or the bilinear weights and the four texels' rows in lanes (`lookup_uv`'s operations
+    /// in its order; each texel loaded whole and transposed). Nearest texels with poles on the
+    /// first and last rows go lane by lane.
+    #[inline(always)]
+    pub fn lookup_lanes<const W: usize>(
+        &self,
+        u: F32s<W>,
+        v: F32s<W>,
+        col: [u32; W],
+        row: [u32; W],
+    ) -> [F32s<W>; 3] {
+        use crate::simd::lanes::transpose_xyz;
+        let (w, h) = (self.width as usize, self.height as usize);
+        let texels = &self.texels[..];
+        let mut taps = [[&texels[0]; W]; 4];
+        match (self.filter, self.layout) {
+            (EnvFilter::Nearest, RowLayout::Centres) => {
+                for l in 0..W {
+                    taps[0][l] = &texels[row[l] as usize * w + col[l] as usize];
+                }
+                transpose_xyz(taps[0])
+            }
+            (EnvFilter::Nearest, RowLayout::Poles) => {
+                let mut out = [F32s::splat(0.0); 3];
+                for l in 0..W {
+                    let r = self.lookup_uv(u.0[l], v.0[l]);
+                    (out[0].0[l], out[1].0[l], out[2].0[l]) = (r.x, r.y, r.z);
+                }
+                out
+            }
+            (EnvFilter::Bilinear, layout) => {
+                let c = F32s::<W>::splat;
+                let x = u * c(w as f32) - c(0.5);
+                let y = match layout {
+                    RowLayout::Centres => v * c(h as f32) - c(0.5),
+                    RowLayout::Poles => v * c((h - 1) as f32),
+                };
+                // `f32::clamp`, comparison for comparison (-0.0 stays -0.0).
+                let (low, high) = (c(0.0), c((h - 1) as f32));
+                let y = y.lt(low).select(low, y);
+                let y = y.gt(high).select(high, y);
+                let (mut x0, mut y0) = (x, y);
+                for l in 0..W {
+                    (x0.0[l], y0.0[l]) = (x.0[l].floor(), y.0[l].floor());
+                    let c0 = if x0.0[l] < 0.0 {
+                        w - 1
+                    } else {
+                        (x0.0[l] as usize).min(w - 1)
+                    };
+                    let c1 = if c0 + 1 == w { 0 } else { c0 + 1 };
+                    let r0 = (y0.0[l] as usize).min(h - 1);
+                    let r1 = (r0 + 1).min(h - 1);
+                    taps[0][l] = &texels[r0 * w + c0];
+                    taps[1][l] = &texels[r0 * w + c1];
+                    taps[2][l] = &texels[r1 * w + c0];
+                    taps[3][l] = &texels[r1 * w + c1];
+                }
+                let (fx, fy) = (x - x0, y - y0);
+                let (gx, gy) = (c(1.0) - fx, c(1.0) - fy);
+                let [t00, t01, t10, t11] = [
+                    transpose_xyz(taps[0]),
+                    transpose_xyz(taps[1]),
+                    transpose_xyz(taps[2]),
+                    transpose_xyz(taps[3]),
+                ];
+                let mut out = [c(0.0); 3];
+                for k in 0..3 {
+                    let top = t00[k] * gx + t01[k] * fx;
+                    let bottom = t10[k] * gx + t11[k] * fx;
+                    out[k] = top * gy + bottom * fy;
+                }
+                out
+            }
+        }
+    }
+
     /// Loads .exr (first RGB(A) layer) or .hdr.
     pub fn load(
         path: &Path,
@@ -698,15 +775,9 @@ impl EnvMap {
         let length = (wi[0] * wi[0] + wi[1] * wi[1] + wi[2] * wi[2]).sqrt();
         let wi = wi.map(|x| x / length);
         let pdf = p * c(w as f32 * h as f32) / (c(2.0 * PI * PI) * sin_theta);
-        let mut radiance = [c(0.0); 3];
-        for l in 0..W {
-            let (mu, mv) = (
-                (col[l] as f32 + ux.0[l]) / w as f32,
-                (row[l] as f32 + uy.0[l]) / h as f32,
-            );
-            let r = self.lookup(mu, mv, (col[l] as usize, row[l] as usize));
-            (radiance[0].0[l], radiance[1].0[l], radiance[2].0[l]) = (r.x, r.y, r.z);
-        }
+        let mu = (F32s(col.map(|c| c as f32)) + ux) / c(w as f32);
+        let mv = (F32s(row.map(|r| r as f32)) + uy) / c(h as f32);
+        let radiance = self.lookup_lanes(mu, mv, col, row);
         EnvSamples {
             wi,
             radiance,
@@ -873,6 +944,59 @@ mod tests {
                         assert_eq!(bits(lane(&got.wi)), bits(wi.to_array()), "{w}x{h} lane {l}");
                         assert_eq!(bits(lane(&got.radiance)), bits(radiance.to_array()));
                         assert_eq!(got.pdf.0[l].to_bits(), pdf.to_bits(), "{w}x{h} lane {l}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// The lane lookup answers as `lookup` lane by lane, bit for bit, at the widths this CPU
+    /// runs, every filter and row layout, on map coordinates that include both ends of [0, 1]
+    /// (the wrap of the columns, the clamp of the rows).
+    #[test]
+    fn lanes_look_up_as_one_at_a_time() {
+        crate::simd::at_widths!(lanes_lookup; 4);
+    }
+
+    fn lanes_lookup<const W: usize>() {
+        let mut k = 5u64;
+        let mut unit = || {
+            k = crate::sampling::rng::mix64(k.wrapping_add(0x9e37_79b9_7f4a_7c15));
+            (k >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for (w, h) in [(8u32, 4u32), (300, 7)] {
+            for (filter, layout) in [
+                (EnvFilter::Bilinear, RowLayout::Centres),
+                (EnvFilter::Nearest, RowLayout::Centres),
+                (EnvFilter::Bilinear, RowLayout::Poles),
+                (EnvFilter::Nearest, RowLayout::Poles),
+            ] {
+                let texels = (0..w * h)
+                    .map(|i| Vec3A::new(1.0 + (i % 7) as f32, 0.5 + (i % 3) as f32, (i % 5) as f32))
+                    .collect();
+                let mut m = EnvMap::new(w, h, texels, 1.0, 0.0, "test", &mut Vec::new()).unwrap();
+                m.set_lookup(filter, layout, "test").unwrap();
+                for round in 0..200 {
+                    let (mut u, mut v) =
+                        (F32s::<W>::from_fn(|_| unit()), F32s::from_fn(|_| unit()));
+                    if round < 4 {
+                        let ends = [0.0, 1.0];
+                        (u.0[0], v.0[0]) = (ends[round & 1], ends[round >> 1]);
+                    }
+                    let cell = |x: f32, n: u32| ((x * n as f32) as u32).min(n - 1);
+                    let col = u.0.map(|x| cell(x, w));
+                    let row = v.0.map(|x| cell(x, h));
+                    let got = m.lookup_lanes(u, v, col, row);
+                    for l in 0..W {
+                        let want = m.lookup(u.0[l], v.0[l], (col[l] as usize, row[l] as usize));
+                        let lane = [got[0].0[l], got[1].0[l], got[2].0[l]];
+                        assert_eq!(
+                            lane.map(f32::to_bits),
+                            want.to_array().map(f32::to_bits),
+                            "{w}x{h} {filter:?} {layout:?} at ({}, {})",
+                            u.0[l],
+                            v.0[l]
+                        );
                     }
                 }
             }
