@@ -107,6 +107,85 @@ pub fn compress8<const W: usize>(ids: &[u32; 8], keep: u32, out: &mut [u32], at:
     at + n
 }
 
+/// For each mask of 4 lanes of 64 bits, the kept lanes' 32-bit halves in order, 3 bits each
+/// (the `_mm256_permutevar8x32_epi32` indices of a compress of four u64).
+static COMPRESS_64: [u32; 16] = compress_table_64();
+
+const fn compress_table_64() -> [u32; 16] {
+    let mut table = [0u32; 16];
+    let mut m = 0;
+    while m < 16 {
+        let (mut packed, mut k, mut l) = (0u32, 0, 0);
+        while l < 4 {
+            if m >> l & 1 != 0 {
+                packed |= ((2 * l as u32) << (6 * k)) | ((2 * l as u32 + 1) << (6 * k + 3));
+                k += 1;
+            }
+            l += 1;
+        }
+        table[m] = packed;
+        m += 1;
+    }
+    table
+}
+
+/// Moves, inside `col`, the entries `from + j` (j < 8) whose bit j of `keep` is set to `to`,
+/// `to + 1`, ..., in order, and returns `to` plus their count: one step of an in-place stable
+/// compaction (`to <= from`, `from + 8 <= col.len()`). Entries from the returned index up to
+/// `from + 8` are unspecified afterwards; nothing past `from + 8` is touched. At kernel widths
+/// of 8 and more (AVX2 levels only), 4- and 8-byte entries move with one permute and one store
+/// per 8 (per 4) entries; others entry by entry.
+#[inline(always)]
+pub fn compress8_within<const W: usize, T: Copy>(
+    col: &mut [T],
+    from: usize,
+    to: usize,
+    keep: u32,
+) -> usize {
+    assert!(to <= from && from + 8 <= col.len());
+    #[cfg(target_arch = "x86_64")]
+    if W.is_multiple_of(8) && (size_of::<T>() == 4 || size_of::<T>() == 8) {
+        use std::arch::x86_64::*;
+        let base = col.as_mut_ptr();
+        // SAFETY: W >= 8 runs only in the AVX2 and AVX-512 kernels (see `lanes`). Every load
+        // reads entries from..from + 8 and every store writes entries at or after `to` and
+        // before from + 8 (the asserts); a store never covers an entry not yet loaded.
+        unsafe {
+            if size_of::<T>() == 4 {
+                let packed = _mm256_set1_epi32(COMPRESS[(keep & 0xff) as usize] as i32);
+                let shifts = _mm256_setr_epi32(0, 3, 6, 9, 12, 15, 18, 21);
+                let idx = _mm256_and_si256(_mm256_srlv_epi32(packed, shifts), _mm256_set1_epi32(7));
+                let v = _mm256_loadu_si256(base.add(from) as *const __m256i);
+                _mm256_storeu_si256(
+                    base.add(to) as *mut __m256i,
+                    _mm256_permutevar8x32_epi32(v, idx),
+                );
+                return to + (keep & 0xff).count_ones() as usize;
+            }
+            let shifts = _mm256_setr_epi32(0, 3, 6, 9, 12, 15, 18, 21);
+            let mut at = to;
+            for half in 0..2 {
+                let m = keep >> (4 * half) & 0xf;
+                let packed = _mm256_set1_epi32(COMPRESS_64[m as usize] as i32);
+                let idx = _mm256_and_si256(_mm256_srlv_epi32(packed, shifts), _mm256_set1_epi32(7));
+                let v = _mm256_loadu_si256(base.add(from + 4 * half) as *const __m256i);
+                _mm256_storeu_si256(
+                    base.add(at) as *mut __m256i,
+                    _mm256_permutevar8x32_epi32(v, idx),
+                );
+                at += m.count_ones() as usize;
+            }
+            return at;
+        }
+    }
+    let mut at = to;
+    for j in 0..8 {
+        col[at] = col[from + j];
+        at += (keep >> j & 1) as usize;
+    }
+    at
+}
+
 use std::sync::atomic::{AtomicU8, Ordering};
 
 /// A vector instruction set level.

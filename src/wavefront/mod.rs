@@ -135,7 +135,7 @@ impl Workspace {
         });
     }
 
-    fn roulette(&mut self, plan: &RenderPlan, depth: u32) {
+    fn roulette(&mut self, plan: &RenderPlan, depth: u32, isa: Isa) {
         self.timed(Stage::Compact, |w| {
             let (start, fixed) = (plan.rr_start_depth, plan.rr_survival);
             roulette::roulette_and_compact(
@@ -144,6 +144,7 @@ impl Workspace {
                 start,
                 fixed,
                 &mut w.stats.roulette_kills,
+                isa,
             )
         });
     }
@@ -201,7 +202,7 @@ pub fn render_wave_observed(
             observer.shadow(depth, &ws.shadows);
             ws.trace_shadows(scene, plan.isa);
         }
-        ws.roulette(plan, depth);
+        ws.roulette(plan, depth, plan.isa);
         depth += 1;
     }
     ws.film(plan, film);

@@ -76,6 +76,16 @@ macro_rules! soa_columns {
             pub fn copy_entry(&mut self, from: usize, to: usize) {
                 $( self.$f[to] = self.$f[from]; )*
             }
+
+            /// `simd::compress8_within` in every column: entries from..from + 8 whose bit is
+            /// set in `keep` move to `to..`; returns `to` plus their count.
+            #[inline(always)]
+            #[allow(unused_assignments)]
+            pub fn compress8<const W: usize>(&mut self, from: usize, to: usize, keep: u32) -> usize {
+                let mut at = to;
+                $( at = crate::simd::compress8_within::<W, $t>(self.$f, from, to, keep); )*
+                at
+            }
         }
     };
 }
@@ -130,12 +140,27 @@ impl PathQueue {
     }
 
     /// Drops every path whose `alive` flag is false, keeping the survivors' order; returns the
-    /// number kept. In place: the write index never passes the read index.
-    pub fn compact(&mut self) -> usize {
+    /// number kept. In place: the write index never passes the read index. Eight entries at a
+    /// time, every column moved by one permute (`simd::compress8_within`), until the first
+    /// death nothing moves; the last n mod 8 one by one.
+    #[inline(always)]
+    pub fn compact<const W: usize>(&mut self) -> usize {
         let mut c = self.columns();
         let n = c.slot.len();
-        let mut w = 0;
-        for r in 0..n {
+        let (mut w, mut r) = (0, 0);
+        while r + 8 <= n {
+            // SAFETY: r + 8 <= n entries of `alive`; a bool is one byte, 0 or 1.
+            let bytes = unsafe { (c.alive.as_ptr().add(r) as *const u64).read_unaligned() };
+            // The multiply gathers byte l's bit into bit 56 + l.
+            let keep = (u64::from_le(bytes).wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32;
+            w = if keep == 0xff && w == r {
+                w + 8
+            } else {
+                c.compress8::<W>(r, w, keep)
+            };
+            r += 8;
+        }
+        for r in r..n {
             if c.alive[r] {
                 if w != r {
                     c.copy_entry(r, w);
@@ -315,32 +340,49 @@ mod tests {
         }
     }
 
+    /// Compaction keeps exactly the live paths, in order, with every column's values (each
+    /// column its own values, the u64 key's high half included), at the widths this CPU runs:
+    /// queue lengths around multiples of 8, every-third and random deaths, all and none dead.
     #[test]
     fn compaction_keeps_order_and_drops_exactly_the_dead() {
-        let mut q = PathQueue::with_capacity(100);
-        fill(&mut q, 100);
-        for i in 0..100 {
-            q.beta_g[i] = i as f32;
+        crate::simd::at_widths!(compaction_at; 4);
+    }
+
+    fn compaction_at<const W: usize>() {
+        let mut q = PathQueue::with_capacity(300);
+        let mut k = 9u64;
+        for n in [0u32, 1, 5, 7, 8, 9, 16, 100, 257] {
+            for pattern in 0..6 {
+                fill(&mut q, n);
+                for i in 0..n as usize {
+                    q.key[i] |= (i as u64) << 40;
+                    q.dir_y[i] = -(i as f32);
+                    q.beta_g[i] = i as f32 + 0.5;
+                    q.prev_pdf[i] = 1.0 / (i as f32 + 1.0);
+                    k = crate::sampling::rng::mix64(k.wrapping_add(0x9e37_79b9_7f4a_7c15));
+                    q.alive[i] = match pattern {
+                        0 => i % 3 == 1 || i + 1 == n as usize,
+                        1 => false,
+                        2 => true,
+                        3 => i >= 11,
+                        _ => k & 3 != 0,
+                    };
+                }
+                let expect: Vec<u32> = (0..n).filter(|&i| q.alive[i as usize]).collect();
+                assert_eq!(q.compact::<W>(), expect.len(), "n {n} pattern {pattern}");
+                assert_eq!(q.slot, expect, "n {n} pattern {pattern}");
+                assert!(q.alive.iter().all(|&a| a) && q.alive.len() == expect.len());
+                for (i, &s) in expect.iter().enumerate() {
+                    assert_eq!(q.key[i], s as u64 * 7 | (s as u64) << 40);
+                    assert_eq!(q.origin_x[i], s as f32);
+                    assert_eq!(q.dir_y[i], -(s as f32));
+                    assert_eq!(q.beta_g[i], s as f32 + 0.5);
+                    assert_eq!(q.prev_pdf[i], 1.0 / (s as f32 + 1.0));
+                    assert_eq!((q.dir_z[i], q.beta_r[i]), (1.0, 1.0));
+                }
+                assert!(q.origin_z.len() == expect.len() && q.eta_scale.len() == expect.len());
+            }
         }
-        for i in 0..100 {
-            q.alive[i] = i % 3 == 1 || i == 99;
-        }
-        let expect: Vec<u32> = (0..100).filter(|i| i % 3 == 1 || *i == 99).collect();
-        assert_eq!(q.compact(), expect.len());
-        assert_eq!(q.slot, expect);
-        for (i, &s) in expect.iter().enumerate() {
-            assert_eq!(q.key[i], s as u64 * 7);
-            assert_eq!(q.origin_x[i], s as f32);
-            assert_eq!(q.beta_g[i], s as f32);
-            assert!(q.alive[i]);
-        }
-        // All dead, none dead.
-        q.alive.iter_mut().for_each(|a| *a = false);
-        assert_eq!(q.compact(), 0);
-        assert!(q.is_empty() && q.origin_z.is_empty() && q.prev_pdf.is_empty());
-        fill(&mut q, 5);
-        assert_eq!(q.compact(), 5);
-        assert_eq!(q.slot, vec![0, 1, 2, 3, 4]);
     }
 
     #[test]
