@@ -3,6 +3,7 @@
 
 use crate::sampling::filter::PixelFilter;
 use crate::sampling::warps::sample_concentric_disk;
+use crate::simd::F32s;
 use glam::{Vec2, Vec3A};
 
 #[derive(Clone, Debug)]
@@ -98,6 +99,23 @@ impl Camera {
         let sx = (2.0 * film.x / self.width as f32 - 1.0) * self.tan_half_x;
         let sy = (1.0 - 2.0 * film.y / self.height as f32) * self.tan_half_y;
         (self.forward + self.right * sx + self.up * sy).normalize()
+    }
+
+    /// `direction` for W film positions in lanes, bit for bit (glam's order of operations; the
+    /// length divides each coordinate).
+    #[inline(always)]
+    pub fn directions_lanes<const W: usize>(&self, x: F32s<W>, y: F32s<W>) -> [F32s<W>; 3] {
+        let c = F32s::<W>::splat;
+        let sx = (c(2.0) * x / c(self.width as f32) - c(1.0)) * c(self.tan_half_x);
+        let sy = (c(1.0) - c(2.0) * y / c(self.height as f32)) * c(self.tan_half_y);
+        let (f, r, u) = (self.forward, self.right, self.up);
+        let d = [
+            c(f.x) + c(r.x) * sx + c(u.x) * sy,
+            c(f.y) + c(r.y) * sx + c(u.y) * sy,
+            c(f.z) + c(r.z) * sx + c(u.z) * sy,
+        ];
+        let length = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        [d[0] / length, d[1] / length, d[2] / length]
     }
 
     /// Origin and unit direction of the ray through `film` and lens sample `lens` in [0, 1)^2.

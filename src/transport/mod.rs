@@ -10,7 +10,7 @@ pub mod roulette;
 pub mod vertex;
 
 pub use bsdf_at_hit::FromHit;
-pub use camera_ray::camera_ray;
+pub use camera_ray::{camera_ray, camera_rays_lanes};
 pub use plan::RenderPlan;
 pub use roulette::{russian_roulette, RR_CAP_DEPTH, RR_MAX_SURVIVAL};
 pub use vertex::{

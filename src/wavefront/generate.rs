@@ -5,7 +5,7 @@ use super::queues::{PathColumns, PathQueue};
 use crate::sampling::SamplerKind;
 use crate::scene::Camera;
 use crate::simd::{Isa, Kernel};
-use crate::transport::camera_ray;
+use crate::transport::{camera_ray, camera_rays_lanes};
 
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
@@ -45,10 +45,31 @@ impl Kernel for Generate<'_> {
 
     #[inline(always)]
     fn run<const W: usize>(self) {
-        let p = self.paths;
-        for i in 0..p.slot.len() {
+        let (p, camera) = (self.paths, self.camera);
+        let n = p.slot.len();
+        let mut i = 0;
+        // W pixels at a time in lanes where the camera allows (`camera_rays_lanes`).
+        while i + W <= n {
+            let first = self.first_pixel + i as u32;
+            let Some((keys, d)) =
+                camera_rays_lanes::<W>(camera, self.seed, self.sampler, self.sample, first)
+            else {
+                break;
+            };
+            let o = camera.origin;
+            for l in 0..W {
+                p.slot[i + l] = (i + l) as u32;
+                (p.origin_x[i + l], p.origin_y[i + l], p.origin_z[i + l]) = (o.x, o.y, o.z);
+            }
+            p.key[i..i + W].copy_from_slice(&keys);
+            p.dir_x[i..i + W].copy_from_slice(&d[0].0);
+            p.dir_y[i..i + W].copy_from_slice(&d[1].0);
+            p.dir_z[i..i + W].copy_from_slice(&d[2].0);
+            i += W;
+        }
+        for i in i..n {
             let pixel = self.first_pixel + i as u32;
-            let (k, o, d) = camera_ray(self.camera, self.seed, self.sampler, self.sample, pixel);
+            let (k, o, d) = camera_ray(camera, self.seed, self.sampler, self.sample, pixel);
             p.slot[i] = i as u32;
             p.key[i] = k;
             (p.origin_x[i], p.origin_y[i], p.origin_z[i]) = (o.x, o.y, o.z);

@@ -373,7 +373,7 @@ mod tests {
                 assert_eq!(q.slot, expect, "n {n} pattern {pattern}");
                 assert!(q.alive.iter().all(|&a| a) && q.alive.len() == expect.len());
                 for (i, &s) in expect.iter().enumerate() {
-                    assert_eq!(q.key[i], s as u64 * 7 | (s as u64) << 40);
+                    assert_eq!(q.key[i], (s as u64 * 7) | ((s as u64) << 40));
                     assert_eq!(q.origin_x[i], s as f32);
                     assert_eq!(q.dir_y[i], -(s as f32));
                     assert_eq!(q.beta_g[i], s as f32 + 0.5);
