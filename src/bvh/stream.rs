@@ -26,6 +26,7 @@ use bumpalo::collections::Vec as BumpVec;
 use bumpalo::Bump;
 use glam::{Mat3A, Vec3A};
 use obvhs::cwbvh::node::CwBvhNode;
+use std::mem::MaybeUninit;
 
 /// obvhs's lower bound on a box's entry distance (`cwbvh::node::EPSILON`, crate-private there).
 const BOX_TMIN: f32 = 0.0001;
@@ -91,21 +92,23 @@ pub fn build_rays_at<'b>(
 ) -> &'b [StreamRay] {
     let n = dir[0].len();
     let (origin, dir) = (origin.map(|c| &c[..n]), dir.map(|c| &c[..n]));
-    let out = scratch.alloc_slice_fill_copy(n, StreamRay::new(Vec3A::ZERO, Vec3A::X, 0.0));
+    // Not filled first: at wave sizes the fill is a pass over hundreds of KB (the L2 cache).
+    let out = scratch.alloc_slice_fill_with(n, |_| MaybeUninit::<StreamRay>::uninit());
     isa.run_kernel(BuildRays {
         origin,
         dir,
         tmax,
         out: &mut *out,
     });
-    out
+    // SAFETY: the kernel wrote every entry (W at a time, then the rest one by one).
+    unsafe { &*(out as *const [MaybeUninit<StreamRay>] as *const [StreamRay]) }
 }
 
 struct BuildRays<'a, F> {
     origin: [&'a [f32]; 3],
     dir: [&'a [f32]; 3],
     tmax: F,
-    out: &'a mut [StreamRay],
+    out: &'a mut [MaybeUninit<StreamRay>],
 }
 
 impl<F: Fn(usize) -> f32> Kernel for BuildRays<'_, F> {
@@ -127,7 +130,7 @@ impl<F: Fn(usize) -> f32> Kernel for BuildRays<'_, F> {
         }
         for i in i..n {
             let v = |c: [&[f32]; 3]| Vec3A::new(c[0][i], c[1][i], c[2][i]);
-            self.out[i] = StreamRay::new(v(self.origin), v(self.dir), (self.tmax)(i));
+            self.out[i].write(StreamRay::new(v(self.origin), v(self.dir), (self.tmax)(i)));
         }
     }
 }
@@ -169,7 +172,7 @@ fn build_lanes<const W: usize>(
     dir: [&[f32]; 3],
     i: usize,
     tmax: &impl Fn(usize) -> f32,
-    out: &mut [StreamRay],
+    out: &mut [MaybeUninit<StreamRay>],
 ) {
     let load = |c: &[f32]| F32s::<W>::from_slice(&c[i..]);
     let o = [load(origin[0]), load(origin[1]), load(origin[2])];
@@ -214,7 +217,7 @@ fn build_lanes<const W: usize>(
     let inv = [ix, iy, iz];
     for (l, ray) in out.iter_mut().enumerate().take(W) {
         let negative = (nx >> l & 1) | (ny >> l & 1) << 1 | (nz >> l & 1) << 2;
-        *ray = StreamRay {
+        ray.write(StreamRay {
             sheared: ShearedRay::from_parts(
                 lane(&o, l),
                 lane(&d, l),
@@ -223,7 +226,7 @@ fn build_lanes<const W: usize>(
             inv_dir: lane(&inv, l),
             tmax: tmax(i + l),
             negative,
-        };
+        });
     }
 }
 
