@@ -362,9 +362,15 @@ mod tests {
             for stream in [0, 1, 5, 40] {
                 for first in [0, 4, 8, 12] {
                     check::<4>(&keys, stream, first);
-                    check::<3>(&keys, stream, first);
-                    check::<2>(&keys, stream, first + 2);
-                    check::<1>(&keys, stream, first + 3);
+                    for k in 0..2 {
+                        check::<3>(&keys, stream, first + k);
+                    }
+                    for k in 0..3 {
+                        check::<2>(&keys, stream, first + k);
+                    }
+                    for k in 0..4 {
+                        check::<1>(&keys, stream, first + k);
+                    }
                 }
             }
         }
