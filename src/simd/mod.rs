@@ -81,12 +81,23 @@ const fn compress_table() -> [u32; 256] {
 /// (AVX2 levels only) one permute and one store, else lane by lane.
 #[inline(always)]
 pub fn compress8<const W: usize>(ids: &[u32; 8], keep: u32, out: &mut [u32], at: usize) -> usize {
-    let dst: &mut [u32; 8] = (&mut out[at..at + 8]).try_into().unwrap();
+    compress8_to::<W, u32>(ids, keep, out, at)
+}
+
+/// `compress8` of any 4-byte entries (f32 columns too).
+#[inline(always)]
+pub fn compress8_to<const W: usize, T: Copy>(
+    ids: &[T; 8],
+    keep: u32,
+    out: &mut [T],
+    at: usize,
+) -> usize {
+    let dst: &mut [T; 8] = (&mut out[at..at + 8]).try_into().unwrap();
     #[cfg(target_arch = "x86_64")]
-    if W.is_multiple_of(8) {
+    if W.is_multiple_of(8) && size_of::<T>() == 4 {
         use std::arch::x86_64::*;
         // SAFETY: W >= 8 runs only in the AVX2 and AVX-512 kernels (see `lanes`); both
-        // pointers cover 8 u32.
+        // pointers cover 8 entries of 4 bytes.
         unsafe {
             let packed = _mm256_set1_epi32(COMPRESS[(keep & 0xff) as usize] as i32);
             let shifts = _mm256_setr_epi32(0, 3, 6, 9, 12, 15, 18, 21);

@@ -274,7 +274,8 @@ impl ShadowQueue {
     /// one length, so an append is one bounds check and eleven stores.
     #[inline(always)]
     pub fn writer(&mut self, max: usize) -> ShadowWriter<'_> {
-        self.reserve(max);
+        // Room for `push_lanes`'s last 16-entry stores past `max`.
+        self.reserve(max + 16);
         self.len = 0;
         let n = self.rays.slot.len();
         ShadowWriter {
@@ -316,6 +317,61 @@ impl ShadowWriter<'_> {
         r.slot[w] = s.slot;
         self.written = w + 1;
     }
+
+    /// Appends the lanes of `keep` (bit l: lane l) of W shadow rays given as columns, in lane
+    /// order: what `push` of each kept lane would append, in 8-lane permutes (W a multiple of
+    /// 8; at other widths lane by lane).
+    #[inline(always)]
+    pub fn push_lanes<const W: usize>(&mut self, keep: u32, lanes: &ShadowLanes<W>) {
+        if !W.is_multiple_of(8) {
+            for l in 0..W {
+                if keep >> l & 1 != 0 {
+                    let (o, d, c) = (&lanes.origin, &lanes.dir, &lanes.contribution);
+                    self.push(ShadowItem {
+                        origin: [o[0][l], o[1][l], o[2][l]],
+                        dir: [d[0][l], d[1][l], d[2][l]],
+                        contribution: [c[0][l], c[1][l], c[2][l]],
+                        tmax: lanes.tmax[l],
+                        slot: lanes.slot[l],
+                    });
+                }
+            }
+            return;
+        }
+        let (w, r) = (self.written, &mut self.rays);
+        let mut at = w;
+        for c in (0..W).step_by(8) {
+            let k = keep >> c & 0xff;
+            let columns: [(&mut [f32], &[f32; W]); 10] = [
+                (&mut *r.origin_x, &lanes.origin[0]),
+                (&mut *r.origin_y, &lanes.origin[1]),
+                (&mut *r.origin_z, &lanes.origin[2]),
+                (&mut *r.dir_x, &lanes.dir[0]),
+                (&mut *r.dir_y, &lanes.dir[1]),
+                (&mut *r.dir_z, &lanes.dir[2]),
+                (&mut *r.contrib_r, &lanes.contribution[0]),
+                (&mut *r.contrib_g, &lanes.contribution[1]),
+                (&mut *r.contrib_b, &lanes.contribution[2]),
+                (&mut *r.tmax, &lanes.tmax),
+            ];
+            for (column, v) in columns {
+                let v: &[f32; 8] = (&v[c..c + 8]).try_into().unwrap();
+                crate::simd::compress8_to::<W, f32>(v, k, column, at);
+            }
+            let slots: &[u32; 8] = (&lanes.slot[c..c + 8]).try_into().unwrap();
+            at = crate::simd::compress8_to::<W, u32>(slots, k, r.slot, at);
+        }
+        self.written = at;
+    }
+}
+
+/// W shadow rays as columns of lanes (`ShadowWriter::push_lanes`).
+pub struct ShadowLanes<const W: usize> {
+    pub origin: [[f32; W]; 3],
+    pub dir: [[f32; W]; 3],
+    pub contribution: [[f32; W]; 3],
+    pub tmax: [f32; W],
+    pub slot: [u32; W],
 }
 
 impl Drop for ShadowWriter<'_> {
@@ -420,5 +476,69 @@ mod tests {
         // A new writer starts empty; the columns keep their length.
         drop(q.writer(3));
         assert!(q.is_empty() && q.rays.slot.len() >= 3);
+    }
+
+    /// Appending lanes is appending each kept lane in order, every column, at the widths this
+    /// CPU runs: masks with none, all, the first, the last and scattered lanes, one append
+    /// after another up to the writer's `max`.
+    #[test]
+    fn shadow_lanes_append_as_one_at_a_time() {
+        crate::simd::at_widths!(shadow_lanes_at; 4);
+    }
+
+    fn shadow_lanes_at<const W: usize>() {
+        let all = if W == 32 { u32::MAX } else { (1u32 << W) - 1 };
+        let masks = [
+            0,
+            all,
+            1,
+            1 << (W - 1),
+            0x5a5a_5a5a & all,
+            0x9249_2492 & all,
+            all,
+        ];
+        let max = masks.iter().map(|m| m.count_ones() as usize).sum::<usize>();
+        let (mut by_lanes, mut by_items) = (ShadowQueue::with_capacity(1), ShadowQueue::default());
+        let (mut lanes_w, mut items_w) = (by_lanes.writer(max), by_items.writer(max));
+        for (call, &keep) in masks.iter().enumerate() {
+            let v = |k: usize| std::array::from_fn(|l| (100 * call + 10 * k + l) as f32 + 0.25);
+            let lanes = ShadowLanes::<W> {
+                origin: [v(0), v(1), v(2)],
+                dir: [v(3), v(4), v(5)],
+                contribution: [v(6), v(7), v(8)],
+                tmax: v(9),
+                slot: std::array::from_fn(|l| (1000 * call + l) as u32),
+            };
+            lanes_w.push_lanes::<W>(keep, &lanes);
+            for l in (0..W).filter(|l| keep >> l & 1 != 0) {
+                let (o, d, c) = (&lanes.origin, &lanes.dir, &lanes.contribution);
+                items_w.push(ShadowItem {
+                    origin: [o[0][l], o[1][l], o[2][l]],
+                    dir: [d[0][l], d[1][l], d[2][l]],
+                    contribution: [c[0][l], c[1][l], c[2][l]],
+                    tmax: lanes.tmax[l],
+                    slot: lanes.slot[l],
+                });
+            }
+        }
+        drop((lanes_w, items_w));
+        assert_eq!(by_lanes.len(), max);
+        assert_eq!(by_items.len(), max);
+        let (a, b) = (by_lanes.rays.view(max), by_items.rays.view(max));
+        assert_eq!(a.slot, b.slot);
+        for (x, y) in [
+            (a.origin_x, b.origin_x),
+            (a.origin_y, b.origin_y),
+            (a.origin_z, b.origin_z),
+            (a.dir_x, b.dir_x),
+            (a.dir_y, b.dir_y),
+            (a.dir_z, b.dir_z),
+            (a.contrib_r, b.contrib_r),
+            (a.contrib_g, b.contrib_g),
+            (a.contrib_b, b.contrib_b),
+            (a.tmax, b.tmax),
+        ] {
+            assert_eq!(x, y);
+        }
     }
 }

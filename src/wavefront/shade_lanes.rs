@@ -19,7 +19,7 @@
 //!    keeping the one its number picks);
 //! 3. one path at a time: stores and shadow-queue appends.
 
-use super::queues::ShadowItem;
+use super::queues::ShadowLanes;
 use super::shade::{span, EnvPipeline, Group};
 use crate::bvh::NO_INSTANCE;
 use crate::lights::{Emitter, EmitterShape, LightRef, Receiver};
@@ -1022,17 +1022,28 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
             store_alive(paths.prev_pdf, i0, alive, pdf);
             // (A reflection's eta is 1: eta_scale stays.)
         }
+        let in_chunk = if chunk.len() >= 32 {
+            u32::MAX
+        } else {
+            (1u32 << chunk.len()) - 1
+        };
+        let shadows = shadow.bitmask() & in_chunk;
+        if shadows != 0 {
+            let mut slot = [0u32; W];
+            for (l, &i) in chunk.iter().enumerate() {
+                slot[l] = paths.slot[i as usize];
+            }
+            let lanes = ShadowLanes {
+                origin: [light.origin.x.0, light.origin.y.0, light.origin.z.0],
+                dir: [light.dir.x.0, light.dir.y.0, light.dir.z.0],
+                contribution: [contribution.x.0, contribution.y.0, contribution.z.0],
+                tmax: light.tmax.0,
+                slot,
+            };
+            self.g.shadows.push_lanes::<W>(shadows, &lanes);
+        }
         for (l, &i) in chunk.iter().enumerate() {
             let i = i as usize;
-            if shadow.lane(l) {
-                self.g.shadows.push(ShadowItem {
-                    origin: light.origin.get(l).into(),
-                    dir: light.dir.get(l).into(),
-                    contribution: contribution.get(l).into(),
-                    tmax: light.tmax.0[l],
-                    slot: paths.slot[i],
-                });
-            }
             *self.g.failed += !next.lane(l) as u64;
             let alive = alive.lane(l);
             paths.alive[i] = alive;
