@@ -896,6 +896,24 @@ mod tests {
         }
     }
 
+    /// Every filter and row layout.
+    const LOOKUPS: [(EnvFilter, RowLayout); 4] = [
+        (EnvFilter::Bilinear, RowLayout::Centres),
+        (EnvFilter::Nearest, RowLayout::Centres),
+        (EnvFilter::Bilinear, RowLayout::Poles),
+        (EnvFilter::Nearest, RowLayout::Poles),
+    ];
+
+    /// A w x h map whose channels repeat with periods 7, 3 and 5 texels, turned by `rotation`.
+    fn striped_map(w: u32, h: u32, rotation: f32, filter: EnvFilter, layout: RowLayout) -> EnvMap {
+        let texels = (0..w * h)
+            .map(|i| Vec3A::new(1.0 + (i % 7) as f32, 0.5 + (i % 3) as f32, (i % 5) as f32))
+            .collect();
+        let mut m = EnvMap::new(w, h, texels, 1.0, rotation, "test", &mut Vec::new()).unwrap();
+        m.set_lookup(filter, layout, "test").unwrap();
+        m
+    }
+
     /// The lane sampler answers as `sample` lane by lane, bit for bit (direction, radiance, pdf
     /// and which lanes have a direction), at the widths this CPU runs, for rotated maps of
     /// several shapes (8 columns, a wide one, one with the 8-wide sky's shape), every filter and
@@ -912,17 +930,8 @@ mod tests {
             (k >> 40) as f32 / (1u64 << 24) as f32
         };
         for (w, h) in [(8u32, 4u32), (64, 32), (8, 1024), (300, 7)] {
-            for (filter, layout) in [
-                (EnvFilter::Bilinear, RowLayout::Centres),
-                (EnvFilter::Nearest, RowLayout::Centres),
-                (EnvFilter::Bilinear, RowLayout::Poles),
-                (EnvFilter::Nearest, RowLayout::Poles),
-            ] {
-                let texels = (0..w * h)
-                    .map(|i| Vec3A::new(1.0 + (i % 7) as f32, 0.5 + (i % 3) as f32, (i % 5) as f32))
-                    .collect();
-                let mut m = EnvMap::new(w, h, texels, 1.0, 37.0, "test", &mut Vec::new()).unwrap();
-                m.set_lookup(filter, layout, "test").unwrap();
+            for (filter, layout) in LOOKUPS {
+                let m = striped_map(w, h, 37.0, filter, layout);
                 assert!(m.samples_in_lanes());
                 for round in 0..100 {
                     let mut u: [F32s<W>; 4] = std::array::from_fn(|_| F32s::from_fn(|_| unit()));
@@ -965,17 +974,8 @@ mod tests {
             (k >> 40) as f32 / (1u64 << 24) as f32
         };
         for (w, h) in [(8u32, 4u32), (300, 7)] {
-            for (filter, layout) in [
-                (EnvFilter::Bilinear, RowLayout::Centres),
-                (EnvFilter::Nearest, RowLayout::Centres),
-                (EnvFilter::Bilinear, RowLayout::Poles),
-                (EnvFilter::Nearest, RowLayout::Poles),
-            ] {
-                let texels = (0..w * h)
-                    .map(|i| Vec3A::new(1.0 + (i % 7) as f32, 0.5 + (i % 3) as f32, (i % 5) as f32))
-                    .collect();
-                let mut m = EnvMap::new(w, h, texels, 1.0, 0.0, "test", &mut Vec::new()).unwrap();
-                m.set_lookup(filter, layout, "test").unwrap();
+            for (filter, layout) in LOOKUPS {
+                let m = striped_map(w, h, 0.0, filter, layout);
                 for round in 0..200 {
                     let (mut u, mut v) =
                         (F32s::<W>::from_fn(|_| unit()), F32s::from_fn(|_| unit()));

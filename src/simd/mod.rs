@@ -55,16 +55,23 @@ pub fn prefetch<T>(p: &T) {
 
 /// For each mask of 8 lanes, the kept lanes' indices in order, 3 bits each (lane k of the
 /// result takes index bits 3k..3k+3).
-static COMPRESS: [u32; 256] = compress_table();
+static COMPRESS: [u32; 256] = compress_table::<256>(1);
 
-const fn compress_table() -> [u32; 256] {
-    let mut table = [0u32; 256];
+/// The `_mm256_permutevar8x32_epi32` indices that compress lanes of `words` 32-bit words each
+/// (2^(8 / words) masks): for mask m, the kept lanes' words in order, 3 bits per word.
+const fn compress_table<const MASKS: usize>(words: u32) -> [u32; MASKS] {
+    let lanes = 8 / words;
+    let mut table = [0u32; MASKS];
     let mut m = 0;
-    while m < 256 {
+    while m < MASKS {
         let (mut packed, mut k, mut l) = (0u32, 0, 0);
-        while l < 8 {
+        while l < lanes {
             if m >> l & 1 != 0 {
-                packed |= (l as u32) << (3 * k);
+                let mut w = 0;
+                while w < words {
+                    packed |= (words * l + w) << (3 * (k * words + w));
+                    w += 1;
+                }
                 k += 1;
             }
             l += 1;
@@ -120,25 +127,7 @@ pub fn compress8_to<const W: usize, T: Copy>(
 
 /// For each mask of 4 lanes of 64 bits, the kept lanes' 32-bit halves in order, 3 bits each
 /// (the `_mm256_permutevar8x32_epi32` indices of a compress of four u64).
-static COMPRESS_64: [u32; 16] = compress_table_64();
-
-const fn compress_table_64() -> [u32; 16] {
-    let mut table = [0u32; 16];
-    let mut m = 0;
-    while m < 16 {
-        let (mut packed, mut k, mut l) = (0u32, 0, 0);
-        while l < 4 {
-            if m >> l & 1 != 0 {
-                packed |= ((2 * l as u32) << (6 * k)) | ((2 * l as u32 + 1) << (6 * k + 3));
-                k += 1;
-            }
-            l += 1;
-        }
-        table[m] = packed;
-        m += 1;
-    }
-    table
-}
+static COMPRESS_64: [u32; 16] = compress_table::<16>(2);
 
 /// Moves, inside `col`, the entries `from + j` (j < 8) whose bit j of `keep` is set to `to`,
 /// `to + 1`, ..., in order, and returns `to` plus their count: one step of an in-place stable
