@@ -62,7 +62,7 @@ fn capture(scene: &Scene, plan: &RenderPlan) -> Captured {
         &mut failed,
         &mut scratch,
     );
-    bounce.compact();
+    bounce.compact::<4>();
     let mut bounce_hits = HitQueue::with_capacity(WAVE as usize);
     intersect::intersect_closest(
         plan.isa,
@@ -199,7 +199,14 @@ fn stages(c: &mut Criterion) {
                 },
                 |q| {
                     let mut kills = 0;
-                    roulette::roulette_and_compact(q, 5, 5, None, &mut kills)
+                    roulette::roulette_and_compact(
+                        q,
+                        5,
+                        5,
+                        None,
+                        &mut kills,
+                        wavepath::simd::Isa::active(),
+                    )
                 },
                 BatchSize::SmallInput,
             )
