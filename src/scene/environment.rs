@@ -298,24 +298,31 @@ impl EnvMap {
                 self.texels[row.min(h - 1) * w + col]
             }
             EnvFilter::Bilinear => {
-                // u in [0, 1] puts x in [-0.5, W - 0.5]: the left neighbour of column 0 is the
-                // last column, found without a division.
                 let (x0, y0) = (x.floor(), y.floor());
                 let (fx, fy) = (x - x0, y - y0);
-                let c0 = if x0 < 0.0 {
-                    w - 1
-                } else {
-                    (x0 as usize).min(w - 1)
-                };
-                let c1 = if c0 + 1 == w { 0 } else { c0 + 1 };
-                let r0 = (y0 as usize).min(h - 1);
-                let r1 = (r0 + 1).min(h - 1);
+                let [c0, c1, r0, r1] = self.bilinear_cells(x0, y0);
                 let t = |r: usize, c: usize| self.texels[r * w + c];
                 let top = t(r0, c0) * (1.0 - fx) + t(r0, c1) * fx;
                 let bottom = t(r1, c0) * (1.0 - fx) + t(r1, c1) * fx;
                 top * (1.0 - fy) + bottom * fy
             }
         }
+    }
+
+    /// The columns and rows (c0, c1, r0, r1) of the bilinear lookup's four texels, from the
+    /// floors of its texel-space coordinates: u in [0, 1] puts x in [-0.5, W - 0.5], so the left
+    /// neighbour of column 0 is the last column, found without a division.
+    #[inline(always)]
+    fn bilinear_cells(&self, x0: f32, y0: f32) -> [usize; 4] {
+        let (w, h) = (self.width as usize, self.height as usize);
+        let c0 = if x0 < 0.0 {
+            w - 1
+        } else {
+            (x0 as usize).min(w - 1)
+        };
+        let c1 = if c0 + 1 == w { 0 } else { c0 + 1 };
+        let r0 = (y0 as usize).min(h - 1);
+        [c0, c1, r0, (r0 + 1).min(h - 1)]
     }
 
     /// Radiance at map coordinates (u, v) lying in grid cell `cell` (column, row).
@@ -372,14 +379,7 @@ impl EnvMap {
                 let (mut x0, mut y0) = (x, y);
                 for l in 0..W {
                     (x0.0[l], y0.0[l]) = (x.0[l].floor(), y.0[l].floor());
-                    let c0 = if x0.0[l] < 0.0 {
-                        w - 1
-                    } else {
-                        (x0.0[l] as usize).min(w - 1)
-                    };
-                    let c1 = if c0 + 1 == w { 0 } else { c0 + 1 };
-                    let r0 = (y0.0[l] as usize).min(h - 1);
-                    let r1 = (r0 + 1).min(h - 1);
+                    let [c0, c1, r0, r1] = self.bilinear_cells(x0.0[l], y0.0[l]);
                     taps[0][l] = &texels[r0 * w + c0];
                     taps[1][l] = &texels[r0 * w + c1];
                     taps[2][l] = &texels[r1 * w + c0];

@@ -80,11 +80,9 @@ macro_rules! soa_columns {
             /// `simd::compress8_within` in every column: entries from..from + 8 whose bit is
             /// set in `keep` move to `to..`; returns `to` plus their count.
             #[inline(always)]
-            #[allow(unused_assignments)]
             pub fn compress8<const W: usize>(&mut self, from: usize, to: usize, keep: u32) -> usize {
-                let mut at = to;
-                $( at = crate::simd::compress8_within::<W, $t>(self.$f, from, to, keep); )*
-                at
+                $( crate::simd::compress8_within::<W, $t>(self.$f, from, to, keep); )*
+                to + (keep & 0xff).count_ones() as usize
             }
         }
     };
@@ -326,14 +324,7 @@ impl ShadowWriter<'_> {
         if !W.is_multiple_of(8) {
             for l in 0..W {
                 if keep >> l & 1 != 0 {
-                    let (o, d, c) = (&lanes.origin, &lanes.dir, &lanes.contribution);
-                    self.push(ShadowItem {
-                        origin: [o[0][l], o[1][l], o[2][l]],
-                        dir: [d[0][l], d[1][l], d[2][l]],
-                        contribution: [c[0][l], c[1][l], c[2][l]],
-                        tmax: lanes.tmax[l],
-                        slot: lanes.slot[l],
-                    });
+                    self.push(lanes.item(l));
                 }
             }
             return;
@@ -372,6 +363,21 @@ pub struct ShadowLanes<const W: usize> {
     pub contribution: [[f32; W]; 3],
     pub tmax: [f32; W],
     pub slot: [u32; W],
+}
+
+impl<const W: usize> ShadowLanes<W> {
+    /// Lane `l` as one shadow ray.
+    #[inline(always)]
+    pub fn item(&self, l: usize) -> ShadowItem {
+        let (o, d, c) = (&self.origin, &self.dir, &self.contribution);
+        ShadowItem {
+            origin: [o[0][l], o[1][l], o[2][l]],
+            dir: [d[0][l], d[1][l], d[2][l]],
+            contribution: [c[0][l], c[1][l], c[2][l]],
+            tmax: self.tmax[l],
+            slot: self.slot[l],
+        }
+    }
 }
 
 impl Drop for ShadowWriter<'_> {
@@ -511,14 +517,7 @@ mod tests {
             };
             lanes_w.push_lanes::<W>(keep, &lanes);
             for l in (0..W).filter(|l| keep >> l & 1 != 0) {
-                let (o, d, c) = (&lanes.origin, &lanes.dir, &lanes.contribution);
-                items_w.push(ShadowItem {
-                    origin: [o[0][l], o[1][l], o[2][l]],
-                    dir: [d[0][l], d[1][l], d[2][l]],
-                    contribution: [c[0][l], c[1][l], c[2][l]],
-                    tmax: lanes.tmax[l],
-                    slot: lanes.slot[l],
-                });
+                items_w.push(lanes.item(l));
             }
         }
         drop((lanes_w, items_w));
