@@ -2,8 +2,8 @@
 """Error at equal time, per sampler, wavepath against Mitsuba 3, in one run on one machine.
 
 For each scene, each renderer renders its own converged reference (independent numbers,
---ref-spp), then every (renderer, sampler, spp) over --seeds seeds (wavepath's samplers
-interleaved within each seed). Per point: the render time, the fastest of the seeds' (wavepath:
+--ref-spp), then every (renderer, sampler, spp) over --seeds seeds (per spp, both renderers'
+samplers interleaved within each seed, so the machine's drift hits both alike). Per point: the render time, the fastest of the seeds' (wavepath:
 its summary's wall time of the render, without process start and scene load; Mitsuba: the warm
 `mi.render` call, after a warm-up render that compiles the kernels), relMSE (mean over
 pixels and channels of (x - ref)^2 / (ref^2 + 0.01)), FLIP (`wavepath diff`) and MSE against
@@ -110,25 +110,11 @@ def main():
             wavepath_render(path, a, a.ref_spp, 1000, "independent", wp_ref)
             ref_w = read_exr(wp_ref)
             samplers = a.wavepath_samplers.split(",")
-            for spp in spps:
-                # Samplers interleaved within each seed, so that drift of the machine hits all alike.
-                t, e, f, m = ({k: [] for k in samplers} for _ in range(4))
-                for seed in range(a.seeds):
-                    for sampler in samplers:
-                        out = tmp / "wp.exr"
-                        t[sampler].append(wavepath_render(path, a, spp, seed + 1, sampler, out))
-                        img = read_exr(out)
-                        e[sampler].append(rel_mse(img, ref_w))
-                        m[sampler].append(float(np.mean((img - ref_w) ** 2)))
-                        f[sampler].append(flip(out, wp_ref))
-                for k in samplers:
-                    rows.append(("wavepath", k, spp, min(t[k]), float(np.mean(e[k])), float(np.mean(f[k])),
-                                 float(np.mean(m[k]))))
-            rows.sort(key=lambda r: samplers.index(r[1]))
             ref_gap = None
             # Mitsuba traces a pass's samples as one wavefront: the reference is the mean of passes.
             per_pass = min(a.ref_spp, 256)
             base = mitsuba_scene(path, a, res, tmp, "independent", per_pass)
+            m_samplers = a.mitsuba_samplers.split(",") if base is not None else []
             if base is None:
                 print(f"{path.name}: Mitsuba skipped (not translated)")
             else:
@@ -137,22 +123,43 @@ def main():
                 m_ref = tmp / "m_ref.exr"
                 write_exr(m_ref, ref_m)
                 ref_gap = rel_mse(ref_w, ref_m)
-                for sampler in a.mitsuba_samplers.split(","):
-                    for spp in spps:
-                        scene = mitsuba_scene(path, a, res, tmp, sampler, spp)
-                        actual = scene.sensors()[0].sampler().sample_count()
-                        mitsuba_render(scene, 999)  # warm-up: kernel compilation
-                        t, e, f, m = [], [], [], []
-                        for seed in range(a.seeds):
-                            seconds, img = mitsuba_render(scene, seed + 1)
-                            t.append(seconds)
-                            e.append(rel_mse(img, ref_m))
-                            m.append(float(np.mean((img - ref_m) ** 2)))
-                            out = tmp / "m.exr"
-                            write_exr(out, img)
-                            f.append(flip(out, m_ref))
-                        rows.append(("mitsuba", sampler, actual, min(t), float(np.mean(e)), float(np.mean(f)),
-                                     float(np.mean(m))))
+                del base
+            for spp in spps:
+                # Both renderers and every sampler interleaved within each seed, so that drift of
+                # the machine hits all alike.
+                m_scenes = {}
+                for sampler in m_samplers:
+                    m_scenes[sampler] = mitsuba_scene(path, a, res, tmp, sampler, spp)
+                    mitsuba_render(m_scenes[sampler], 999)  # warm-up: kernel compilation
+                keys = [("wavepath", k) for k in samplers] + [("mitsuba", k) for k in m_samplers]
+                t, e, f, m = ({k: [] for k in keys} for _ in range(4))
+                for seed in range(a.seeds):
+                    for sampler in samplers:
+                        k = ("wavepath", sampler)
+                        out = tmp / "wp.exr"
+                        t[k].append(wavepath_render(path, a, spp, seed + 1, sampler, out))
+                        img = read_exr(out)
+                        e[k].append(rel_mse(img, ref_w))
+                        m[k].append(float(np.mean((img - ref_w) ** 2)))
+                        f[k].append(flip(out, wp_ref))
+                    for sampler in m_samplers:
+                        k = ("mitsuba", sampler)
+                        seconds, img = mitsuba_render(m_scenes[sampler], seed + 1)
+                        t[k].append(seconds)
+                        e[k].append(rel_mse(img, ref_m))
+                        m[k].append(float(np.mean((img - ref_m) ** 2)))
+                        out = tmp / "m.exr"
+                        write_exr(out, img)
+                        f[k].append(flip(out, m_ref))
+                for k in keys:
+                    actual = spp
+                    if k[0] == "mitsuba":
+                        actual = m_scenes[k[1]].sensors()[0].sampler().sample_count()
+                    rows.append((k[0], k[1], actual, min(t[k]), float(np.mean(e[k])), float(np.mean(f[k])),
+                                 float(np.mean(m[k]))))
+                del m_scenes
+            order = [("wavepath", k) for k in samplers] + [("mitsuba", k) for k in m_samplers]
+            rows.sort(key=lambda r: (order.index((r[0], r[1])), r[2]))
             report(path.name, rows, ref_gap)
             results.append({"scene": path.name, "reference_relmse_between_renderers": ref_gap,
                             "points": [dict(zip(("renderer", "sampler", "spp", "seconds", "relmse", "flip", "mse"), r))

@@ -735,14 +735,7 @@ mod tests {
                         .closest(o, center - o, f32::INFINITY)
                         .expect("aimed at it");
                     let k = hit.prim as usize;
-                    let sp = inst.place(triangle_surface(
-                        &tris[k],
-                        &[(tris[k][1] - tris[k][0])
-                            .cross(tris[k][2] - tris[k][0])
-                            .normalize(); 3],
-                        hit.b1,
-                        hit.b2,
-                    ));
+                    let sp = inst.place(triangle_surface(&tris[k], None, hit.b1, hit.b2));
                     let mut w = Vec3A::new(next(), next(), next()).normalize_or(Vec3A::Y);
                     if w.dot(sp.n_geom) < 0.0 {
                         w = -w;

@@ -504,6 +504,8 @@ impl SceneBuilder {
         let n_tris = self.tris.len();
         let mut tri_verts = Vec::with_capacity(n_tris);
         let mut tri_normals = Vec::with_capacity(n_tris);
+        // Whether any triangle has vertex normals (else `tri_normals` is dropped below).
+        let mut smooth = false;
         let mut tri_uvs = Vec::with_capacity(n_tris);
         let mut prims = Vec::with_capacity(n_tris + self.spheres.len());
         let mut prim_material = Vec::with_capacity(n_tris + self.spheres.len());
@@ -519,6 +521,7 @@ impl SceneBuilder {
             }
             let n_face = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
             tri_verts.push(v);
+            smooth |= self.tri_normals[i].is_some();
             tri_normals.push(self.tri_normals[i].unwrap_or([n_face; 3]));
             tri_uvs.push(self.tri_uvs[i]);
             prims.push(BvhPrimitive::Triangle(v));
@@ -550,6 +553,7 @@ impl SceneBuilder {
                 let n_face = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
                 proto_ids.push(tri_verts.len() as u32);
                 tri_verts.push(v);
+                smooth |= p.normals[i].is_some();
                 tri_normals.push(p.normals[i].unwrap_or([n_face; 3]));
                 tri_uvs.push(p.uvs[i]);
                 proto_prims.push(BvhPrimitive::Triangle(v));
@@ -766,6 +770,9 @@ impl SceneBuilder {
         );
         cam.filter = crate::sampling::filter::PixelFilter::new(camera.filter);
         cam.far_clip = (camera.far_clip * scale) as f32;
+        if !smooth {
+            tri_normals = Vec::new();
+        }
         Ok(Scene {
             camera: cam,
             settings,
@@ -1111,6 +1118,8 @@ pub struct Scene {
     pub materials: Vec<Material>,
     /// Triangle vertices and vertex normals in the normalised frame; primitive id = index.
     pub tri_verts: Vec<[Vec3A; 3]>,
+    /// Empty where no mesh of the scene has vertex normals: every triangle is then shaded flat
+    /// (shading normal = geometric normal) and no normal is stored or read.
     pub tri_normals: Vec<[Vec3A; 3]>,
     /// Texture coordinates per triangle vertex (zero where the mesh has none).
     pub tri_uvs: Vec<[Vec2; 3]>,
@@ -1152,7 +1161,7 @@ impl Scene {
         if prim < self.tri_verts.len() {
             let sp = triangle_surface(
                 &self.tri_verts[prim],
-                &self.tri_normals[prim],
+                self.tri_normals.get(prim),
                 hit.b1,
                 hit.b2,
             );

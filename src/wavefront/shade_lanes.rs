@@ -393,13 +393,21 @@ struct SurfaceLanes3<const W: usize> {
 #[inline(always)]
 fn triangle_surface<const W: usize>(
     v: &[V3<W>; 3],
-    n: &[V3<W>; 3],
+    n: Option<&[V3<W>; 3]>,
     b1: F32s<W>,
     b2: F32s<W>,
 ) -> SurfaceLanes3<W> {
     let b0 = F32s::splat(1.0) - b1 - b2;
     let (p, p_error) = barycentric_point(v, b0, b1, b2, gamma(7));
     let n_geom = v[1].sub(v[0]).cross(v[2].sub(v[0])).normalize_or_zero();
+    let Some(n) = n else {
+        return SurfaceLanes3 {
+            p,
+            p_error,
+            n_geom,
+            n_shading: n_geom,
+        };
+    };
     let n_shading = n[0]
         .scale(b0)
         .add(n[1].scale(b1))
@@ -441,6 +449,9 @@ pub struct SampleLanes<const W: usize> {
 /// A material kind the lanes can shade: its scalar BSDF's `eval`, `pdf` and `sample` written in
 /// lanes with the same operations (reflection only, no delta lobes, eta 1).
 pub trait LaneBsdf: FromHit {
+    /// Whether `sample_lanes` reads its lobe number (a kind with one lobe does not, and the
+    /// number's pair is then not computed).
+    const PICKS_LOBE: bool;
     /// Whether every material of this kind in `scene` can be shaded in lanes.
     fn in_lanes(scene: &Scene) -> bool;
     /// Lane `l` takes the parameters of `bsdf`.
@@ -460,6 +471,8 @@ pub trait LaneBsdf: FromHit {
 }
 
 impl LaneBsdf for DiffuseBsdf {
+    const PICKS_LOBE: bool = false;
+
     fn in_lanes(_: &Scene) -> bool {
         true
     }
@@ -558,6 +571,8 @@ impl<const W: usize> MaterialLanes<W> {
 }
 
 impl LaneBsdf for MetallicRoughness {
+    const PICKS_LOBE: bool = true;
+
     /// GGX only: the Beckmann alternative stays with the scalar code.
     fn in_lanes(scene: &Scene) -> bool {
         scene.materials.iter().all(|m| match m {
@@ -680,8 +695,9 @@ impl<B: LaneBsdf> Kernel for SurfaceLanes<'_, '_, B> {
 }
 
 impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
-    /// The vertices, vertex normals and barycentrics of each lane's hit where it is one of the
-    /// scene's own triangles (zero elsewhere), every lane's direction toward the ray's origin, and
+    /// The vertices, vertex normals (none in a flat scene) and barycentrics of each lane's hit
+    /// where it is one of the scene's own triangles (zero elsewhere), every lane's direction
+    /// toward the ray's origin, and
     /// the mask of lanes whose surface point the triangle lanes do not give (spheres, instances).
     #[inline(always)]
     #[allow(clippy::type_complexity)]
@@ -689,7 +705,7 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
         &self,
         chunk: &[u32],
         wo: &mut V3<W>,
-    ) -> ([V3<W>; 3], [V3<W>; 3], F32s<W>, F32s<W>, u32) {
+    ) -> ([V3<W>; 3], Option<[V3<W>; 3]>, F32s<W>, F32s<W>, u32) {
         let scene = self.g.scene;
         let instanced = scene.accel.instances().is_some();
         let mut elsewhere = 0;
@@ -704,10 +720,14 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
                 -Vec3A::new(paths.dir_x[i], paths.dir_y[i], paths.dir_z[i]),
             );
             let prim = hits.prim[i] as usize;
-            if let (Some(v), Some(n)) = (scene.tri_verts.get(prim), scene.tri_normals.get(prim)) {
+            if let Some(v) = scene.tri_verts.get(prim) {
                 for k in 0..3 {
                     pv[k][l] = &v[k];
-                    pn[k][l] = &n[k];
+                }
+                if let Some(n) = scene.tri_normals.get(prim) {
+                    for k in 0..3 {
+                        pn[k][l] = &n[k];
+                    }
                 }
                 b1.0[l] = hits.b1[i];
                 b2.0[l] = hits.b2[i];
@@ -721,11 +741,13 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
             V3::from_lanes(transpose_xyz(pv[1])),
             V3::from_lanes(transpose_xyz(pv[2])),
         ];
-        let tn = [
-            V3::from_lanes(transpose_xyz(pn[0])),
-            V3::from_lanes(transpose_xyz(pn[1])),
-            V3::from_lanes(transpose_xyz(pn[2])),
-        ];
+        let tn = (!scene.tri_normals.is_empty()).then(|| {
+            [
+                V3::from_lanes(transpose_xyz(pn[0])),
+                V3::from_lanes(transpose_xyz(pn[1])),
+                V3::from_lanes(transpose_xyz(pn[2])),
+            ]
+        });
         (tv, tn, b1, b2, elsewhere)
     }
 
@@ -736,10 +758,12 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
         let scene = self.g.scene;
         for &i in chunk {
             let prim = self.g.hits.prim[i as usize] as usize;
-            if let (Some(v), Some(n)) = (scene.tri_verts.get(prim), scene.tri_normals.get(prim)) {
+            if let Some(v) = scene.tri_verts.get(prim) {
                 // 48 bytes each: the first and last vertex cover the lines they span.
                 crate::simd::prefetch(&v[0]);
                 crate::simd::prefetch(&v[2]);
+            }
+            if let Some(n) = scene.tri_normals.get(prim) {
                 crate::simd::prefetch(&n[0]);
                 crate::simd::prefetch(&n[2]);
             }
@@ -791,7 +815,7 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
         // Pass 0: the surface points (`Scene::surface`), in lanes where the hit is one of the
         // scene's own triangles, and the side each path arrives on.
         let (tv, tn, b1, b2, mut elsewhere) = self.gather_triangles::<W>(chunk, &mut wo);
-        let sp = triangle_surface(&tv, &tn, b1, b2);
+        let sp = triangle_surface(&tv, tn.as_ref(), b1, b2);
         let (mut p_raw, mut p_err_raw, mut ng_raw, mut ns_raw) =
             (sp.p, sp.p_error, sp.n_geom, sp.n_shading);
         while elsewhere != 0 {
@@ -828,8 +852,13 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
         } else {
             None
         };
-        let [lobes, us, vs] = samples_lanes::<3, W>(&chunk_keys, stream, Dim::BSDF_LOBE);
-        let (u_lobe, bu, bv) = (F32s(lobes), F32s(us), F32s(vs));
+        let (u_lobe, bu, bv) = if B::PICKS_LOBE {
+            let [lobes, us, vs] = samples_lanes::<3, W>(&chunk_keys, stream, Dim::BSDF_LOBE);
+            (F32s(lobes), F32s(us), F32s(vs))
+        } else {
+            let [us, vs] = samples_lanes::<2, W>(&chunk_keys, stream, Dim::BSDF_U);
+            (F32s::splat(0.0), F32s(us), F32s(vs))
+        };
 
         // Pass 1, one path at a time.
         for (l, &i) in chunk.iter().enumerate() {

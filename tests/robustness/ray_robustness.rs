@@ -46,7 +46,7 @@ pub fn self_hits(n: usize, lo: f32, hi: f32, seed: u64) -> usize {
             continue;
         }
         let b = sample_uniform_triangle(rng.u2());
-        let sp = triangle_surface(&v, &[ng.normalize(); 3], b[1], b[2]);
+        let sp = triangle_surface(&v, Some(&[ng.normalize(); 3]), b[1], b[2]);
         for _ in 0..10 {
             let w = sample_uniform_sphere(rng.u2());
             let o = offset_ray_origin(sp.p, sp.p_error, sp.n_geom, w);
@@ -96,7 +96,7 @@ fn grazing_rays_hit_a_plane_and_leave_it_cleanly() {
         match accel.closest(o, down, f32::INFINITY) {
             Some(h) => {
                 // Spawn off the hit, leaving at 1e-4 rad: must not re-hit the plane.
-                let sp = triangle_surface(&[q[0], q[1], q[2]], &[Vec3A::Y; 3], h.b1, h.b2);
+                let sp = triangle_surface(&[q[0], q[1], q[2]], Some(&[Vec3A::Y; 3]), h.b1, h.b2);
                 let p = o + down * h.t;
                 let up = (horizontal * angle.cos() + Vec3A::Y * angle.sin()).normalize();
                 let origin = offset_ray_origin(

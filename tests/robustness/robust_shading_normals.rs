@@ -116,3 +116,50 @@ two_sided = true
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn flat_meshes_store_no_normals_and_shade_with_the_geometric_one() {
+    let dir = common::scratch_dir("flat");
+    let (v, f) = common::icosahedron();
+    let mut flat = String::new();
+    for [x, y, z] in &v {
+        flat += &format!("v {x} {y} {z}\n");
+    }
+    for [a, b, c] in &f {
+        flat += &format!("f {} {} {}\n", a + 1, b + 1, c + 1);
+    }
+    std::fs::write(dir.join("flat.obj"), flat).unwrap();
+    std::fs::write(dir.join("smooth.obj"), low_poly_sphere(false)).unwrap();
+    let scene_with = |files: &[&str]| {
+        let mut src = String::from(
+            "[camera]\nposition = [0, 0, -4]\nlook_at = [0, 0, 0]\nfov = 30\nresolution = [8, 8]\n",
+        );
+        for file in files {
+            src += &format!("\n[[shapes]]\ntype = \"obj\"\nfile = \"{file}\"\n");
+        }
+        parse_scene(&src, "s.toml", &dir, &Overrides::default()).unwrap()
+    };
+    let flat = scene_with(&["flat.obj"]);
+    assert_eq!(flat.tri_verts.len(), 20);
+    assert!(flat.tri_normals.is_empty(), "a flat scene keeps no normals");
+    // Rays at the icosahedron from all around: every hit's shading normal is its geometric one.
+    let mut hits = 0;
+    for k in 0..200 {
+        let a = k as f32 * 2.399_963; // golden angle
+        let z = 1.0 - (k as f32 + 0.5) / 100.0;
+        let r = (1.0 - z * z).sqrt();
+        let d = glam::Vec3A::new(r * a.cos(), r * a.sin(), z);
+        let o = -d * 3.0 + glam::Vec3A::new(0.01, -0.02, 0.03);
+        if let Some(hit) = flat.accel.closest(o, d, f32::INFINITY) {
+            let sp = flat.surface(&hit, o, d);
+            assert_eq!(sp.n_shading, sp.n_geom, "ray {k}");
+            assert!((sp.n_geom.length() - 1.0).abs() < 1e-5);
+            hits += 1;
+        }
+    }
+    assert!(hits > 150, "{hits} hits");
+    // One mesh with vertex normals keeps every triangle's (the flat ones get their face normal).
+    let both = scene_with(&["flat.obj", "smooth.obj"]);
+    assert_eq!(both.tri_normals.len(), both.tri_verts.len());
+    assert_eq!(both.tri_verts.len(), 40);
+}
