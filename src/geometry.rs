@@ -212,12 +212,7 @@ pub struct SurfacePoint {
 
 /// Reconstructs a triangle hit from barycentrics: more accurate than o + t d (pbrt-v4).
 #[inline(always)]
-pub fn triangle_surface(
-    v: &[Vec3A; 3],
-    n: Option<&[Vec3A; 3]>,
-    b1: f32,
-    b2: f32,
-) -> SurfacePoint {
+pub fn triangle_surface(v: &[Vec3A; 3], n: Option<&[Vec3A; 3]>, b1: f32, b2: f32) -> SurfacePoint {
     let b0 = 1.0 - b1 - b2;
     let p = v[0] * b0 + v[1] * b1 + v[2] * b2;
     let p_error = gamma(7) * ((v[0] * b0).abs() + (v[1] * b1).abs() + (v[2] * b2).abs());
