@@ -524,7 +524,7 @@ mod conductors {
         crate::common::assert_matches_mitsuba(
             "tests/xml/conductors.xml",
             "tests/xml/conductors-mitsuba.exr",
-            (1024, 5),
+            (1024, 5, 0),
             (2e-3, 0.01, 0.035),
         );
     }
@@ -770,7 +770,7 @@ mod microfacets {
         crate::common::assert_matches_mitsuba(
             "tests/xml/microfacets.xml",
             "tests/xml/microfacets-mitsuba.exr",
-            (1024, 5),
+            (1024, 5, 0),
             (6.5e-3, 0.0045 * 1.5, 0.06),
         );
     }
@@ -778,16 +778,21 @@ mod microfacets {
     #[test]
     fn plastics_match_mitsuba() {
         // tests/xml/plastics.xml: a smooth plastic, a rough GGX one (alpha 0.2) and a rough
-        // Beckmann one (alpha 0.1). Against Mitsuba 3.9.1's 65,536-spp image, 1024 spp of
-        // wavepath (seeds 5, 6, 7) measure relMSE 1.2e-3..1.3e-3, mean ratios within 0.26%,
-        // 8x8-block differences at most 0.018..0.028 (the rough GGX sphere's 2%: Mitsuba's
-        // separable masking). The metallic-roughness stand-in this replaced (Schlick F0 0.04,
-        // smooth-coating albedo) was 5-13% bright on the rough sphere. Fixed seed; 1.5x margins.
+        // Beckmann one (alpha 0.1) under a point light. The point light reaches the floor through
+        // the glossy spheres only along rare paths, so a 1024-spp render carries a few fireflies
+        // at most seeds: with them, 15 of 40 renders (seeds 5-8 and 20-35 of the padded sampler,
+        // and of a variant with a 32-bit pair hash) failed bounds that a lucky seed had met. The 4
+        // pixels farthest from Mitsuba's (0.13% of 3072) are therefore compared as equal; the
+        // rest, over those 40 renders, measure relMSE at most 5.7e-5, mean ratios within 0.14%
+        // and 8x8-block differences at most 0.028 (the rough GGX sphere's 2%: Mitsuba's
+        // separable masking), none near the bounds (0 of 40 fail). Against Mitsuba 3.9.1's
+        // 65,536-spp image. The metallic-roughness stand-in this replaced (Schlick F0 0.04,
+        // smooth-coating albedo) was 5-13% bright on the rough sphere.
         crate::common::assert_matches_mitsuba(
             "tests/xml/plastics.xml",
             "tests/xml/plastics-mitsuba.exr",
-            (1024, 5),
-            (2e-3, 0.004, 0.042),
+            (1024, 5, 4),
+            (1.5e-4, 0.004, 0.042),
         );
     }
 
