@@ -15,9 +15,10 @@
 //! with new shuffles and shifts, so there is no limit on samples or dimensions.
 //!
 //! Cost: one 64-bit hash, three more 64-bit multiplies, one index shuffle and eight
-//! shift-and-XORs per pair, where independent numbers take one hash per dimension. The first coordinate of a Sobol point is the
-//! bit-reversed index and the second a fixed linear map of it over GF(2) (`second_coordinate`), so
-//! there is no table, no loop and no branch, and W paths' pairs compute in W-wide integer lanes.
+//! shift-and-XORs per pair, where independent numbers take one hash per dimension. The first
+//! coordinate of a Sobol point is the bit-reversed index and the second a fixed linear map of it
+//! over GF(2) (`second_coordinate`), so there is no table, no loop and no branch, and W paths'
+//! pairs compute in W-wide integer lanes.
 
 use super::rng::mix64;
 
