@@ -1,14 +1,15 @@
 //! `W` f32 lanes and their masks, every operation one IEEE operation per lane. The code using
 //! them is written once, generic over `W`, and compiled per level (`super::Isa`). On x86-64 each
-//! operation is written with the instructions of its width: SSE on 4 lanes, AVX on 8, and two
-//! AVX halves on 16 (so the AVX-512 level runs its 16 lanes as 256-bit operations; see
-//! docs/performance.md). The compiler is not trusted to vectorise array loops here: it splits
-//! them into 4-wide, 2-wide and scalar pieces. Elsewhere the operations are plain loops.
+//! operation is written with the instructions of its width: SSE on 4 lanes, AVX on 8 and
+//! AVX-512 on 16 (one 512-bit register; comparisons go through a mask register and back to a
+//! lane mask). The compiler is not trusted to vectorise array loops here: it splits them into
+//! 4-wide, 2-wide and scalar pieces. Elsewhere the operations are plain loops.
 //! `min`/`max` and the comparisons have the SSE instructions' NaN rules, so code ported from them
 //! answers alike.
 //!
-//! Width 8 and 16 use AVX instructions: they run only inside the AVX2 and AVX-512 levels'
-//! kernels (`Isa::run_kernel`), or where the caller has checked `Isa::Avx2.supported()`.
+//! Width 8 uses AVX instructions and 16 AVX-512 ones: they run only inside the AVX2 and AVX-512
+//! levels' kernels (`Isa::run_kernel`), or where the caller has checked that the CPU supports the
+//! level (`Isa::supported`).
 //! Reads and writes only its arguments.
 
 use glam::Vec3A;
@@ -35,13 +36,20 @@ const SIGN: u32 = 0x8000_0000;
 /// intrinsics and the kernel they are inlined into.
 macro_rules! lanewise {
     ($out:expr; $($in:expr),+; |$($sp:ident),+| $sse:expr, |$($ap:ident),+| $avx:expr,
-     |$($xp:ident),+| $scalar:expr) => {{
+     |$($zp:ident),+| $avx512:expr, |$($xp:ident),+| $scalar:expr) => {{
         let out: *mut f32 = $out;
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: every pointer covers W values; AVX runs only at widths that only AVX levels
-        // use (see the module header).
+        // SAFETY: every pointer covers W values; AVX and AVX-512 run only at widths that only
+        // their levels use (see the module header).
         unsafe {
-            if W.is_multiple_of(8) {
+            if W.is_multiple_of(16) {
+                let mut c = 0;
+                while c < W {
+                    let ($($zp,)+) = ($(_mm512_loadu_ps($in.add(c)),)+);
+                    _mm512_storeu_ps(out.add(c), $avx512);
+                    c += 16;
+                }
+            } else if W.is_multiple_of(8) {
                 let mut c = 0;
                 while c < W {
                     let ($($ap,)+) = ($(_mm256_loadu_ps($in.add(c)),)+);
@@ -90,6 +98,28 @@ macro_rules! mask_op {
         lanewise!(r.as_mut_ptr() as *mut f32; $($in.0.as_ptr() as *const f32),+; $($ops)+);
         Mask(r)
     }};
+}
+
+/// An AVX-512 comparison's mask register as lanes of all ones or zeros.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn lanes512(k: __mmask16) -> __m512 {
+    // SAFETY: the caller's (AVX-512 DQ, which the avx512 level requires).
+    unsafe { _mm512_castsi512_ps(_mm512_movm_epi32(k)) }
+}
+
+/// Bits of `a` where `m` has ones, of `b` elsewhere (one ternary-logic instruction: "m ? a : b").
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn bit_select512(m: __m512, a: __m512, b: __m512) -> __m512 {
+    // SAFETY: the caller's (AVX-512 F).
+    unsafe {
+        _mm512_castsi512_ps(_mm512_ternarylogic_epi32::<0xCA>(
+            _mm512_castps_si512(m),
+            _mm512_castps_si512(a),
+            _mm512_castps_si512(b),
+        ))
+    }
 }
 
 /// A scalar comparison's answer as lane bits.
@@ -230,7 +260,7 @@ impl<const W: usize> F32s<W> {
 
     #[inline(always)]
     pub fn sqrt(self) -> Self {
-        float_op!(self; |a| _mm_sqrt_ps(a), |a| _mm256_sqrt_ps(a), |a| a.sqrt())
+        float_op!(self; |a| _mm_sqrt_ps(a), |a| _mm256_sqrt_ps(a), |a| _mm512_sqrt_ps(a), |a| a.sqrt())
     }
 
     /// |x| (clears the sign bit).
@@ -238,7 +268,7 @@ impl<const W: usize> F32s<W> {
     pub fn abs(self) -> Self {
         let m = F32s::<W>::splat(f32::from_bits(!SIGN));
         float_op!(self, m; |a, m| _mm_and_ps(a, m), |a, m| _mm256_and_ps(a, m),
-            |a, m| bits_op(a, m, |a, m| a & m))
+            |a, m| _mm512_and_ps(a, m), |a, m| bits_op(a, m, |a, m| a & m))
     }
 
     /// |self| with the sign bit of `sign`.
@@ -251,6 +281,7 @@ impl<const W: usize> F32s<W> {
     #[inline(always)]
     pub fn max(self, b: Self) -> Self {
         float_op!(self, b; |a, b| _mm_max_ps(a, b), |a, b| _mm256_max_ps(a, b),
+            |a, b| _mm512_max_ps(a, b),
             |a, b| if a > b { a } else { b })
     }
 
@@ -258,30 +289,35 @@ impl<const W: usize> F32s<W> {
     #[inline(always)]
     pub fn min(self, b: Self) -> Self {
         float_op!(self, b; |a, b| _mm_min_ps(a, b), |a, b| _mm256_min_ps(a, b),
+            |a, b| _mm512_min_ps(a, b),
             |a, b| if a < b { a } else { b })
     }
 
     #[inline(always)]
     pub fn lt(self, o: Self) -> Mask<W> {
         mask_op!(self, o; |a, b| _mm_cmplt_ps(a, b), |a, b| _mm256_cmp_ps::<_CMP_LT_OQ>(a, b),
+            |a, b| lanes512(_mm512_cmp_ps_mask::<_CMP_LT_OQ>(a, b)),
             |a, b| flag(a < b))
     }
 
     #[inline(always)]
     pub fn le(self, o: Self) -> Mask<W> {
         mask_op!(self, o; |a, b| _mm_cmple_ps(a, b), |a, b| _mm256_cmp_ps::<_CMP_LE_OQ>(a, b),
+            |a, b| lanes512(_mm512_cmp_ps_mask::<_CMP_LE_OQ>(a, b)),
             |a, b| flag(a <= b))
     }
 
     #[inline(always)]
     pub fn gt(self, o: Self) -> Mask<W> {
         mask_op!(self, o; |a, b| _mm_cmpgt_ps(a, b), |a, b| _mm256_cmp_ps::<_CMP_GT_OQ>(a, b),
+            |a, b| lanes512(_mm512_cmp_ps_mask::<_CMP_GT_OQ>(a, b)),
             |a, b| flag(a > b))
     }
 
     #[inline(always)]
     pub fn eq(self, o: Self) -> Mask<W> {
         mask_op!(self, o; |a, b| _mm_cmpeq_ps(a, b), |a, b| _mm256_cmp_ps::<_CMP_EQ_OQ>(a, b),
+            |a, b| lanes512(_mm512_cmp_ps_mask::<_CMP_EQ_OQ>(a, b)),
             |a, b| flag(a == b))
     }
 
@@ -289,6 +325,7 @@ impl<const W: usize> F32s<W> {
     #[inline(always)]
     pub fn ne(self, o: Self) -> Mask<W> {
         mask_op!(self, o; |a, b| _mm_cmpneq_ps(a, b), |a, b| _mm256_cmp_ps::<_CMP_NEQ_UQ>(a, b),
+            |a, b| lanes512(_mm512_cmp_ps_mask::<_CMP_NEQ_UQ>(a, b)),
             |a, b| flag(a != b))
     }
 
@@ -296,6 +333,7 @@ impl<const W: usize> F32s<W> {
     #[inline(always)]
     pub fn not_lt(self, o: Self) -> Mask<W> {
         mask_op!(self, o; |a, b| _mm_cmpnlt_ps(a, b), |a, b| _mm256_cmp_ps::<_CMP_NLT_UQ>(a, b),
+            |a, b| lanes512(_mm512_cmp_ps_mask::<_CMP_NLT_UQ>(a, b)),
             |a, b| flag(!(a < b)))
     }
 
@@ -303,6 +341,7 @@ impl<const W: usize> F32s<W> {
     #[inline(always)]
     pub fn unordered(self, o: Self) -> Mask<W> {
         mask_op!(self, o; |a, b| _mm_cmpunord_ps(a, b), |a, b| _mm256_cmp_ps::<_CMP_UNORD_Q>(a, b),
+            |a, b| lanes512(_mm512_cmp_ps_mask::<_CMP_UNORD_Q>(a, b)),
             |a, b| flag(a.is_nan() | b.is_nan()))
     }
 
@@ -314,6 +353,8 @@ impl<const W: usize> F32s<W> {
             |a, s| _mm_castsi128_ps(_mm_add_epi32(_mm_castps_si128(a), _mm_castps_si128(s))),
             |a, s| _mm256_castsi256_ps(_mm256_add_epi32(_mm256_castps_si256(a),
                 _mm256_castps_si256(s))),
+            |a, s| _mm512_castsi512_ps(_mm512_add_epi32(_mm512_castps_si512(a),
+                _mm512_castps_si512(s))),
             |a, s| bits_op(a, s, |a, s| a.wrapping_add(s)))
     }
 
@@ -352,6 +393,7 @@ impl<const W: usize> Mask<W> {
         mask_op!(self, a, b;
             |m, a, b| _mm_or_ps(_mm_and_ps(m, a), _mm_andnot_ps(m, b)),
             |m, a, b| _mm256_or_ps(_mm256_and_ps(m, a), _mm256_andnot_ps(m, b)),
+            |m, a, b| bit_select512(m, a, b),
             |m, a, b| f32::from_bits(m.to_bits() & a.to_bits() | !m.to_bits() & b.to_bits()))
     }
 
@@ -363,6 +405,8 @@ impl<const W: usize> Mask<W> {
             |a, b| _mm_castsi128_ps(_mm_cmpgt_epi32(_mm_castps_si128(a), _mm_castps_si128(b))),
             |a, b| _mm256_castsi256_ps(_mm256_cmpgt_epi32(
                 _mm256_castps_si256(a), _mm256_castps_si256(b))),
+            |a, b| lanes512(_mm512_cmpgt_epi32_mask(
+                _mm512_castps_si512(a), _mm512_castps_si512(b))),
             |a, b| flag((a.to_bits() as i32) > (b.to_bits() as i32)))
     }
 
@@ -394,7 +438,16 @@ impl<const W: usize> Mask<W> {
         // SAFETY: as in `lanewise`.
         unsafe {
             let p = self.0.as_ptr() as *const f32;
-            if W.is_multiple_of(8) {
+            if W.is_multiple_of(16) {
+                let mut m = 0;
+                let mut c = 0;
+                while c < W {
+                    let v = _mm512_castps_si512(_mm512_loadu_ps(p.add(c)));
+                    m |= (_mm512_movepi32_mask(v) as u32) << c;
+                    c += 16;
+                }
+                return m;
+            } else if W.is_multiple_of(8) {
                 let mut m = 0;
                 let mut c = 0;
                 while c < W {
@@ -423,6 +476,7 @@ impl<const W: usize> Mask<W> {
     #[inline(always)]
     pub fn and_not(self, o: Self) -> Self {
         mask_op!(o, self; |a, b| _mm_andnot_ps(a, b), |a, b| _mm256_andnot_ps(a, b),
+            |a, b| _mm512_andnot_ps(a, b),
             |a, b| bits_op(a, b, |a, b| !a & b))
     }
 
@@ -432,32 +486,34 @@ impl<const W: usize> Mask<W> {
         float_op!(self, a, b;
             |m, a, b| _mm_or_ps(_mm_and_ps(m, a), _mm_andnot_ps(m, b)),
             |m, a, b| _mm256_or_ps(_mm256_and_ps(m, a), _mm256_andnot_ps(m, b)),
+            |m, a, b| bit_select512(m, a, b),
             |m, a, b| f32::from_bits(m.to_bits() & a.to_bits() | !m.to_bits() & b.to_bits()))
     }
 }
 
 macro_rules! lane_op {
-    ($trait:ident, $f:ident, $op:tt, $sse:ident, $avx:ident) => {
+    ($trait:ident, $f:ident, $op:tt, $sse:ident, $avx:ident, $avx512:ident) => {
         impl<const W: usize> $trait for F32s<W> {
             type Output = Self;
             #[inline(always)]
             fn $f(self, o: Self) -> Self {
-                float_op!(self, o; |a, b| $sse(a, b), |a, b| $avx(a, b), |a, b| a $op b)
+                float_op!(self, o; |a, b| $sse(a, b), |a, b| $avx(a, b), |a, b| $avx512(a, b),
+                    |a, b| a $op b)
             }
         }
     };
 }
-lane_op!(Add, add, +, _mm_add_ps, _mm256_add_ps);
-lane_op!(Sub, sub, -, _mm_sub_ps, _mm256_sub_ps);
-lane_op!(Mul, mul, *, _mm_mul_ps, _mm256_mul_ps);
-lane_op!(Div, div, /, _mm_div_ps, _mm256_div_ps);
+lane_op!(Add, add, +, _mm_add_ps, _mm256_add_ps, _mm512_add_ps);
+lane_op!(Sub, sub, -, _mm_sub_ps, _mm256_sub_ps, _mm512_sub_ps);
+lane_op!(Mul, mul, *, _mm_mul_ps, _mm256_mul_ps, _mm512_mul_ps);
+lane_op!(Div, div, /, _mm_div_ps, _mm256_div_ps, _mm512_div_ps);
 
 impl<const W: usize> Neg for F32s<W> {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
         let s = F32s::<W>::splat(-0.0);
-        float_op!(self, s; |a, s| _mm_xor_ps(a, s), |a, s| _mm256_xor_ps(a, s),
+        float_op!(self, s; |a, s| _mm_xor_ps(a, s), |a, s| _mm256_xor_ps(a, s), |a, s| _mm512_xor_ps(a, s),
             |a, s| bits_op(a, s, |a, s| a ^ s))
     }
 }
@@ -466,7 +522,7 @@ impl<const W: usize> BitAnd for Mask<W> {
     type Output = Self;
     #[inline(always)]
     fn bitand(self, o: Self) -> Self {
-        mask_op!(self, o; |a, b| _mm_and_ps(a, b), |a, b| _mm256_and_ps(a, b),
+        mask_op!(self, o; |a, b| _mm_and_ps(a, b), |a, b| _mm256_and_ps(a, b), |a, b| _mm512_and_ps(a, b),
             |a, b| bits_op(a, b, |a, b| a & b))
     }
 }
@@ -475,7 +531,7 @@ impl<const W: usize> BitOr for Mask<W> {
     type Output = Self;
     #[inline(always)]
     fn bitor(self, o: Self) -> Self {
-        mask_op!(self, o; |a, b| _mm_or_ps(a, b), |a, b| _mm256_or_ps(a, b),
+        mask_op!(self, o; |a, b| _mm_or_ps(a, b), |a, b| _mm256_or_ps(a, b), |a, b| _mm512_or_ps(a, b),
             |a, b| bits_op(a, b, |a, b| a | b))
     }
 }

@@ -2,7 +2,7 @@
 //! types their vector code is written in.
 //!
 //! One binary holds each hot kernel several times: for baseline x86-64 (SSE2, 4 lanes), for AVX2
-//! with FMA (8 lanes) and for AVX-512 (16 lanes, for now as two 256-bit halves: `lanes`).
+//! with FMA (8 lanes) and for AVX-512 (16 lanes in 512-bit registers: `lanes`).
 //! [`Isa::active`] picks the widest the CPU has,
 //! unless `WAVEPATH_ISA` or the command line forces a level ([`Isa::select`]); other architectures
 //! run the portable build of the same code. A kernel is a [`Kernel`]: code generic over the lane
@@ -18,17 +18,22 @@
 
 pub mod lanes;
 
-/// Test helper: runs the width-generic function `f::<W>()` at each width listed and at 8 and 16
-/// where this CPU has AVX2 (those widths use AVX instructions): `at_widths!(f; 4, 3, 9)`.
+/// Test helper: runs the width-generic function `f::<W>()` at each width listed, at 8 where this
+/// CPU has AVX2 and at 16 where it has the avx512 level (those widths use AVX and AVX-512
+/// instructions): `at_widths!(f; 4, 3, 9)`.
 #[cfg(test)]
 macro_rules! at_widths {
     ($f:ident; $($w:literal),+) => {{
         $( $f::<$w>(); )*
         if $crate::simd::Isa::Avx2.supported() {
             $f::<8>();
+        } else {
+            eprintln!("this CPU has no AVX2: the 8-lane tests are skipped");
+        }
+        if $crate::simd::Isa::Avx512.supported() {
             $f::<16>();
         } else {
-            eprintln!("this CPU has no AVX2: the 8- and 16-lane tests are skipped");
+            eprintln!("this CPU has no AVX-512: the 16-lane tests are skipped");
         }
     }};
 }
@@ -197,7 +202,7 @@ pub enum Isa {
     Sse2,
     /// AVX2 + FMA (x86-64-v3), 8 lanes.
     Avx2,
-    /// AVX-512 F/VL/BW/DQ (x86-64-v4), 16 lanes (two 256-bit halves per operation).
+    /// AVX-512 F/VL/BW/DQ (x86-64-v4), 16 lanes (one 512-bit register per operation).
     Avx512,
 }
 
