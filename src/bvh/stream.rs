@@ -1042,7 +1042,9 @@ impl Accel {
         if w.prims.1 != 0 {
             let (base, prims) = w.prims;
             w.prims.1 = 0;
-            if test_prims::<W, _>(&mut w.query, self, ray, base, prims) {
+            // Four lanes at every level: the leaves a node visit reaches hold a few triangles,
+            // so 8 or 16 lanes would run mostly empty (docs/optimisation-notes.md).
+            if test_prims::<4, _>(&mut w.query, self, ray, base, prims) {
                 return true;
             }
             w.tmax = w.query.tmax();

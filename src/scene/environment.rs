@@ -773,7 +773,8 @@ impl EnvMap {
             *o = c(axes[0][k]) * m[0] + c(axes[1][k]) * m[1] + c(axes[2][k]) * m[2];
         }
         let length = (wi[0] * wi[0] + wi[1] * wi[1] + wi[2] * wi[2]).sqrt();
-        let wi = wi.map(|x| x / length);
+        // (Not `map`: its closure would be compiled outside the kernel, a call per division.)
+        let wi = [wi[0] / length, wi[1] / length, wi[2] / length];
         let pdf = p * c(w as f32 * h as f32) / (c(2.0 * PI * PI) * sin_theta);
         let mu = (F32s(col.map(|c| c as f32)) + ux) / c(w as f32);
         let mv = (F32s(row.map(|r| r as f32)) + uy) / c(h as f32);
