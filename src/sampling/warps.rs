@@ -91,13 +91,13 @@ pub fn cosine_hemisphere_pdf(w: Vec3A) -> f32 {
     w.z.max(0.0) * FRAC_1_PI
 }
 
-/// Uniform direction on the unit sphere.
+/// Uniform direction on the unit sphere (the azimuth's sine and cosine by `sin_cos_turn`, so
+/// `shade_lanes` samples a constant environment in lanes to the same bits).
 #[inline(always)]
 pub fn sample_uniform_sphere(u: Vec2) -> Vec3A {
     let z = 1.0 - 2.0 * u.x;
     let r = (1.0 - z * z).max(0.0).sqrt();
-    let phi = 2.0 * PI * u.y;
-    let (s, c) = phi.sin_cos();
+    let (s, c) = sin_cos_turn(u.y);
     Vec3A::new(r * c, r * s, z)
 }
 

@@ -26,7 +26,7 @@ use crate::lights::{Emitter, EmitterShape, LightRef, Receiver};
 use crate::materials::microfacet::Distribution;
 use crate::materials::{DiffuseBsdf, Material, MetallicRoughness};
 use crate::math::gamma;
-use crate::sampling::warps::{sin_cos_quarter_lanes, ROUND_MAGIC};
+use crate::sampling::warps::{sin_cos_quarter_lanes, ROUND_MAGIC, UNIFORM_SPHERE_PDF};
 use crate::sampling::{rng::bounce_stream, rng::samples_lanes, Dim};
 use crate::scene::{EnvSampling, Environment, LightStrategy, Scene};
 use crate::simd::lanes::transpose_xyz;
@@ -811,6 +811,11 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
         let mut env_pick_pmf = F32s::<W>::splat(0.0);
         let env_in_lanes = plan.env_sampling == EnvSampling::Alias
             && plan.light_strategy != LightStrategy::BsdfOnly;
+        // Lanes that picked a constant environment (uniform directions), sampled in lanes
+        // after pass 1.
+        let mut constant_env = Vec3A::ZERO;
+        let mut constant_lanes = 0u32;
+        let mut constant_pick_pmf = F32s::<W>::splat(0.0);
 
         // Pass 0: the surface points (`Scene::surface`), in lanes where the hit is one of the
         // scene's own triangles, and the side each path arrives on.
@@ -915,6 +920,13 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
                             tri.v_.0[l] = lv;
                             tri.picked.0[l] = u32::MAX;
                         }
+                        LightRef::Environment(Environment::Constant(radiance))
+                            if plan.light_strategy != LightStrategy::BsdfOnly =>
+                        {
+                            constant_env = *radiance;
+                            constant_lanes |= 1 << l;
+                            constant_pick_pmf.0[l] = pick_pmf;
+                        }
                         LightRef::Environment(Environment::Map(m))
                             if env_in_lanes && m.samples_in_lanes() =>
                         {
@@ -1000,6 +1012,39 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
             light.wi = V3::select(take, wi, light.wi);
             light.radiance = V3::select(take, V3::from_lanes(s.radiance), light.radiance);
             light.pdf = take.select(env_pick_pmf * s.pdf, light.pdf);
+            light.delta = light.delta.and_not(take);
+            let origin = offset_ray_origin(p, p_error, n_geom, wi);
+            light.origin = V3::select(take, origin, light.origin);
+            light.dir = V3::select(take, wi, light.dir);
+            light.tmax = take.select(F32s::splat(f32::INFINITY), light.tmax);
+            light.has = light.has | take;
+        }
+        if constant_lanes != 0 {
+            // `Environment::sample` of a constant: `warps::sample_uniform_sphere` in lanes.
+            let (ux, uy) = (F32s(light_numbers[2]), F32s(light_numbers[3]));
+            let z = one - F32s::splat(2.0) * ux;
+            let r = (one - z * z).max(zero).sqrt();
+            let (s, c) = sin_cos_turn(uy);
+            let wi = V3 {
+                x: r * c,
+                y: r * s,
+                z,
+            };
+            let take = Mask(std::array::from_fn(|l| {
+                (constant_lanes >> l & 1).wrapping_neg()
+            }));
+            light.wi = V3::select(take, wi, light.wi);
+            light.radiance = V3::select(
+                take,
+                V3 {
+                    x: F32s::splat(constant_env.x),
+                    y: F32s::splat(constant_env.y),
+                    z: F32s::splat(constant_env.z),
+                },
+                light.radiance,
+            );
+            let pdf = constant_pick_pmf * F32s::splat(UNIFORM_SPHERE_PDF);
+            light.pdf = take.select(pdf, light.pdf);
             light.delta = light.delta.and_not(take);
             let origin = offset_ray_origin(p, p_error, n_geom, wi);
             light.origin = V3::select(take, origin, light.origin);
