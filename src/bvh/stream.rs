@@ -345,8 +345,9 @@ fn node_hits<const W: usize>(node: &CwBvhNode, ray: &StreamRay, tmax: f32, oct_i
 /// of bits the compiler vectorises), then per child entered one pass that keeps the list's
 /// entries 8 at a time (`simd::compress8`: the 8 rays' bits for the child gathered from their
 /// hit bytes by one multiply, one permute and one store), so no branch depends on a ray's hits.
-/// Returns each child's range of `out`; `alloc` gets the total (at most 8 per ray) and gives
-/// `out` with 8 entries more than that.
+/// At widths of 16, 16 entries at a time (`simd::compress16`). Returns each child's range of
+/// `out`; `alloc` gets the total (at most 8 per ray) and gives `out` with 16 entries more than
+/// that.
 #[inline(always)]
 fn split_children<'o, const W: usize>(
     list: &[u32],
@@ -364,10 +365,19 @@ fn split_children<'o, const W: usize>(
         start[c] = start[c - 1] + count[c - 1];
     }
     let out = alloc(start[7] + count[7]);
-    let (ids8, tail) = list.as_chunks::<8>();
-    let (hits8, hits_tail) = hits.as_chunks::<8>();
+    // Widths of 16: the lists' first 16 * (len / 16) entries 16 at a time, the rest as below.
+    let wide = if W >= 16 { list.len() & !15 } else { 0 };
+    let (ids16, _) = list[..wide].as_chunks::<16>();
+    let (hits16, _) = hits[..wide].as_chunks::<16>();
+    let (ids8, tail) = list[wide..].as_chunks::<8>();
+    let (hits8, hits_tail) = hits[wide..].as_chunks::<8>();
     for c in bits(entered) {
         let mut at = start[c];
+        for (ids, h) in ids16.iter().zip(hits16) {
+            let (lo, hi) = h.split_at(8);
+            let keep = bits_of_bytes(lo, c) | bits_of_bytes(hi, c) << 8;
+            at = crate::simd::compress16::<W>(ids, keep, out, at);
+        }
         for (ids, h) in ids8.iter().zip(hits8) {
             // Bit c of each of the 8 bytes, gathered into bits 56..64 (byte l to bit 56 + l).
             let keep = (u64::from_le_bytes(*h) >> c & 0x0101_0101_0101_0101)
@@ -385,6 +395,13 @@ fn split_children<'o, const W: usize>(
         ranges[c] = start[c]..start[c] + count[c];
     }
     (out, ranges)
+}
+
+/// Bit `c` of each of 8 bytes, byte l to bit l (one multiply gathers them into the top byte).
+#[inline(always)]
+fn bits_of_bytes(bytes: &[u8], c: usize) -> u32 {
+    let b = u64::from_le_bytes(bytes.try_into().unwrap());
+    ((b >> c & 0x0101_0101_0101_0101).wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32
 }
 
 /// Iterates the set bits of `mask`, lowest first.
@@ -894,8 +911,8 @@ impl Accel {
         let inner_hits = scratch.alloc_slice_fill_copy(n, 0u8);
         let leaf_hits = scratch.alloc_slice_fill_copy(n, 0u8);
         // The rays of every leaf child of the current node, child after child (a ray enters at
-        // most the 8 children), and room for `split_children`'s last 8-entry store.
-        let leaf_rays = scratch.alloc_slice_fill_copy(8 * n + 8, 0u32);
+        // most the 8 children), and room for `split_children`'s last 16-entry store.
+        let leaf_rays = scratch.alloc_slice_fill_copy(8 * n + 16, 0u32);
         // Single-ray walks waiting to be interleaved: (subtree root, ray).
         let mut pending = [(0u32, 0u32); PENDING_WALKS];
         let mut n_pending = 0;
@@ -930,7 +947,7 @@ impl Accel {
             }
             if any_leaf != 0 {
                 let (lists, of) =
-                    split_children::<W>(list, leaf_hits, any_leaf, |n| &mut leaf_rays[..n + 8]);
+                    split_children::<W>(list, leaf_hits, any_leaf, |n| &mut leaf_rays[..n + 16]);
                 for c in bits(any_leaf) {
                     query.leaf::<W>(self, node, c, rays, &lists[of[c].clone()]);
                 }
@@ -952,7 +969,7 @@ impl Accel {
             }
             if any_inner != 0 {
                 let (lists, of) = split_children::<W>(list, inner_hits, any_inner, |n| {
-                    scratch.alloc_slice_fill_copy(n + 8, 0u32)
+                    scratch.alloc_slice_fill_copy(n + 16, 0u32)
                 });
                 for c in order.into_iter().filter(|&c| any_inner >> c & 1 != 0) {
                     stack.push((inner_child(node, c), &lists[of[c].clone()]));

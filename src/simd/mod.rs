@@ -96,6 +96,29 @@ pub fn compress8<const W: usize>(ids: &[u32; 8], keep: u32, out: &mut [u32], at:
     compress8_to::<W, u32>(ids, keep, out, at)
 }
 
+/// `compress8` of 16 entries: all of `out[at..at + 16]` may be written. At kernel widths that
+/// are multiples of 16 (the AVX-512 level only) one `vpcompressd` and one store, else two
+/// `compress8`.
+#[inline(always)]
+pub fn compress16<const W: usize>(ids: &[u32; 16], keep: u32, out: &mut [u32], at: usize) -> usize {
+    let dst: &mut [u32; 16] = (&mut out[at..at + 16]).try_into().unwrap();
+    #[cfg(target_arch = "x86_64")]
+    if W.is_multiple_of(16) {
+        use std::arch::x86_64::*;
+        // SAFETY: W a multiple of 16 runs only in the AVX-512 kernels (see `lanes`); both
+        // pointers cover 16 entries of 4 bytes.
+        unsafe {
+            let v = _mm512_loadu_si512(ids.as_ptr() as *const __m512i);
+            let kept = _mm512_maskz_compress_epi32((keep & 0xffff) as u16, v);
+            _mm512_storeu_si512(dst.as_mut_ptr() as *mut __m512i, kept);
+        }
+        return at + (keep & 0xffff).count_ones() as usize;
+    }
+    let (lo, hi) = ids.split_at(8);
+    let at = compress8::<W>(lo.try_into().unwrap(), keep & 0xff, out, at);
+    compress8::<W>(hi.try_into().unwrap(), keep >> 8 & 0xff, out, at)
+}
+
 /// `compress8` of any 4-byte entries (f32 columns too).
 #[inline(always)]
 pub fn compress8_to<const W: usize, T: Copy>(
@@ -417,7 +440,8 @@ mod tests {
         }
     }
 
-    /// Every mask of 8 entries keeps exactly its entries, in order, at every level's width,
+    /// Every mask of 8 entries (and many of 16) keeps exactly its entries, in order, at every
+    /// level's width,
     /// and `compress8` writes nothing before `at`.
     struct CompressAll;
 
@@ -438,11 +462,25 @@ mod tests {
                 assert_eq!(out[..3], [u32::MAX; 3]);
                 assert!(out[11..].iter().all(|&x| x == u32::MAX));
             }
+            // 16 entries: every mask of the low byte against a few of the high one, and back.
+            let ids: [u32; 16] = std::array::from_fn(|l| 200 + l as u32);
+            for keep in (0..65536u32).filter(|k| k & 0xff == 0x5a || (k >> 8) % 37 == 0) {
+                let mut out = [u32::MAX; 35];
+                let at = compress16::<W>(&ids, keep, &mut out, 3);
+                let want: Vec<u32> = (0..16)
+                    .filter(|l| keep >> l & 1 != 0)
+                    .map(|l| ids[l])
+                    .collect();
+                assert_eq!(at, 3 + want.len(), "W {W}, mask {keep:#x}");
+                assert_eq!(&out[3..at], &want[..], "W {W}, mask {keep:#x}");
+                assert_eq!(out[..3], [u32::MAX; 3]);
+                assert!(out[19..].iter().all(|&x| x == u32::MAX));
+            }
         }
     }
 
     #[test]
-    fn compress8_keeps_the_masked_entries_in_order() {
+    fn compress8_and_compress16_keep_the_masked_entries_in_order() {
         for isa in Isa::ALL.into_iter().filter(|l| l.supported()) {
             isa.run_kernel(CompressAll);
         }
