@@ -441,8 +441,7 @@ mod tests {
     }
 
     /// Every mask of 8 entries (and many of 16) keeps exactly its entries, in order, at every
-    /// level's width,
-    /// and `compress8` writes nothing before `at`.
+    /// level's width, and neither `compress8` nor `compress16` writes before `at`.
     struct CompressAll;
 
     impl Kernel for CompressAll {
