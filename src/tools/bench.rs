@@ -570,10 +570,13 @@ pub fn sampler_name(s: SamplerKind) -> &'static str {
 /// A human-readable table.
 pub fn to_table(report: &BenchReport) -> String {
     let mut out = format!(
-        "wavepath bench | commit {} | {} ({} logical cores, features {:?}) | peak RSS {:.1} MiB\n",
+        "wavepath bench | commit {} | {} ({} logical cores, vector level {} ({} lanes), compiled \
+         for {:?}) | peak RSS {:.1} MiB\n",
         report.commit,
         report.machine.cpu_model,
         report.machine.logical_cores,
+        report.machine.isa,
+        report.machine.isa_lanes,
         report.machine.target_features,
         report.peak_rss_bytes as f64 / (1 << 20) as f64
     );
