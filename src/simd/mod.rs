@@ -452,30 +452,29 @@ mod tests {
             for keep in 0..256u32 {
                 let mut out = [u32::MAX; 19];
                 let at = compress8::<W>(&ids, keep, &mut out, 3);
-                let want: Vec<u32> = (0..8)
-                    .filter(|l| keep >> l & 1 != 0)
-                    .map(|l| ids[l])
-                    .collect();
-                assert_eq!(at, 3 + want.len(), "W {W}, mask {keep:#x}");
-                assert_eq!(&out[3..at], &want[..], "W {W}, mask {keep:#x}");
-                assert_eq!(out[..3], [u32::MAX; 3]);
-                assert!(out[11..].iter().all(|&x| x == u32::MAX));
+                kept_in_order(W, &ids, keep, &out, at);
             }
             // 16 entries: every mask of the low byte against a few of the high one, and back.
             let ids: [u32; 16] = std::array::from_fn(|l| 200 + l as u32);
             for keep in (0..65536u32).filter(|k| k & 0xff == 0x5a || (k >> 8) % 37 == 0) {
                 let mut out = [u32::MAX; 35];
                 let at = compress16::<W>(&ids, keep, &mut out, 3);
-                let want: Vec<u32> = (0..16)
-                    .filter(|l| keep >> l & 1 != 0)
-                    .map(|l| ids[l])
-                    .collect();
-                assert_eq!(at, 3 + want.len(), "W {W}, mask {keep:#x}");
-                assert_eq!(&out[3..at], &want[..], "W {W}, mask {keep:#x}");
-                assert_eq!(out[..3], [u32::MAX; 3]);
-                assert!(out[19..].iter().all(|&x| x == u32::MAX));
+                kept_in_order(W, &ids, keep, &out, at);
             }
         }
+    }
+
+    /// `out` (compressed to from index 3, `at` returned) holds the entries of `ids` whose bit
+    /// in `keep` is set, in order, and nothing was written before index 3 or past 3 + ids.len().
+    fn kept_in_order(w: usize, ids: &[u32], keep: u32, out: &[u32], at: usize) {
+        let want: Vec<u32> = (0..ids.len())
+            .filter(|l| keep >> l & 1 != 0)
+            .map(|l| ids[l])
+            .collect();
+        assert_eq!(at, 3 + want.len(), "W {w}, mask {keep:#x}");
+        assert_eq!(&out[3..at], &want[..], "W {w}, mask {keep:#x}");
+        assert_eq!(out[..3], [u32::MAX; 3]);
+        assert!(out[3 + ids.len()..].iter().all(|&x| x == u32::MAX));
     }
 
     #[test]

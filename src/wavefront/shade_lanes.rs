@@ -381,6 +381,28 @@ fn sample_triangles<const W: usize>(
     }
 }
 
+/// Puts lanes `take` of environment samples into `light`: direction `wi`, `radiance`, density
+/// `pdf` (the pick's probability included), not delta, the shadow ray from `origin` along `wi`
+/// without end (`Environment::sample_li`).
+#[inline(always)]
+fn take_environment<const W: usize>(
+    light: &mut LightLanes<W>,
+    take: Mask<W>,
+    wi: V3<W>,
+    radiance: V3<W>,
+    pdf: F32s<W>,
+    origin: V3<W>,
+) {
+    light.wi = V3::select(take, wi, light.wi);
+    light.radiance = V3::select(take, radiance, light.radiance);
+    light.pdf = take.select(pdf, light.pdf);
+    light.delta = light.delta.and_not(take);
+    light.origin = V3::select(take, origin, light.origin);
+    light.dir = V3::select(take, wi, light.dir);
+    light.tmax = take.select(F32s::splat(f32::INFINITY), light.tmax);
+    light.has = light.has | take;
+}
+
 /// The surface point of each lane, as `geometry::SurfacePoint` holds it.
 struct SurfaceLanes3<const W: usize> {
     p: V3<W>,
@@ -1009,15 +1031,9 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
                 & s.valid
                 & s.pdf.gt(zero);
             let wi = V3::from_lanes(s.wi);
-            light.wi = V3::select(take, wi, light.wi);
-            light.radiance = V3::select(take, V3::from_lanes(s.radiance), light.radiance);
-            light.pdf = take.select(env_pick_pmf * s.pdf, light.pdf);
-            light.delta = light.delta.and_not(take);
             let origin = offset_ray_origin(p, p_error, n_geom, wi);
-            light.origin = V3::select(take, origin, light.origin);
-            light.dir = V3::select(take, wi, light.dir);
-            light.tmax = take.select(F32s::splat(f32::INFINITY), light.tmax);
-            light.has = light.has | take;
+            let radiance = V3::from_lanes(s.radiance);
+            take_environment(&mut light, take, wi, radiance, env_pick_pmf * s.pdf, origin);
         }
         if constant_lanes != 0 {
             // `Environment::sample` of a constant: `warps::sample_uniform_sphere` in lanes.
@@ -1033,24 +1049,14 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
             let take = Mask(std::array::from_fn(|l| {
                 (constant_lanes >> l & 1).wrapping_neg()
             }));
-            light.wi = V3::select(take, wi, light.wi);
-            light.radiance = V3::select(
-                take,
-                V3 {
-                    x: F32s::splat(constant_env.x),
-                    y: F32s::splat(constant_env.y),
-                    z: F32s::splat(constant_env.z),
-                },
-                light.radiance,
-            );
+            let radiance = V3 {
+                x: F32s::splat(constant_env.x),
+                y: F32s::splat(constant_env.y),
+                z: F32s::splat(constant_env.z),
+            };
             let pdf = constant_pick_pmf * F32s::splat(UNIFORM_SPHERE_PDF);
-            light.pdf = take.select(pdf, light.pdf);
-            light.delta = light.delta.and_not(take);
             let origin = offset_ray_origin(p, p_error, n_geom, wi);
-            light.origin = V3::select(take, origin, light.origin);
-            light.dir = V3::select(take, wi, light.dir);
-            light.tmax = take.select(F32s::splat(f32::INFINITY), light.tmax);
-            light.has = light.has | take;
+            take_environment(&mut light, take, wi, radiance, pdf, origin);
         }
         let wi_local = to_local(light.wi, fs, ft, n);
         let above = light.wi.dot(n_geom).gt(zero);
