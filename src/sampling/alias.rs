@@ -163,10 +163,18 @@ impl AliasTable {
         for (b, &u) in bin.iter_mut().zip(&u_bin.0) {
             *b = self.bin_of(u) as u32;
         }
-        let [threshold, alias, pmf, alias_pmf] =
-            transpose4(bin.map(|i| self.bins[i as usize].words()));
+        // Loops, not `map`: a closure would be compiled outside the kernel and called per lane.
+        let mut rows = [self.bins[0].words(); W];
+        for (r, &i) in rows.iter_mut().zip(&bin) {
+            *r = self.bins[i as usize].words();
+        }
+        let [threshold, alias, pmf, alias_pmf] = transpose4(rows);
         let keep = u_keep.lt(threshold);
-        let chosen = keep.pick(Mask(bin), Mask(alias.0.map(f32::to_bits)));
+        let mut alias_bits = [0u32; W];
+        for (b, &a) in alias_bits.iter_mut().zip(&alias.0) {
+            *b = a.to_bits();
+        }
+        let chosen = keep.pick(Mask(bin), Mask(alias_bits));
         (chosen.0, keep.select(pmf, alias_pmf))
     }
 

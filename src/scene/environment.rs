@@ -776,8 +776,12 @@ impl EnvMap {
         // (Not `map`: its closure would be compiled outside the kernel, a call per division.)
         let wi = [wi[0] / length, wi[1] / length, wi[2] / length];
         let pdf = p * c(w as f32 * h as f32) / (c(2.0 * PI * PI) * sin_theta);
-        let mu = (F32s(col.map(|c| c as f32)) + ux) / c(w as f32);
-        let mv = (F32s(row.map(|r| r as f32)) + uy) / c(h as f32);
+        let (mut col_f, mut row_f) = ([0.0; W], [0.0; W]);
+        for l in 0..W {
+            (col_f[l], row_f[l]) = (col[l] as f32, row[l] as f32);
+        }
+        let mu = (F32s(col_f) + ux) / c(w as f32);
+        let mv = (F32s(row_f) + uy) / c(h as f32);
         let radiance = self.lookup_lanes(mu, mv, col, row);
         EnvSamples {
             wi,
