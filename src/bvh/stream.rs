@@ -379,11 +379,7 @@ fn split_children<'o, const W: usize>(
             at = crate::simd::compress16::<W>(ids, keep, out, at);
         }
         for (ids, h) in ids8.iter().zip(hits8) {
-            // Bit c of each of the 8 bytes, gathered into bits 56..64 (byte l to bit 56 + l).
-            let keep = (u64::from_le_bytes(*h) >> c & 0x0101_0101_0101_0101)
-                .wrapping_mul(0x0102_0408_1020_4080)
-                >> 56;
-            at = crate::simd::compress8::<W>(ids, keep as u32, out, at);
+            at = crate::simd::compress8::<W>(ids, bits_of_bytes(h, c), out, at);
         }
         for (&r, &m) in tail.iter().zip(hits_tail) {
             out[at] = r;

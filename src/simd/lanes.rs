@@ -431,6 +431,16 @@ impl<const W: usize> Mask<W> {
         Mask(r)
     }
 
+    /// Lane l true where bit l of `bits` is set (the inverse of `bitmask`).
+    #[inline(always)]
+    pub fn from_bitmask(bits: u32) -> Self {
+        let mut r = [0; W];
+        for (l, x) in r.iter_mut().enumerate() {
+            *x = (bits >> l & 1).wrapping_neg();
+        }
+        Mask(r)
+    }
+
     /// Bit l set where lane l is true.
     #[inline(always)]
     pub fn bitmask(self) -> u32 {
@@ -707,6 +717,9 @@ mod tests {
         let b = cycle([20, 21, 22, 23, 24, 25, 26, 27]);
         let want = cycle([10, 21, 12, 23, 24, 15, 26, 17]);
         assert_eq!(m.pick(a, b).0, want.0, "W {W}");
+        for bits in [0, 1, 0b1011_0110, u32::MAX >> (32 - W)] {
+            assert_eq!(Mask::<W>::from_bitmask(bits).bitmask(), bits, "W {W}");
+        }
     }
 
     #[test]

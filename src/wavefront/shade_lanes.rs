@@ -1027,9 +1027,7 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
                 }
             }
             let s = map.sample_lanes(F32s(u_bin), F32s(u_keep), F32s(lu), F32s(lv));
-            let take = Mask(std::array::from_fn(|l| (env_lanes >> l & 1).wrapping_neg()))
-                & s.valid
-                & s.pdf.gt(zero);
+            let take = Mask::from_bitmask(env_lanes) & s.valid & s.pdf.gt(zero);
             let wi = V3::from_lanes(s.wi);
             let origin = offset_ray_origin(p, p_error, n_geom, wi);
             let radiance = V3::from_lanes(s.radiance);
@@ -1046,9 +1044,7 @@ impl<B: LaneBsdf> SurfaceLanes<'_, '_, B> {
                 y: r * s,
                 z,
             };
-            let take = Mask(std::array::from_fn(|l| {
-                (constant_lanes >> l & 1).wrapping_neg()
-            }));
+            let take = Mask::from_bitmask(constant_lanes);
             let radiance = V3 {
                 x: F32s::splat(constant_env.x),
                 y: F32s::splat(constant_env.y),
