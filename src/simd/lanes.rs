@@ -717,7 +717,8 @@ mod tests {
         let b = cycle([20, 21, 22, 23, 24, 25, 26, 27]);
         let want = cycle([10, 21, 12, 23, 24, 15, 26, 17]);
         assert_eq!(m.pick(a, b).0, want.0, "W {W}");
-        for bits in [0, 1, 0b1011_0110, u32::MAX >> (32 - W)] {
+        let all = u32::MAX >> (32 - W);
+        for bits in [0, 1, 0b1011_0110 & all, all] {
             assert_eq!(Mask::<W>::from_bitmask(bits).bitmask(), bits, "W {W}");
         }
     }
