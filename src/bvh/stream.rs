@@ -1,7 +1,8 @@
 //! Stream traversal: a whole queue of rays walks the BVH together, depth first over nodes, each
 //! node visited once with the list of rays that reached it. The node's quantised child planes are
-//! decoded to f32 once per visit and tested against every ray of its list; each leaf's primitives
-//! are tested W rays at a time (`lanes`; W = 4, 8 or 16, the width of the vector level
+//! decoded to f32 once per visit and tested against its list W rays at a time (the rays in
+//! lanes, one child box after another, so each child's rays come out as a lane mask that one
+//! vector compress turns into the child's list); each leaf's primitives are tested W rays at a time (`lanes`; W = 4, 8 or 16, the width of the vector level
 //! `simd::Isa` the traversal runs at); the rays themselves are built W at a time from the
 //! queue's columns (`build_rays`). What a stream can share and a single path cannot. Once a
 //! node's list is short (`SINGLE_RAY_BELOW`), sharing costs more than it saves: each of its rays
@@ -301,6 +302,124 @@ impl DecodedNode {
     }
 }
 
+/// Per child slot c, bit l set when ray `chunk[l]` enters child c's box within (BOX_TMIN,
+/// `tmax` lane l): the rays in lanes, one child at a time, with the operations `child_hits`
+/// performs per ray (the near and far planes picked by the ray's signs), so each ray enters
+/// the same children. Lanes past `chunk.len()` repeat its last ray and are cleared.
+#[inline(always)]
+fn chunk_child_hits<const W: usize>(
+    decoded: &DecodedNode,
+    rays: &[StreamRay],
+    chunk: &[u32],
+    tmax: F32s<W>,
+) -> [u32; 8] {
+    let last = chunk.len() - 1;
+    let first = &rays[chunk[0] as usize];
+    let (mut origin, mut inv) = ([&first.sheared.origin; W], [&first.inv_dir; W]);
+    let mut negative = [0u32; W];
+    for l in 0..W {
+        let ray = &rays[chunk[l.min(last)] as usize];
+        origin[l] = &ray.sheared.origin;
+        inv[l] = &ray.inv_dir;
+        negative[l] = ray.negative;
+    }
+    let (origin, inv) = (transpose_xyz(origin), transpose_xyz(inv));
+    let splat = F32s::<W>::splat;
+    let (p, extent) = (decoded.p, decoded.extent);
+    let mut adj_inv = [splat(0.0); 3];
+    let mut adj_origin = [splat(0.0); 3];
+    let mut neg = [Mask([0; W]); 3];
+    for a in 0..3 {
+        adj_inv[a] = splat(extent[a]) * inv[a];
+        adj_origin[a] = (splat(p[a]) - origin[a]) * inv[a];
+        for l in 0..W {
+            neg[a].0[l] = (negative[l] >> a & 1).wrapping_neg();
+        }
+    }
+    let valid = ((1u64 << chunk.len()) - 1) as u32;
+    let mut hits = [0u32; 8];
+    for c in bits(decoded.occupied) {
+        let mut near = [splat(0.0); 3];
+        let mut far = [splat(0.0); 3];
+        for a in 0..3 {
+            let (lo, hi) = (
+                splat(decoded.planes[a][0][c]),
+                splat(decoded.planes[a][1][c]),
+            );
+            near[a] = neg[a].select(hi, lo) * adj_inv[a] + adj_origin[a];
+            far[a] = neg[a].select(lo, hi) * adj_inv[a] + adj_origin[a];
+        }
+        let tmin = near[0].max(near[1].max(near[2])).max(splat(BOX_TMIN));
+        let t_far = far[0].min(far[1].min(far[2])).min(tmax);
+        hits[c] = tmin.le(t_far).bitmask() & valid;
+    }
+    hits
+}
+
+/// The entries of `list` (chunks of W, `masks[k]` the chunk k's per-child lane bits) entering
+/// each child whose bit is set in `children`, in list order, child after child in `out` (one
+/// vector compress per chunk and child). Returns each child's range of `out`; `alloc` gets the
+/// total and gives `out` with 16 entries more than that.
+#[inline(always)]
+fn split_chunks<'o, const W: usize>(
+    list: &[u32],
+    masks: &[[u32; 8]],
+    children: u32,
+    alloc: impl FnOnce(usize) -> &'o mut [u32],
+) -> (&'o [u32], [std::ops::Range<usize>; 8]) {
+    let mut count = [0usize; 8];
+    for c in bits(children) {
+        count[c] = masks.iter().map(|m| m[c].count_ones() as usize).sum();
+    }
+    let mut start = [0usize; 8];
+    for c in 1..8 {
+        start[c] = start[c - 1] + count[c - 1];
+    }
+    let out = alloc(start[7] + count[7]);
+    let mut ids = [0u32; 16];
+    for c in bits(children) {
+        let mut at = start[c];
+        for (chunk, m) in list.chunks(W).zip(masks) {
+            at = compress_chunk::<W>(chunk, m[c], out, at, &mut ids);
+        }
+    }
+    let mut ranges: [std::ops::Range<usize>; 8] = Default::default();
+    for c in 0..8 {
+        ranges[c] = start[c]..start[c] + count[c];
+    }
+    (out, ranges)
+}
+
+/// The entries of `chunk` (at most W) whose bit in `keep` is set to `out[at..]`, as
+/// `simd::compress8`/`compress16` (which may write 16 entries); `pad` holds a short chunk.
+#[inline(always)]
+fn compress_chunk<const W: usize>(
+    chunk: &[u32],
+    keep: u32,
+    out: &mut [u32],
+    at: usize,
+    pad: &mut [u32; 16],
+) -> usize {
+    if W == 16 || W == 8 {
+        let ids: &[u32] = if chunk.len() == W {
+            chunk
+        } else {
+            pad[..chunk.len()].copy_from_slice(chunk);
+            &pad[..W]
+        };
+        if W == 16 {
+            return crate::simd::compress16::<W>(ids.try_into().unwrap(), keep, out, at);
+        }
+        return crate::simd::compress8::<W>(ids.try_into().unwrap(), keep, out, at);
+    }
+    let mut at = at;
+    for l in bits(keep) {
+        out[at] = chunk[l];
+        at += 1;
+    }
+    at
+}
+
 /// The BVH slots of leaf child `c` of `node`.
 #[inline(always)]
 fn leaf_slots(node: &CwBvhNode, c: usize) -> std::ops::Range<usize> {
@@ -338,66 +457,6 @@ fn node_hits<const W: usize>(node: &CwBvhNode, ray: &StreamRay, tmax: f32, oct_i
         hit_mask |= child_bits << ((bit_index8 >> (8 * c)) as u32 & 0xff);
     }
     hit_mask
-}
-
-/// The rays of `list` entering each child whose bit is set in `hits` (index-aligned with
-/// `list`), in list order, child after child in `out`: one counting pass per child entered (a sum
-/// of bits the compiler vectorises), then per child entered one pass that keeps the list's
-/// entries 8 at a time (`simd::compress8`: the 8 rays' bits for the child gathered from their
-/// hit bytes by one multiply, one permute and one store), so no branch depends on a ray's hits.
-/// At widths of 16, 16 entries at a time (`simd::compress16`). Returns each child's range of
-/// `out`; `alloc` gets the total (at most 8 per ray) and gives `out` with 16 entries more than
-/// that.
-#[inline(always)]
-fn split_children<'o, const W: usize>(
-    list: &[u32],
-    hits: &[u8],
-    entered: u32,
-    alloc: impl FnOnce(usize) -> &'o mut [u32],
-) -> (&'o [u32], [std::ops::Range<usize>; 8]) {
-    let hits = &hits[..list.len()];
-    let mut count = [0usize; 8];
-    for c in bits(entered) {
-        count[c] = hits.iter().map(|&m| (m >> c & 1) as usize).sum();
-    }
-    let mut start = [0usize; 8];
-    for c in 1..8 {
-        start[c] = start[c - 1] + count[c - 1];
-    }
-    let out = alloc(start[7] + count[7]);
-    // Widths of 16: the lists' first 16 * (len / 16) entries 16 at a time, the rest as below.
-    let wide = if W >= 16 { list.len() & !15 } else { 0 };
-    let (ids16, _) = list[..wide].as_chunks::<16>();
-    let (hits16, _) = hits[..wide].as_chunks::<16>();
-    let (ids8, tail) = list[wide..].as_chunks::<8>();
-    let (hits8, hits_tail) = hits[wide..].as_chunks::<8>();
-    for c in bits(entered) {
-        let mut at = start[c];
-        for (ids, h) in ids16.iter().zip(hits16) {
-            let (lo, hi) = h.split_at(8);
-            let keep = bits_of_bytes(lo, c) | bits_of_bytes(hi, c) << 8;
-            at = crate::simd::compress16::<W>(ids, keep, out, at);
-        }
-        for (ids, h) in ids8.iter().zip(hits8) {
-            at = crate::simd::compress8::<W>(ids, bits_of_bytes(h, c), out, at);
-        }
-        for (&r, &m) in tail.iter().zip(hits_tail) {
-            out[at] = r;
-            at += (m >> c & 1) as usize;
-        }
-    }
-    let mut ranges: [std::ops::Range<usize>; 8] = Default::default();
-    for c in 0..8 {
-        ranges[c] = start[c]..start[c] + count[c];
-    }
-    (out, ranges)
-}
-
-/// Bit `c` of each of 8 bytes, byte l to bit l (one multiply gathers them into the top byte).
-#[inline(always)]
-fn bits_of_bytes(bytes: &[u8], c: usize) -> u32 {
-    let b = u64::from_le_bytes(bytes.try_into().unwrap());
-    ((b >> c & 0x0101_0101_0101_0101).wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32
 }
 
 /// Iterates the set bits of `mask`, lowest first.
@@ -903,11 +962,10 @@ impl Accel {
         let root: &[u32] = scratch.alloc_slice_fill_iter(0..n as u32);
         let mut stack = BumpVec::new_in(scratch);
         stack.push((0usize, root));
-        // Per entry of the current node's list: the internal and the leaf children it enters.
-        let inner_hits = scratch.alloc_slice_fill_copy(n, 0u8);
-        let leaf_hits = scratch.alloc_slice_fill_copy(n, 0u8);
+        // Per W-entry chunk of the current node's list: per child, the lanes entering it.
+        let masks = scratch.alloc_slice_fill_copy(n.div_ceil(W), [0u32; 8]);
         // The rays of every leaf child of the current node, child after child (a ray enters at
-        // most the 8 children), and room for `split_children`'s last 16-entry store.
+        // most the 8 children), and room for `split_chunks`'s last 16-entry store.
         let leaf_rays = scratch.alloc_slice_fill_copy(8 * n + 16, 0u32);
         // Single-ray walks waiting to be interleaved: (subtree root, ray).
         let mut pending = [(0u32, 0u32); PENDING_WALKS];
@@ -929,32 +987,42 @@ impl Accel {
             let node = &self.bvh.nodes[node_index];
             let decoded = DecodedNode::of(node);
             let imask = node.imask as u32;
-            let (mut any_inner, mut any_leaf) = (0, 0);
-            for (k, &r) in list.iter().enumerate() {
-                let r = r as usize;
-                let hits = match query.box_tmax(rays, r) {
-                    Some(tmax) => decoded.child_hits::<W>(&rays[r], tmax),
-                    None => 0,
-                };
-                inner_hits[k] = (hits & imask) as u8;
-                leaf_hits[k] = (hits & !imask) as u8;
-                any_inner |= hits & imask;
-                any_leaf |= hits & !imask;
+            let masks = &mut masks[..list.len().div_ceil(W)];
+            let mut entered = 0;
+            for (chunk, m) in list.chunks(W).zip(masks.iter_mut()) {
+                let mut tmax = [0.0; W];
+                for l in 0..W {
+                    let r = chunk[l.min(chunk.len() - 1)] as usize;
+                    tmax[l] = query.box_tmax(rays, r).unwrap_or(f32::NEG_INFINITY);
+                }
+                *m = chunk_child_hits::<W>(&decoded, rays, chunk, F32s(tmax));
+                for c in 0..8 {
+                    entered |= ((m[c] != 0) as u32) << c;
+                }
             }
+            let mut any_inner = entered & imask;
+            let any_leaf = entered & !imask;
             if any_leaf != 0 {
                 let (lists, of) =
-                    split_children::<W>(list, leaf_hits, any_leaf, |n| &mut leaf_rays[..n + 16]);
+                    split_chunks::<W>(list, masks, any_leaf, |n| &mut leaf_rays[..n + 16]);
                 for c in bits(any_leaf) {
                     query.leaf::<W>(self, node, c, rays, &lists[of[c].clone()]);
                 }
             }
-            if Q::CAN_FINISH && any_leaf != 0 {
+            if Q::CAN_FINISH && any_leaf != 0 && any_inner != 0 {
                 // Rays finished in this node's leaves go no further.
-                any_inner = 0;
-                for (m, &r) in inner_hits.iter_mut().zip(list) {
-                    *m &= (query.finished(r as usize) as u8).wrapping_sub(1);
-                    any_inner |= *m as u32;
+                let mut still = 0;
+                for (chunk, m) in list.chunks(W).zip(masks.iter_mut()) {
+                    let mut open = 0;
+                    for (l, &r) in chunk.iter().enumerate() {
+                        open |= (!query.finished(r as usize) as u32) << l;
+                    }
+                    for c in bits(any_inner) {
+                        m[c] &= open;
+                        still |= ((m[c] != 0) as u32) << c;
+                    }
                 }
+                any_inner = still;
             }
             let mut order = [0, 1, 2, 3, 4, 5, 6, 7];
             if Q::NEAR_FIRST && any_inner != 0 {
@@ -964,7 +1032,7 @@ impl Accel {
                 order.sort_unstable_by_key(|&c| inner_slot(node, c).map_or(0, |s| s ^ octant));
             }
             if any_inner != 0 {
-                let (lists, of) = split_children::<W>(list, inner_hits, any_inner, |n| {
+                let (lists, of) = split_chunks::<W>(list, masks, any_inner, |n| {
                     scratch.alloc_slice_fill_copy(n + 16, 0u32)
                 });
                 for c in order.into_iter().filter(|&c| any_inner >> c & 1 != 0) {
