@@ -173,7 +173,7 @@ impl<const W: usize> Lanes<W> {
 
     /// The watertight test of triangle `v` in every lane, inside (0, tmax[l]) — (0, tmax[l]]
     /// where `tie[l]`.
-    #[inline(always)]
+    #[cfg(test)]
     pub fn triangle(&self, v: &[Vec3A; 3], tmax: F32s<W>, tie: Mask<W>) -> LaneHits<W> {
         self.triangles(&[splat3(v[0]), splat3(v[1]), splat3(v[2])], tmax, tie)
     }

@@ -139,8 +139,10 @@ fn box_ray(origin: Vec3A, dir: Vec3A, tmax: f32) -> Ray {
 
 pub struct Accel {
     bvh: CwBvh,
-    /// Per BVH slot: triangle vertices, or (centre, (radius, 0, 0), _) for a sphere.
-    slot_data: Vec<[Vec3A; 3]>,
+    /// Per BVH slot: a triangle's vertices as nine f32 (x, y, z of each, unpadded: 36 bytes, not
+    /// the 48 of three `Vec3A`), or a sphere's centre and radius; then one entry of zeros, so
+    /// that a 16-byte load of any vertex (`vertex_ptr`) stays inside the allocation.
+    slot_data: Vec<[f32; 9]>,
     /// Per BVH slot: the scene's primitive id.
     slot_prim: Vec<u32>,
     /// Primitive ids below this are triangles, the rest spheres.
@@ -200,15 +202,16 @@ impl Accel {
             .iter()
             .map(|&i| ids[i as usize])
             .collect();
-        let slot_data = bvh
+        let slot_data: Vec<[f32; 9]> = bvh
             .primitive_indices
             .iter()
             .map(|&i| match prims[i as usize] {
-                BvhPrimitive::Triangle(v) => v,
-                BvhPrimitive::Sphere { center, radius } => {
-                    [center, Vec3A::new(radius, 0.0, 0.0), Vec3A::ZERO]
+                BvhPrimitive::Triangle([a, b, c]) => [a.x, a.y, a.z, b.x, b.y, b.z, c.x, c.y, c.z],
+                BvhPrimitive::Sphere { center: c, radius } => {
+                    [c.x, c.y, c.z, radius, 0.0, 0.0, 0.0, 0.0, 0.0]
                 }
             })
+            .chain(std::iter::once([0.0; 9]))
             .collect();
         Accel {
             bvh,
@@ -264,14 +267,33 @@ impl Accel {
 
     /// The triangles the BVH holds (in the scene's normalised frame, BVH slot order), or None
     /// when it holds spheres or instances too.
-    pub fn triangles(&self) -> Option<&[[Vec3A; 3]]> {
-        (!self.has_spheres && self.instances.is_none()).then_some(&self.slot_data[..])
+    pub fn triangles(&self) -> Option<Vec<[Vec3A; 3]>> {
+        (!self.has_spheres && self.instances.is_none())
+            .then(|| (0..self.slot_prim.len()).map(|s| self.vertices(s)).collect())
+    }
+
+    /// The three vertices of BVH slot `slot` (a sphere: its centre, (radius, 0, 0), 0).
+    #[inline(always)]
+    fn vertices(&self, slot: usize) -> [Vec3A; 3] {
+        let d = &self.slot_data[slot];
+        [
+            Vec3A::new(d[0], d[1], d[2]),
+            Vec3A::new(d[3], d[4], d[5]),
+            Vec3A::new(d[6], d[7], d[8]),
+        ]
+    }
+
+    /// Vertex `k` of slot `slot` as a pointer to its x, y, z, valid for reading 16 bytes (the
+    /// fourth value, the next vertex's x or the trailing zeros, is not part of it).
+    #[inline(always)]
+    fn vertex_ptr(&self, slot: usize, k: usize) -> *const f32 {
+        self.slot_data[slot][3 * k..].as_ptr()
     }
 
     /// Bytes of the BVH nodes, the per-slot primitive data and ids (and of the second level).
     pub fn bytes(&self) -> usize {
         self.bvh.nodes.len() * std::mem::size_of::<obvhs::cwbvh::node::CwBvhNode>()
-            + self.slot_data.len() * std::mem::size_of::<[Vec3A; 3]>()
+            + self.slot_data.len() * std::mem::size_of::<[f32; 9]>()
             + self.slot_prim.len() * 4
             + self.instances.as_ref().map_or(0, |i| i.bytes())
     }
@@ -316,7 +338,7 @@ impl Accel {
                 let tie_wins = (slot as u32) < best_slot;
                 match intersect_triangle_within(
                     &sheared,
-                    &self.slot_data[slot],
+                    &self.vertices(slot),
                     0.0,
                     r.tmax,
                     tie_wins,
@@ -365,7 +387,7 @@ impl Accel {
             })
         } else {
             self.bvh.ray_traverse_miss(ray, |r, slot| {
-                intersect_triangle(&sheared, &self.slot_data[slot], 0.0, r.tmax)
+                intersect_triangle(&sheared, &self.vertices(slot), 0.0, r.tmax)
                     .map_or(f32::INFINITY, |h| h.t)
             })
         };
@@ -382,7 +404,7 @@ impl Accel {
         let t = if self.has_spheres {
             self.slot_test(ray, so_far.t, tie_wins, slot, &mut b1, &mut b2)
         } else {
-            match intersect_triangle_within(ray, &self.slot_data[slot], 0.0, so_far.t, tie_wins) {
+            match intersect_triangle_within(ray, &self.vertices(slot), 0.0, so_far.t, tie_wins) {
                 Some(h) => {
                     b1 = h.b1;
                     b2 = h.b2;
@@ -413,7 +435,7 @@ impl Accel {
         b1: &mut f32,
         b2: &mut f32,
     ) -> f32 {
-        let data = &self.slot_data[slot];
+        let data = &self.vertices(slot);
         if self.slot_prim[slot] >= self.first_sphere {
             let tmax = if tmax_inclusive { tmax.next_up() } else { tmax };
             match intersect_sphere(ray.origin, ray.dir, data[0], data[1].x, 0.0, tmax) {

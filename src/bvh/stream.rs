@@ -21,7 +21,7 @@
 use super::lanes::{LaneHits, Lanes};
 use super::{Accel, ClosestSoFar, Hit, NO_INSTANCE};
 use crate::geometry::{intersect_triangle, ShearedRay};
-use crate::simd::lanes::transpose_xyz;
+use crate::simd::lanes::{transpose_xyz, transpose_xyz_at};
 use crate::simd::{F32s, Isa, Kernel, Mask};
 use bumpalo::collections::Vec as BumpVec;
 use bumpalo::Bump;
@@ -694,7 +694,7 @@ impl SingleQuery for OccludedSingle {
         let t = if accel.has_spheres {
             accel.slot_test(&ray.sheared, self.1, false, slot, &mut b1, &mut b2)
         } else {
-            intersect_triangle(&ray.sheared, &accel.slot_data[slot], 0.0, self.1)
+            intersect_triangle(&ray.sheared, &accel.vertices(slot), 0.0, self.1)
                 .map_or(f32::INFINITY, |h| h.t)
         };
         self.0 = t < self.1;
@@ -715,7 +715,7 @@ impl SingleQuery for OccludedSingle {
         let got = lanes.triangles(&group.v, F32s::splat(self.1), Mask([0; W]));
         self.0 = got.hit & group.valid != 0;
         for l in bits(got.fallback & group.valid) {
-            let tri = &accel.slot_data[group.slots[l] as usize];
+            let tri = &accel.vertices(group.slots[l] as usize);
             self.0 |= intersect_triangle(&ray.sheared, tri, 0.0, self.1).is_some();
         }
         self.0
@@ -1165,7 +1165,9 @@ impl Accel {
                 leaf &= leaf - 1;
                 // (The instances' top level has no primitive data.)
                 if let Some(d) = self.slot_data.get((w.prims.0 + b) as usize) {
-                    crate::simd::prefetch(d);
+                    // 36 bytes: often across two lines.
+                    crate::simd::prefetch(&d[0]);
+                    crate::simd::prefetch(&d[8]);
                 }
             }
         } else {
@@ -1205,7 +1207,7 @@ impl Accel {
                 open &= !got.hit;
                 for l in bits(got.fallback & open) {
                     let ray = &rays[at[l]];
-                    if intersect_triangle(&ray.sheared, &self.slot_data[slot], 0.0, ray.tmax)
+                    if intersect_triangle(&ray.sheared, &self.vertices(slot), 0.0, ray.tmax)
                         .is_some()
                     {
                         open &= !(1 << l);
@@ -1294,21 +1296,23 @@ impl Accel {
         for l in n..W {
             slots[l] = slots[n - 1];
         }
-        let mut vertex = [[&self.slot_data[slots[0] as usize][0]; W]; 3];
+        let mut vertex = [[std::ptr::null::<f32>(); W]; 3];
         for (l, &s) in slots.iter().enumerate() {
-            let tri = &self.slot_data[s as usize];
-            vertex[0][l] = &tri[0];
-            vertex[1][l] = &tri[1];
-            vertex[2][l] = &tri[2];
+            for (k, v) in vertex.iter_mut().enumerate() {
+                v[l] = self.vertex_ptr(s as usize, k);
+            }
         }
         TriangleGroup {
             slots,
             valid: ((1u64 << n) - 1) as u32,
-            v: [
-                transpose_xyz(vertex[0]),
-                transpose_xyz(vertex[1]),
-                transpose_xyz(vertex[2]),
-            ],
+            // SAFETY: `vertex_ptr`s are valid for 16 bytes.
+            v: unsafe {
+                [
+                    transpose_xyz_at(vertex[0]),
+                    transpose_xyz_at(vertex[1]),
+                    transpose_xyz_at(vertex[2]),
+                ]
+            },
         }
     }
 
@@ -1321,11 +1325,17 @@ impl Accel {
         tmax: F32s<W>,
         tie: Mask<W>,
     ) -> LaneHits<W> {
-        let data = &self.slot_data[slot];
+        let d = &self.slot_data[slot];
         if self.has_spheres && self.slot_prim[slot] >= self.first_sphere {
-            lanes.sphere(data[0], data[1].x, tmax, tie)
+            lanes.sphere(Vec3A::new(d[0], d[1], d[2]), d[3], tmax, tie)
         } else {
-            lanes.triangle(data, tmax, tie)
+            let splat = F32s::<W>::splat;
+            let v = [
+                [splat(d[0]), splat(d[1]), splat(d[2])],
+                [splat(d[3]), splat(d[4]), splat(d[5])],
+                [splat(d[6]), splat(d[7]), splat(d[8])],
+            ];
+            lanes.triangles(&v, tmax, tie)
         }
     }
 
@@ -1378,7 +1388,7 @@ mod tests {
             }
         }
         let accel = Accel::build(&prims);
-        let slots = accel.slot_data.len() as u32;
+        let slots = accel.slot_prim.len() as u32;
         let mut next = crate::bvh::test_numbers(17);
         let mut pick = |m: u32| ((next() + 1.0) * 0.5 * m as f32) as u32 % m;
         let key = |c: &ClosestSoFar| (c.t.to_bits(), c.slot, c.b1.to_bits(), c.b2.to_bits());
@@ -1596,7 +1606,7 @@ mod tests {
             let touching: Vec<usize> = (0..4)
                 .filter(|&s| {
                     let r = ShearedRay::new(o, -Vec3A::Z);
-                    intersect_triangle(&r, &accel.slot_data[s], 0.0, f32::INFINITY).is_some()
+                    intersect_triangle(&r, &accel.vertices(s), 0.0, f32::INFINITY).is_some()
                 })
                 .collect();
             assert!(touching.len() >= 2, "{target}: {touching:?}");
@@ -1645,9 +1655,9 @@ mod tests {
             for (k, (r, g)) in rays.iter().zip(&got).enumerate() {
                 let want = accel.closest(r.sheared.origin, r.sheared.dir, r.tmax);
                 assert_eq!(hit_bits(*g), hit_bits(want), "{isa}: ray {k}: {r:?}");
-                let touching = (0..accel.slot_data.len())
+                let touching = (0..accel.slot_prim.len())
                     .filter(|&s| {
-                        intersect_triangle(&r.sheared, &accel.slot_data[s], 0.0, f32::INFINITY)
+                        intersect_triangle(&r.sheared, &accel.vertices(s), 0.0, f32::INFINITY)
                             .is_some_and(|h| Some(h.t) == want.map(|w| w.t))
                     })
                     .count();

@@ -143,6 +143,18 @@ pub fn transpose_xyz<const W: usize>(v: [&Vec3A; W]) -> [F32s<W>; 3] {
     [x, y, z]
 }
 
+/// `transpose_xyz` of the x, y, z at each pointer (a fourth value after them is read and
+/// dropped).
+///
+/// # Safety
+/// Each pointer must be valid for reading 16 bytes.
+#[inline(always)]
+pub unsafe fn transpose_xyz_at<const W: usize>(v: [*const f32; W]) -> [F32s<W>; 3] {
+    // SAFETY: as the caller promises.
+    let [x, y, z, _] = unsafe { transpose4_at(v) };
+    [x, y, z]
+}
+
 /// The four columns of `W` rows of four 32-bit values in lanes: lane l of column k holds
 /// `rows[l][k]`.
 #[inline(always)]
