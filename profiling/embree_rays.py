@@ -10,7 +10,13 @@ it shows both traced the same rays.
 
 Setup:  pip install embreex numpy
 Usage:  wavepath bench scenes/dragon-box.toml --dump-rays /tmp/rays --spp 1 --resolution 512x512
-        profiling/embree_rays.py /tmp/rays/dragon-box [--threads 1,2] [--reps 3] [--json out.json]
+        profiling/embree_rays.py /tmp/rays/dragon-box [--threads 1,2] [--reps 3] [--json out.json] [--mitsuba]
+
+--mitsuba adds a third column: the same rays through Mitsuba 3's llvm_ad_rgb variant
+(`pip install mitsuba`; DRJIT_LIBLLVM_PATH where libLLVM is not found), which hands Embree
+packets of the CPU's vector width rather than one ray at a time. That is the traversal
+Mitsuba's renders use; on the shipped meshes' dumps it ran 1.3-2.1x faster than embreex's
+single rays (docs/performance.md).
 
 Timing: per batch the fastest of --reps runs. Embree traces one ray at a time (embreex calls
 rtcIntersect1 / rtcOccluded1 in a compiled loop over the batch); at N threads the batch is split
@@ -90,6 +96,49 @@ def embree_side(folder, index, threads, reps):
     return build_s, rows
 
 
+def mitsuba_side(folder, index, threads, reps):
+    """Embree as Mitsuba 3 calls it: the llvm_ad_rgb variant's `ray_intersect_preliminary` and
+    `ray_test` over each whole batch, which Dr.Jit compiles into one kernel calling Embree's
+    packet queries (libmitsuba imports rtcIntersect4/8/16/32 and rtcOccluded4/8/16/32; its
+    kernels are 16 wide on AVX-512). Per batch the
+    fastest of reps + 1 runs (the first compiles the kernel); Dr.Jit's own thread pool."""
+    import drjit as dr
+    import mitsuba as mi
+    mi.set_variant("llvm_ad_rgb")
+    tris = load_triangles(folder)
+    n = len(tris)
+    mesh = mi.Mesh("rays", 3 * n, n)
+    params = mi.traverse(mesh)
+    params["vertex_positions"] = mi.Float(tris.reshape(-1))
+    params["faces"] = mi.UInt32(np.arange(3 * n, dtype=np.uint32))
+    params.update()
+    start = time.perf_counter()
+    scene = mi.load_dict({"type": "scene", "mesh": mesh})
+    build_s = time.perf_counter() - start
+    rows = []
+    for t in threads:
+        dr.set_thread_count(t)
+        for b in index["batches"]:
+            o, d, tmax = load_rays(folder / b["file"])
+            ray = mi.Ray3f(mi.Point3f(*(mi.Float(np.ascontiguousarray(o[:, k])) for k in range(3))),
+                           mi.Vector3f(*(mi.Float(np.ascontiguousarray(d[:, k])) for k in range(3))))
+            ray.maxt = mi.Float(tmax)
+            dr.eval(ray)
+            shadow = b["kind"] == "shadow"
+            best = float("inf")
+            for _ in range(reps + 1):
+                dr.sync_thread()
+                start = time.perf_counter()
+                res = scene.ray_test(ray) if shadow else scene.ray_intersect_preliminary(ray).is_valid()
+                dr.eval(res)
+                dr.sync_thread()
+                best = min(best, time.perf_counter() - start)
+            hits = int(np.count_nonzero(np.array(res)))
+            rows.append({"file": b["file"], "kind": b["kind"], "depth": b["depth"], "rays": b["rays"], "threads": t,
+                         "seconds": best, "mrays_per_second": b["rays"] / best * 1e-6, "hits": hits})
+    return build_s, rows
+
+
 def wavepath_side(folder, threads, reps):
     exe = ROOT / "target/release/wavepath"
     out = folder / "wavepath-trace.json"
@@ -110,6 +159,8 @@ def main():
     p.add_argument("--threads", default="1,2")
     p.add_argument("--reps", type=int, default=3)
     p.add_argument("--json", type=pathlib.Path)
+    p.add_argument("--mitsuba", action="store_true",
+                   help="also time Embree as Mitsuba 3's llvm_ad_rgb variant calls it (packets)")
     a = p.parse_args()
     threads = [int(x) for x in a.threads.split(",")]
     subprocess.run(["cargo", "build", "--release"], cwd=ROOT, check=True, capture_output=True)
@@ -118,21 +169,32 @@ def main():
         index = json.loads((folder / "rays.json").read_text())
         wp = wavepath_side(folder, threads, a.reps)
         build_s, em = embree_side(folder, index, threads, a.reps)
+        mi_build_s, mi = mitsuba_side(folder, index, threads, a.reps) if a.mitsuba else (None, [])
         print(f"{folder.name}: {index['triangles']} triangles; build wavepath {wp['build_seconds']:.3f} s "
-              f"({wp['bytes_per_triangle']:.1f} bytes/triangle, {wp['isa']}), Embree {build_s:.3f} s")
-        print("  rays      kind      threads  wavepath Mrays/s  Embree Mrays/s  ratio  hit/blocked wavepath, Embree")
+              f"({wp['bytes_per_triangle']:.1f} bytes/triangle, {wp['isa']}), Embree {build_s:.3f} s"
+              + (f", Embree in Mitsuba {mi_build_s:.3f} s" if a.mitsuba else ""))
+        print("  rays      kind      threads  wavepath Mrays/s  Embree Mrays/s  ratio  hit/blocked wavepath, Embree"
+              + ("  | Mitsuba's Embree Mrays/s  ratio  hit/blocked" if a.mitsuba else ""))
         rows = []
         for kind in ("closest", "shadow"):
             for t in threads:
                 n, w, wh = totals(wp["results"], kind, t)
                 _, e, eh = totals(em, kind, t)
                 ratio = w / e if e else float("nan")
-                print(f"  {n:>8}  {kind:<8}  {t:>7}  {w:>16.2f}  {e:>14.2f}  {ratio:>5.2f}  {wh / max(n, 1):.4f}, {eh / max(n, 1):.4f}")
-                rows.append({"kind": kind, "threads": t, "rays": n, "wavepath_mrays_per_second": w,
-                             "embree_mrays_per_second": e, "ratio": ratio, "wavepath_hits": wh, "embree_hits": eh})
+                line = f"  {n:>8}  {kind:<8}  {t:>7}  {w:>16.2f}  {e:>14.2f}  {ratio:>5.2f}  {wh / max(n, 1):.4f}, {eh / max(n, 1):.4f}"
+                row = {"kind": kind, "threads": t, "rays": n, "wavepath_mrays_per_second": w,
+                       "embree_mrays_per_second": e, "ratio": ratio, "wavepath_hits": wh, "embree_hits": eh}
+                if a.mitsuba:
+                    _, m, mh = totals(mi, kind, t)
+                    row.update({"mitsuba_mrays_per_second": m, "mitsuba_ratio": w / m if m else float("nan"),
+                                "mitsuba_hits": mh})
+                    line += f"  | {m:>24.2f}  {row['mitsuba_ratio']:>5.2f}  {mh / max(n, 1):.4f}"
+                print(line)
+                rows.append(row)
         report.append({"scene": folder.name, "triangles": index["triangles"], "wavepath_build_seconds": wp["build_seconds"],
                        "embree_build_seconds": build_s, "bytes_per_triangle": wp["bytes_per_triangle"],
-                       "isa": wp["isa"], "totals": rows, "wavepath": wp["results"], "embree": em})
+                       "isa": wp["isa"], "totals": rows, "wavepath": wp["results"], "embree": em,
+                       "mitsuba_build_seconds": mi_build_s, "mitsuba": mi})
     if a.json:
         a.json.write_text(json.dumps(report, indent=1))
 
