@@ -773,18 +773,20 @@ impl SceneBuilder {
         if !smooth {
             tri_normals = Vec::new();
         }
+        // What shading reads per hit, at random: on huge pages where large (fewer TLB misses).
+        use crate::memory::on_huge_pages;
         Ok(Scene {
             camera: cam,
             settings,
             materials: self.materials,
-            tri_verts,
-            tri_normals,
-            tri_uvs,
+            tri_verts: on_huge_pages(tri_verts),
+            tri_normals: on_huge_pages(tri_normals),
+            tri_uvs: on_huge_pages(tri_uvs),
             textures: self.textures,
             spheres,
-            prim_material,
-            prim_kind,
-            prim_emitter,
+            prim_material: on_huge_pages(prim_material),
+            prim_kind: on_huge_pages(prim_kind),
+            prim_emitter: on_huge_pages(prim_emitter),
             lights,
             environment: self.environment,
             accel,
