@@ -268,8 +268,11 @@ impl Accel {
     /// The triangles the BVH holds (in the scene's normalised frame, BVH slot order), or None
     /// when it holds spheres or instances too.
     pub fn triangles(&self) -> Option<Vec<[Vec3A; 3]>> {
-        (!self.has_spheres && self.instances.is_none())
-            .then(|| (0..self.slot_prim.len()).map(|s| self.vertices(s)).collect())
+        (!self.has_spheres && self.instances.is_none()).then(|| {
+            (0..self.slot_prim.len())
+                .map(|s| self.vertices(s))
+                .collect()
+        })
     }
 
     /// The three vertices of BVH slot `slot` (a sphere: its centre, (radius, 0, 0), 0).

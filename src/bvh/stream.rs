@@ -2,7 +2,8 @@
 //! node visited once with the list of rays that reached it. The node's quantised child planes are
 //! decoded to f32 once per visit and tested against its list W rays at a time (the rays in
 //! lanes, one child box after another, so each child's rays come out as a lane mask that one
-//! vector compress turns into the child's list); each leaf's primitives are tested W rays at a time (`lanes`; W = 4, 8 or 16, the width of the vector level
+//! vector compress turns into the child's list); each leaf's primitives are tested W rays at a
+//! time (`lanes`; W = 4, 8 or 16, the width of the vector level
 //! `simd::Isa` the traversal runs at); the rays themselves are built W at a time from the
 //! queue's columns (`build_rays`). What a stream can share and a single path cannot. Once a
 //! node's list is short (`SINGLE_RAY_BELOW`), sharing costs more than it saves: each of its rays
@@ -390,8 +391,9 @@ fn split_chunks<'o, const W: usize>(
     (out, ranges)
 }
 
-/// The entries of `chunk` (at most W) whose bit in `keep` is set to `out[at..]`, as
-/// `simd::compress8`/`compress16` (which may write 16 entries); `pad` holds a short chunk.
+/// The entries of `chunk` (at most W <= 16) whose bit in `keep` is set to `out[at..]`, by
+/// `simd::compress16` at 16 lanes and `simd::compress8` below (which may write 16 and 8
+/// entries); `pad` holds a chunk shorter than the compress.
 #[inline(always)]
 fn compress_chunk<const W: usize>(
     chunk: &[u32],
@@ -400,24 +402,18 @@ fn compress_chunk<const W: usize>(
     at: usize,
     pad: &mut [u32; 16],
 ) -> usize {
-    if W == 16 || W == 8 {
-        let ids: &[u32] = if chunk.len() == W {
-            chunk
-        } else {
-            pad[..chunk.len()].copy_from_slice(chunk);
-            &pad[..W]
-        };
-        if W == 16 {
-            return crate::simd::compress16::<W>(ids.try_into().unwrap(), keep, out, at);
-        }
-        return crate::simd::compress8::<W>(ids.try_into().unwrap(), keep, out, at);
+    let width = if W > 8 { 16 } else { 8 };
+    let ids: &[u32] = if chunk.len() == width {
+        chunk
+    } else {
+        pad[..chunk.len()].copy_from_slice(chunk);
+        &pad[..width]
+    };
+    if width == 16 {
+        crate::simd::compress16::<W>(ids.try_into().unwrap(), keep, out, at)
+    } else {
+        crate::simd::compress8::<W>(ids.try_into().unwrap(), keep, out, at)
     }
-    let mut at = at;
-    for l in bits(keep) {
-        out[at] = chunk[l];
-        at += 1;
-    }
-    at
 }
 
 /// The BVH slots of leaf child `c` of `node`.
